@@ -1,0 +1,34 @@
+# uuvbench: `make bench` and `make test` do all the set-up on a fresh machine.
+PYTHON ?= python3
+VENV   := .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed-stamp
+# one BLAS/OpenMP thread per process: the harness parallelises over jobs, not inside numpy
+export OPENBLAS_NUM_THREADS=1
+export OMP_NUM_THREADS=1
+export MKL_NUM_THREADS=1
+export MPLBACKEND=Agg
+
+.PHONY: bench test lint venv clean-venv
+
+# The venv is (re)built when missing or older than pyproject.toml.
+$(STAMP): pyproject.toml
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e '.[dev]'
+	touch $(STAMP)
+
+venv: $(STAMP)
+
+bench: $(STAMP)
+	$(VENV)/bin/uuvbench run --config benchmark/configs/default.toml --out results/default
+	$(VENV)/bin/uuvbench report results/default
+
+test: $(STAMP)
+	$(PY) -m pytest -q -n 2 --timeout=600
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check .
+
+clean-venv:
+	rm -rf $(VENV)

@@ -1,0 +1,280 @@
+"""G2 continuous cubic Bézier spiral (G2CBS) corner smoothing (Yang & Sukkarieh 2010; seed eqs. 1-20).
+
+Each corner W2 of a polyline W1-W2-W3 is replaced by two cubic Bézier spirals: B0..B3, from B0 on the
+incoming leg to the joint B3, and E3..E0, from the joint back out to E0 on the outgoing leg. Curvature rises
+monotonically from 0 at B0 to exactly ``kappa_max`` at the joint, so the path is G2 at every joint and its
+peak curvature is ``kappa_max`` (errata notes, points 1-5).
+
+Departures from the printed equations (``../shared/notes/g2cbs-errata.md``):
+
+* eq. (14): ``k = 6 c3 cos(gamma/2) d / (c1 + 4)`` (the printed form lacks cos(gamma/2); the spirals would
+  not meet);
+* eq. (8): ``E3 = E2 - k u_d`` (printed with +);
+* eq. (16): c2 = (c1 + 1)(c1 + 4) = 7.235143... exactly by default; ``c2="paper"`` selects the printed,
+  rounded 7.2364, which leaves a joint gap of about 1.9e-4 d cos(gamma/2);
+* eq. (20): gamma is computed as atan2(|cross|, dot), not arccos, so it is accurate near 0 and pi.
+
+Units: metres, radians, 1/m.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from .geometry import CubicBezier, Line, Path
+
+__all__ = [
+    "C1", "C2_EXACT", "C2_PAPER", "GAMMA_STRAIGHT", "Corner", "SmoothingError", "LegTooShortError",
+    "UTurnError", "constants", "corner_d", "corner_spirals", "deflection", "gamma_max", "peak_curvature",
+    "smooth", "smooth_corners", "corner_pieces",
+]
+
+C1 = 2.0 * (math.sqrt(6.0) - 1.0) / 5.0  # eq. (15)
+C2_EXACT = (C1 + 1.0) * (C1 + 4.0)  # eq. (16), exact value (errata 3)
+C2_PAPER = 7.2364  # eq. (16) as printed
+#: deflections below this (rad) are treated as straight: no spirals are placed (errata 7)
+GAMMA_STRAIGHT = 1e-9
+#: deflections above pi minus this (rad) are U-turns, which no finite d can smooth (errata 7)
+UTURN_MARGIN = 1e-9
+
+C2Choice = Literal["exact", "paper"]
+
+
+class SmoothingError(ValueError):
+    """A polyline cannot be smoothed by G2CBS at the requested curvature."""
+
+
+class LegTooShortError(SmoothingError):
+    """A leg cannot hold the spirals of its two corners: d_i + d_{i+1} > |W_i W_{i+1}|."""
+
+    def __init__(self, leg: int, needed: float, length: float):
+        self.leg, self.needed, self.length = leg, needed, length
+        super().__init__(f"leg {leg} ({length:.6g} m) cannot hold its corners' spirals ({needed:.6g} m needed)")
+
+
+class UTurnError(SmoothingError):
+    """A corner turns back on itself (deflection = pi): no finite d smooths it."""
+
+
+def constants(c2: C2Choice | float = "exact") -> tuple[float, float, float, float]:
+    """(c1, c2, c3, c4) of eqs. (15)-(18)."""
+    if c2 == "exact":
+        c2v = C2_EXACT
+    elif c2 == "paper":
+        c2v = C2_PAPER
+    elif isinstance(c2, (int, float)) and not isinstance(c2, bool):
+        c2v = float(c2)
+    else:
+        raise ValueError(f"c2 must be 'exact', 'paper' or a number, got {c2!r}")
+    c3 = (C1 + 4.0) / (c2v + 6.0)  # eq. (17)
+    c4 = (C1 + 4.0) ** 2 / (54.0 * c3)  # eq. (18)
+    return C1, c2v, c3, c4
+
+
+_CONST = {"exact": constants("exact"), "paper": constants("paper")}
+
+
+def _const(c2) -> tuple[float, float, float, float]:
+    return _CONST[c2] if isinstance(c2, str) and c2 in _CONST else constants(c2)
+
+
+def deflection(w1, w2, w3) -> float:
+    """Deflection angle gamma (rad, in [0, pi]) at corner w2 (eq. 20, computed with atan2)."""
+    ax, ay = w2[0] - w1[0], w2[1] - w1[1]
+    bx, by = w3[0] - w2[0], w3[1] - w2[1]
+    return math.atan2(abs(ax * by - ay * bx), ax * bx + ay * by)
+
+
+def corner_d(gamma: float, kappa_max: float, c2: C2Choice | float = "exact") -> float:
+    """Eq. (19): the minimum distance d (m) from the corner to B0 and E0 for deflection gamma (rad) and
+    maximum curvature kappa_max (1/m). Infinite for gamma = pi."""
+    c4 = _const(c2)[3]
+    half = 0.5 * gamma
+    ch = math.cos(half)
+    if ch <= 0.0:
+        return math.inf
+    return c4 * math.tan(half) / (kappa_max * ch)
+
+
+def peak_curvature(gamma: float, d: float, c2: C2Choice | float = "exact") -> float:
+    """Peak curvature (1/m) of a corner of deflection gamma smoothed with distance d (errata 8):
+    c4 sin(gamma/2) / (d cos^2(gamma/2))."""
+    c4 = _const(c2)[3]
+    half = 0.5 * gamma
+    return c4 * math.sin(half) / (d * math.cos(half) ** 2)
+
+
+def gamma_max(leg_length: float, kappa_max: float, c2: C2Choice | float = "exact") -> float:
+    """The largest deflection (rad) a leg of length L (m) can take at one end (errata 7):
+    2 arcsin((sqrt(1 + 4 q^2) - 1) / (2 q)), q = L kappa_max / c4."""
+    c4 = _const(c2)[3]
+    q = leg_length * kappa_max / c4
+    if q <= 0:
+        return 0.0
+    return 2.0 * math.asin((math.sqrt(1.0 + 4.0 * q * q) - 1.0) / (2.0 * q))
+
+
+def corner_spirals(w1, w2, w3, kappa_max: float, c2: C2Choice | float = "exact",
+                   d: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Control points of the two spirals smoothing corner ``w2`` of the polyline w1-w2-w3 (eqs. 1-20).
+
+    Returns ``(B, E)``, two (4, 2) arrays: B0..B3 (the first spiral, from the incoming leg to the joint)
+    and E0..E3 (the second, traversed from E3 at the joint back to E0 on the outgoing leg). ``d`` (m)
+    overrides eq. (19) (it must be at least eq. (19)'s value for the peak to stay <= kappa_max).
+    Raises ``SmoothingError`` for a straight corner (gamma < 1e-9, nothing to smooth) or a U-turn.
+    """
+    c1, _, c3, _ = _const(c2)
+    x1, y1 = float(w1[0]), float(w1[1])
+    x2, y2 = float(w2[0]), float(w2[1])
+    x3, y3 = float(w3[0]), float(w3[1])
+    l1 = math.hypot(x1 - x2, y1 - y2)
+    l2 = math.hypot(x3 - x2, y3 - y2)
+    if l1 <= 0.0 or l2 <= 0.0:
+        raise SmoothingError("corner legs must have length > 0 m")
+    u1x, u1y = (x1 - x2) / l1, (y1 - y2) / l1  # eq. (9)
+    u2x, u2y = (x3 - x2) / l2, (y3 - y2) / l2  # eq. (10)
+    # gamma from the incoming direction -u1 and the outgoing u2 (eq. 20 via atan2)
+    gamma = math.atan2(abs(u1x * u2y - u1y * u2x), -(u1x * u2x + u1y * u2y))
+    if gamma < GAMMA_STRAIGHT:
+        raise SmoothingError(f"corner is straight (gamma = {gamma:.3g} rad): nothing to smooth")
+    if gamma > math.pi - UTURN_MARGIN:
+        raise UTurnError(f"corner is a U-turn (gamma = {gamma:.12g} rad): no finite d smooths it")
+    if d is None:
+        d = corner_d(gamma, kappa_max, c2)
+    g = c1 * c3 * d  # eq. (12)
+    h = c3 * d  # eq. (13)
+    k = 6.0 * c3 * math.cos(0.5 * gamma) * d / (c1 + 4.0)  # eq. (14), with cos(gamma/2) (errata 1)
+    B = np.empty((4, 2))
+    E = np.empty((4, 2))
+    B[0] = (x2 + d * u1x, y2 + d * u1y)  # eq. (1)
+    B[1] = B[0] - g * np.array((u1x, u1y))  # eq. (2)
+    B[2] = B[1] - h * np.array((u1x, u1y))  # eq. (3)
+    E[0] = (x2 + d * u2x, y2 + d * u2y)  # eq. (5)
+    E[1] = E[0] - g * np.array((u2x, u2y))  # eq. (6)
+    E[2] = E[1] - h * np.array((u2x, u2y))  # eq. (7)
+    diff = E[2] - B[2]
+    ud = diff / math.hypot(diff[0], diff[1])  # eq. (11)
+    B[3] = B[2] + k * ud  # eq. (4)
+    E[3] = E[2] - k * ud  # eq. (8), with a minus (errata 2)
+    return B, E
+
+
+@dataclass(frozen=True)
+class Corner:
+    """One smoothed corner: waypoint index, deflection gamma (rad), d (m), and control points B, E."""
+
+    index: int
+    gamma: float
+    d: float
+    B: np.ndarray
+    E: np.ndarray
+
+
+def _deflections(W: np.ndarray) -> np.ndarray:
+    a = W[1:-1] - W[:-2]
+    b = W[2:] - W[1:-1]
+    cross = np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])
+    dot = a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1]
+    return np.arctan2(cross, dot)
+
+
+def corner_distances(waypoints, kappa_max: float, c2: C2Choice | float = "exact",
+                     d_policy: Literal["min", "max-fit"] = "min") -> tuple[np.ndarray, np.ndarray]:
+    """Deflection gamma (rad) and d (m) at each interior waypoint; d = 0 at straight corners.
+
+    ``d_policy="min"`` is eq. (19). ``"max-fit"`` gives each corner the largest d its legs allow: each
+    leg is shared between its two corners in proportion to their minimum d (an end leg belongs wholly to
+    its one corner), which lowers the peak curvature to c4 sin(gamma/2) / (d cos^2(gamma/2)) and its rate.
+    Raises ``UTurnError`` for a U-turn; does not check the legs (``smooth_corners`` does).
+    """
+    W = np.asarray(waypoints, dtype=float)
+    gam = _deflections(W) if len(W) > 2 else np.zeros(0)
+    dmin = np.zeros_like(gam)
+    for i, g in enumerate(gam):
+        if g > math.pi - UTURN_MARGIN:
+            raise UTurnError(f"waypoint {i + 1} is a U-turn (gamma = {g:.12g} rad): no finite d smooths it")
+        if g >= GAMMA_STRAIGHT:
+            dmin[i] = corner_d(float(g), kappa_max, c2)
+    if d_policy == "min" or len(gam) == 0:
+        return gam, dmin
+    if d_policy != "max-fit":
+        raise ValueError(f"d_policy must be 'min' or 'max-fit', got {d_policy!r}")
+    legs = np.hypot(*np.diff(W, axis=0).T)
+    n = len(gam)
+    d = dmin.copy()
+    for i in range(n):
+        if dmin[i] == 0.0:
+            continue
+        # leg i precedes corner i, leg i + 1 follows it
+        shares = []
+        for leg, other in ((i, i - 1), (i + 1, i + 1)):
+            if 0 <= other < n and dmin[other] > 0.0:
+                shares.append(legs[leg] * dmin[i] / (dmin[i] + dmin[other]))
+            else:
+                shares.append(legs[leg])
+        d[i] = max(dmin[i], min(shares))
+    return gam, d
+
+
+def smooth_corners(waypoints, kappa_max: float, c2: C2Choice | float = "exact",
+                   d_policy: Literal["min", "max-fit"] = "min", rtol: float = 1e-9) -> list[Corner]:
+    """The G2CBS corners of a polyline, after checking that every leg holds its corners (errata 7):
+    d_i + d_{i+1} <= |W_i W_{i+1}| (and d <= the first and last legs), to relative tolerance ``rtol``.
+
+    Raises ``LegTooShortError`` or ``UTurnError``. Straight corners (gamma < 1e-9) are skipped.
+    """
+    W = np.asarray(waypoints, dtype=float)
+    gam, d = corner_distances(W, kappa_max, c2, d_policy)
+    legs = np.hypot(*np.diff(W, axis=0).T)
+    if np.any(legs <= 0.0):
+        j = int(np.argmax(legs <= 0.0))
+        raise LegTooShortError(j, 0.0, 0.0)
+    dpad = np.concatenate([[0.0], d, [0.0]])
+    need = dpad[:-1] + dpad[1:]
+    bad = np.nonzero(need > legs * (1.0 + rtol))[0]
+    if len(bad):
+        j = int(bad[0])
+        raise LegTooShortError(j, float(need[j]), float(legs[j]))
+    out = []
+    for i, (g, di) in enumerate(zip(gam, d, strict=True)):
+        if g < GAMMA_STRAIGHT:
+            continue
+        B, E = corner_spirals(W[i], W[i + 1], W[i + 2], kappa_max, c2, d=float(di))
+        out.append(Corner(i + 1, float(g), float(di), B, E))
+    return out
+
+
+def corner_pieces(corner: Corner) -> tuple[CubicBezier, CubicBezier]:
+    """The two spirals of a corner as path pieces, in travel order (B0->B3, then E3->E0)."""
+    return CubicBezier(corner.B), CubicBezier(corner.E[::-1])
+
+
+def _line_if_long(a: np.ndarray, b: np.ndarray, eps: float) -> list:
+    return [Line(a, b)] if math.hypot(b[0] - a[0], b[1] - a[1]) > eps else []
+
+
+def smooth(waypoints, kappa_max: float, c2: C2Choice | float = "exact",
+           d_policy: Literal["min", "max-fit"] = "min") -> Path:
+    """The G2CBS-smoothed path through a polyline (m): lines along the legs, two spirals per corner.
+
+    The path starts at the first waypoint and ends at the last with the legs' headings. Raises
+    ``LegTooShortError`` / ``UTurnError`` (both ``SmoothingError``) when the polyline cannot be smoothed.
+    """
+    W = np.asarray(waypoints, dtype=float)
+    corners = smooth_corners(W, kappa_max, c2, d_policy)
+    scale = max(float(np.max(np.abs(W))), 1.0)
+    eps = 1e-12 * scale
+    pieces: list = []
+    cursor = W[0]
+    for c in corners:
+        pieces += _line_if_long(cursor, c.B[0], eps)
+        pieces += corner_pieces(c)
+        cursor = c.E[0]
+    pieces += _line_if_long(cursor, W[-1], eps)
+    if not pieces:  # pragma: no cover - a route has length > 0
+        pieces = [Line(W[0], W[-1])]
+    return Path(pieces)

@@ -1,0 +1,195 @@
+"""A path: consecutive pieces (lines, arcs, Béziers) parametrised by total arc length (metres)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+from .pieces import Bezier, GeometryError, Line, Piece, wrap_angle
+
+__all__ = ["Path", "Joint"]
+
+
+@dataclass(frozen=True)
+class Joint:
+    """The meeting of piece ``index`` and piece ``index + 1`` at arc length ``s`` (m).
+
+    ``position_gap`` (m) is the distance between the end of one and the start of the next, ``heading_jump``
+    (rad, wrapped to [-pi, pi)) and ``curvature_jump`` (1/m) the change across the joint.
+    """
+
+    index: int
+    s: float
+    position_gap: float
+    heading_jump: float
+    curvature_jump: float
+
+
+class Path:
+    """Consecutive pieces; ``s`` runs from 0 at the first piece's start to ``length`` at the last's end.
+
+    The pieces are expected to join end to start; ``joints()`` reports how well they do (a path made by a
+    method is graded by the benchmark, not trusted).
+    """
+
+    def __init__(self, pieces: Iterable[Piece]):
+        self.pieces: tuple[Piece, ...] = tuple(pieces)
+        if not self.pieces:
+            raise GeometryError("a Path needs at least one piece")
+        for p in self.pieces:
+            if not isinstance(p, Piece):
+                raise GeometryError(f"a Path is made of Piece objects, got {type(p).__name__}")
+        lengths = np.array([p.length for p in self.pieces], dtype=float)
+        if not np.all(np.isfinite(lengths)):
+            raise GeometryError("every piece of a Path must have a finite length")
+        self._offsets = np.concatenate([[0.0], np.cumsum(lengths)])
+
+    @classmethod
+    def from_polyline(cls, points: Sequence) -> Path:
+        """Straight lines through the points (m); repeated consecutive points are an error."""
+        pts = np.asarray(points, dtype=float)
+        return cls(Line(pts[i], pts[i + 1]) for i in range(len(pts) - 1))
+
+    def __repr__(self) -> str:
+        return f"Path({len(self.pieces)} pieces, length={self.length:.6g} m)"
+
+    def __len__(self) -> int:
+        return len(self.pieces)
+
+    @property
+    def length(self) -> float:
+        """Total arc length (m)."""
+        return float(self._offsets[-1])
+
+    @property
+    def offsets(self) -> np.ndarray:
+        """Arc length (m) at the start of each piece, and the total length last."""
+        return self._offsets.copy()
+
+    @property
+    def start(self) -> np.ndarray:
+        return self.pieces[0].start
+
+    @property
+    def end(self) -> np.ndarray:
+        return self.pieces[-1].end
+
+    @property
+    def start_heading(self) -> float:
+        return self.pieces[0].start_heading
+
+    @property
+    def end_heading(self) -> float:
+        return self.pieces[-1].end_heading
+
+    # -- evaluation at arc length ---------------------------------------------------------------------
+    def _locate(self, s: np.ndarray) -> np.ndarray:
+        idx = np.searchsorted(self._offsets, s, side="right") - 1
+        return np.clip(idx, 0, len(self.pieces) - 1)
+
+    def _eval(self, s, attr: str, width: int) -> np.ndarray:
+        s = np.clip(np.atleast_1d(np.asarray(s, dtype=float)), 0.0, self.length)
+        idx = self._locate(s)
+        out = np.empty((s.shape[0], width)) if width > 1 else np.empty(s.shape[0])
+        for k in np.unique(idx):
+            m = idx == k
+            out[m] = getattr(self.pieces[k], attr)(s[m] - self._offsets[k])
+        return out
+
+    def point_at(self, s) -> np.ndarray:
+        """Points (n, 2) in metres at arc lengths s (m)."""
+        return self._eval(s, "point_at", 2)
+
+    def heading_at(self, s) -> np.ndarray:
+        """Headings (rad, CCW from +x) at arc lengths s (m)."""
+        return self._eval(s, "heading_at", 1)
+
+    def curvature_at(self, s) -> np.ndarray:
+        """Signed curvature (1/m) at arc lengths s (m)."""
+        return self._eval(s, "curvature_at", 1)
+
+    def stations(self, step: float) -> np.ndarray:
+        """Arc lengths evenly spaced no more than ``step`` metres apart, both ends included."""
+        if not (isinstance(step, (int, float, np.floating)) and math.isfinite(step) and step > 0):
+            raise GeometryError(f"sampling step must be a finite number > 0 m, got {step!r}")
+        n = max(int(math.ceil(self.length / step - 1e-12)), 1) + 1
+        return np.linspace(0.0, self.length, n)
+
+    def sample(self, step: float) -> np.ndarray:
+        """Points (N, 2) evenly spaced in arc length, at most ``step`` m apart, including both ends."""
+        return self.point_at(self.stations(step))
+
+    def curvature(self, step: float) -> np.ndarray:
+        """Signed curvature (1/m) at the points returned by ``sample(step)``."""
+        return self.curvature_at(self.stations(step))
+
+    def headings(self, step: float) -> np.ndarray:
+        """Headings (rad) at the points returned by ``sample(step)``."""
+        return self.heading_at(self.stations(step))
+
+    # -- exact extrema ---------------------------------------------------------------------------------
+    def max_curvature(self) -> float:
+        """Exact maximum |curvature| (1/m) over the continuous path, piece by piece."""
+        return max(p.max_abs_curvature() for p in self.pieces)
+
+    def max_curvature_rate(self) -> float:
+        """Maximum |d curvature / ds| (1/m^2) inside the pieces (jumps at joints are in ``joints()``)."""
+        return max(p.max_abs_curvature_rate() for p in self.pieces)
+
+    def project(self, point, s_min: float = 0.0, s_max: float | None = None) -> tuple[float, float]:
+        """Closest point of the continuous path to ``point``: (s, distance) in metres.
+
+        ``s_min``/``s_max`` restrict the search to a window of arc length (pieces that overlap it; the
+        result is clipped to the window), which lets a tracker follow a path that comes back near itself.
+        """
+        p = np.asarray(point, dtype=float)
+        s_max = self.length if s_max is None else s_max
+        best = (math.inf, math.inf)
+        for k, piece in enumerate(self.pieces):
+            a, b = self._offsets[k], self._offsets[k + 1]
+            if b < s_min or a > s_max:
+                continue
+            if isinstance(piece, Bezier) and piece.distance_lower_bound(p) >= best[1]:
+                continue
+            if a >= s_min and b <= s_max:
+                s_loc, d = piece.project(p)
+                s = a + s_loc
+            else:  # piece partly outside the window: clip to it
+                s_loc, _ = piece.project(p)
+                s = float(np.clip(a + s_loc, max(a, s_min), min(b, s_max)))
+                q = piece.point_at(np.array([s - a]))[0]
+                d = float(math.hypot(q[0] - p[0], q[1] - p[1]))
+            if d < best[1]:
+                best = (float(s), float(d))
+        return best
+
+    def min_distance(self, point) -> float:
+        """Exact minimum distance (m) from ``point`` to the continuous path."""
+        p = np.asarray(point, dtype=float)
+        best = math.inf
+        for piece in self.pieces:
+            if isinstance(piece, Bezier) and piece.distance_lower_bound(p) >= best:
+                continue
+            best = min(best, piece.min_distance(p))
+        return best
+
+    def joints(self) -> list[Joint]:
+        """Position gap (m), heading jump (rad) and curvature jump (1/m) at every joint between pieces."""
+        out = []
+        for k in range(len(self.pieces) - 1):
+            a, b = self.pieces[k], self.pieces[k + 1]
+            gap = float(np.hypot(*(b.start - a.end)))
+            dh = float(wrap_angle(b.start_heading - a.end_heading))
+            dk = float(b.start_curvature - a.end_curvature)
+            out.append(Joint(k, float(self._offsets[k + 1]), gap, dh, dk))
+        return out
+
+    @cached_property
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Axis-aligned bounding box (lower, upper) of a dense sample (for plots)."""
+        pts = self.sample(max(self.length / 2000.0, 1e-6))
+        return pts.min(axis=0), pts.max(axis=0)

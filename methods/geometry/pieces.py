@@ -1,0 +1,500 @@
+"""Path pieces with exact geometry: straight lines, circular arcs and Bézier curves.
+
+Frame and units: a right-handed planar frame, coordinates in metres, headings in radians measured
+counter-clockwise from the +x axis, curvature in 1/m, positive for a left (counter-clockwise) turn.
+
+Every piece is parametrised by arc length ``s`` in ``[0, length]``. Curvature of a line and an arc comes
+from its formula; for a Bézier curve from its analytic derivatives, with the maxima found by local
+maximisation over the continuous parameter, and the distance to a point from the real roots of the
+derivative of the squared distance (a polynomial), so clearance is exact over the continuous curve.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from functools import cached_property
+
+import numpy as np
+from numpy.polynomial import polynomial as npoly
+from scipy.optimize import minimize_scalar
+from scipy.special import comb
+
+__all__ = ["Piece", "Line", "Arc", "Bezier", "CubicBezier", "GeometryError"]
+
+_TWO_PI = 2.0 * math.pi
+
+
+class GeometryError(ValueError):
+    """A piece was built from invalid data (non-finite values, zero length, bad shapes)."""
+
+
+def _as_point(p, what: str) -> np.ndarray:
+    a = np.asarray(p, dtype=float)
+    if a.shape != (2,):
+        raise GeometryError(f"{what} must be a point (x, y) in metres, got shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise GeometryError(f"{what} must be finite, got {a.tolist()}")
+    return a
+
+
+def wrap_angle(a):
+    """Wrap an angle (radians) to [-pi, pi)."""
+    return (np.asarray(a) + math.pi) % _TWO_PI - math.pi
+
+
+class Piece(ABC):
+    """One piece of a path, parametrised by arc length s in [0, length] (metres)."""
+
+    @property
+    @abstractmethod
+    def length(self) -> float:
+        """Arc length in metres."""
+
+    @abstractmethod
+    def point_at(self, s) -> np.ndarray:
+        """Points (n, 2) at arc lengths s (m) measured from the piece's start."""
+
+    @abstractmethod
+    def heading_at(self, s) -> np.ndarray:
+        """Tangent headings (rad, CCW from +x) at arc lengths s."""
+
+    @abstractmethod
+    def curvature_at(self, s) -> np.ndarray:
+        """Signed curvature (1/m, positive turning left) at arc lengths s."""
+
+    @abstractmethod
+    def max_abs_curvature(self) -> float:
+        """Exact maximum of |curvature| over the piece (1/m)."""
+
+    @abstractmethod
+    def max_abs_curvature_rate(self) -> float:
+        """Maximum of |d curvature / ds| over the piece (1/m^2); 0 for lines and arcs."""
+
+    @abstractmethod
+    def project(self, p) -> tuple[float, float]:
+        """Closest point of the continuous piece to p: returns (s, distance) in metres."""
+
+    def min_distance(self, p) -> float:
+        """Exact minimum distance (m) from point p to the continuous piece."""
+        return self.project(p)[1]
+
+    @property
+    def start(self) -> np.ndarray:
+        return self.point_at(np.array([0.0]))[0]
+
+    @property
+    def end(self) -> np.ndarray:
+        return self.point_at(np.array([self.length]))[0]
+
+    @property
+    def start_heading(self) -> float:
+        return float(self.heading_at(np.array([0.0]))[0])
+
+    @property
+    def end_heading(self) -> float:
+        return float(self.heading_at(np.array([self.length]))[0])
+
+    @property
+    def start_curvature(self) -> float:
+        return float(self.curvature_at(np.array([0.0]))[0])
+
+    @property
+    def end_curvature(self) -> float:
+        return float(self.curvature_at(np.array([self.length]))[0])
+
+
+class Line(Piece):
+    """Straight segment from p0 to p1 (metres). Curvature 0."""
+
+    def __init__(self, p0, p1):
+        self.p0 = _as_point(p0, "Line start")
+        self.p1 = _as_point(p1, "Line end")
+        delta = self.p1 - self.p0
+        self._length = float(math.hypot(delta[0], delta[1]))
+        if self._length <= 0.0:
+            raise GeometryError("a Line needs two distinct end points")
+        self._u = delta / self._length
+        self._heading = math.atan2(delta[1], delta[0])
+
+    def __repr__(self) -> str:
+        return f"Line({self.p0.tolist()}, {self.p1.tolist()})"
+
+    @property
+    def length(self) -> float:
+        return self._length
+
+    @property
+    def start(self) -> np.ndarray:
+        return self.p0.copy()
+
+    @property
+    def end(self) -> np.ndarray:
+        return self.p1.copy()
+
+    def point_at(self, s) -> np.ndarray:
+        s = np.atleast_1d(np.asarray(s, dtype=float))
+        return self.p0 + s[:, None] * self._u
+
+    def heading_at(self, s) -> np.ndarray:
+        return np.full(np.atleast_1d(s).shape, self._heading)
+
+    def curvature_at(self, s) -> np.ndarray:
+        return np.zeros(np.atleast_1d(s).shape)
+
+    def max_abs_curvature(self) -> float:
+        return 0.0
+
+    def max_abs_curvature_rate(self) -> float:
+        return 0.0
+
+    def project(self, p) -> tuple[float, float]:
+        p = np.asarray(p, dtype=float)
+        s = float(np.clip(np.dot(p - self.p0, self._u), 0.0, self._length))
+        q = self.p0 + s * self._u
+        return s, float(math.hypot(p[0] - q[0], p[1] - q[1]))
+
+
+class Arc(Piece):
+    """Circular arc: centre (m), radius (m) > 0, start angle (rad) of the start point seen from the centre,
+    and signed sweep (rad): positive counter-clockwise (a left turn, curvature +1/radius)."""
+
+    def __init__(self, center, radius: float, start_angle: float, sweep: float):
+        self.center = _as_point(center, "Arc centre")
+        if not (math.isfinite(radius) and radius > 0.0):
+            raise GeometryError(f"Arc radius must be a finite number > 0 m, got {radius!r}")
+        if not (math.isfinite(start_angle) and math.isfinite(sweep)) or sweep == 0.0:
+            raise GeometryError(f"Arc start angle and sweep must be finite and the sweep non-zero, got "
+                                f"{start_angle!r}, {sweep!r}")
+        self.radius = float(radius)
+        self.start_angle = float(start_angle)
+        self.sweep = float(sweep)
+        self._sign = 1.0 if sweep > 0 else -1.0
+
+    @classmethod
+    def from_pose(cls, point, heading: float, curvature: float, length: float) -> Arc:
+        """The arc leaving ``point`` with ``heading`` (rad) at signed ``curvature`` (1/m) for ``length`` m."""
+        if curvature == 0.0 or not math.isfinite(curvature):
+            raise GeometryError(f"an Arc needs a finite non-zero curvature, got {curvature!r}")
+        if not (math.isfinite(length) and length > 0.0):
+            raise GeometryError(f"an Arc needs a length > 0 m, got {length!r}")
+        p = _as_point(point, "Arc start")
+        r = 1.0 / abs(curvature)
+        sign = 1.0 if curvature > 0 else -1.0
+        # The centre lies to the left of the heading for a left turn, to the right for a right turn.
+        center = p + sign * r * np.array([-math.sin(heading), math.cos(heading)])
+        start_angle = heading - sign * math.pi / 2.0
+        return cls(center, r, start_angle, sign * length / r)
+
+    def __repr__(self) -> str:
+        return (f"Arc(center={self.center.tolist()}, radius={self.radius}, start_angle={self.start_angle}, "
+                f"sweep={self.sweep})")
+
+    @property
+    def length(self) -> float:
+        return self.radius * abs(self.sweep)
+
+    def _angle(self, s) -> np.ndarray:
+        return self.start_angle + self._sign * np.atleast_1d(np.asarray(s, dtype=float)) / self.radius
+
+    def point_at(self, s) -> np.ndarray:
+        a = self._angle(s)
+        return self.center + self.radius * np.column_stack([np.cos(a), np.sin(a)])
+
+    def heading_at(self, s) -> np.ndarray:
+        return wrap_angle(self._angle(s) + self._sign * math.pi / 2.0)
+
+    def curvature_at(self, s) -> np.ndarray:
+        return np.full(np.atleast_1d(s).shape, self._sign / self.radius)
+
+    def max_abs_curvature(self) -> float:
+        return 1.0 / self.radius
+
+    def max_abs_curvature_rate(self) -> float:
+        return 0.0
+
+    def project(self, p) -> tuple[float, float]:
+        p = np.asarray(p, dtype=float)
+        v = p - self.center
+        rho = math.hypot(v[0], v[1])
+        best_s, best_d = 0.0, float(np.hypot(*(p - self.start)))
+        d_end = float(np.hypot(*(p - self.end)))
+        if d_end < best_d:
+            best_s, best_d = self.length, d_end
+        if rho > 0.0:
+            # Angle of p measured along the sweep direction from the start angle, in [0, 2 pi).
+            phi = (self._sign * (math.atan2(v[1], v[0]) - self.start_angle)) % _TWO_PI
+            if phi <= abs(self.sweep):
+                d = abs(rho - self.radius)
+                if d < best_d:
+                    best_s, best_d = phi * self.radius, d
+        else:  # p at the centre: every point of the arc is at distance radius
+            best_s, best_d = 0.0, self.radius
+        return best_s, best_d
+
+
+# Gauss-Legendre nodes on [0, 1] for arc-length quadrature.
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(10)
+_GL_X = 0.5 * (_GL_X + 1.0)
+_GL_W = 0.5 * _GL_W
+_N_PANELS = 24
+
+
+class Bezier(Piece):
+    """Bézier curve of degree n >= 1 with control points P (n+1, 2) in metres.
+
+    The curve's own parameter t in [0, 1] is available through the ``*_t`` methods; the ``Piece`` methods
+    take arc length s. Arc length is computed by composite Gauss-Legendre quadrature (24 panels x 10 nodes)
+    and inverted by Newton's method, accurate to about 1e-12 relative for curves without cusps.
+    """
+
+    def __init__(self, control_points):
+        P = np.array(control_points, dtype=float)
+        if P.ndim != 2 or P.shape[1] != 2 or P.shape[0] < 2:
+            raise GeometryError(f"Bézier control points must be an (n+1, 2) array with n >= 1, got {P.shape}")
+        if not np.all(np.isfinite(P)):
+            raise GeometryError("Bézier control points must be finite")
+        self.P = P
+        self.P.flags.writeable = False
+        self.degree = P.shape[0] - 1
+        n = self.degree
+        self._D1 = n * np.diff(P, axis=0)
+        self._D2 = (n - 1) * np.diff(self._D1, axis=0) if n >= 2 else np.zeros((1, 2))
+        self._D3 = (n - 2) * np.diff(self._D2, axis=0) if n >= 3 else np.zeros((1, 2))
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.P.tolist()})"
+
+    # -- parameter-domain evaluation ------------------------------------------------------------------
+    @staticmethod
+    def _bernstein(ctrl: np.ndarray, t: np.ndarray) -> np.ndarray:
+        m = ctrl.shape[0] - 1
+        if m == 0:
+            return np.broadcast_to(ctrl[0], (t.shape[0], 2)).copy()
+        k = np.arange(m + 1)
+        basis = comb(m, k) * t[:, None] ** k * (1.0 - t[:, None]) ** (m - k)
+        return basis @ ctrl
+
+    def point_t(self, t) -> np.ndarray:
+        return self._bernstein(self.P, np.atleast_1d(np.asarray(t, dtype=float)))
+
+    def d1_t(self, t) -> np.ndarray:
+        return self._bernstein(self._D1, np.atleast_1d(np.asarray(t, dtype=float)))
+
+    def d2_t(self, t) -> np.ndarray:
+        return self._bernstein(self._D2, np.atleast_1d(np.asarray(t, dtype=float)))
+
+    def d3_t(self, t) -> np.ndarray:
+        return self._bernstein(self._D3, np.atleast_1d(np.asarray(t, dtype=float)))
+
+    def speed_t(self, t) -> np.ndarray:
+        d = self.d1_t(t)
+        return np.hypot(d[:, 0], d[:, 1])
+
+    def curvature_t(self, t) -> np.ndarray:
+        """Signed curvature (1/m) at parameters t: (x'y'' - y'x'') / (x'^2 + y'^2)^(3/2)."""
+        d1, d2 = self.d1_t(t), self.d2_t(t)
+        num = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
+        den = (d1[:, 0] ** 2 + d1[:, 1] ** 2) ** 1.5
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(den > 0, num / np.where(den > 0, den, 1.0), np.inf * np.sign(num + 0.0))
+
+    def curvature_rate_t(self, t) -> np.ndarray:
+        """d curvature / ds (1/m^2) at parameters t, from the analytic third derivative."""
+        d1, d2, d3 = self.d1_t(t), self.d2_t(t), self.d3_t(t)
+        N = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
+        dN = d1[:, 0] * d3[:, 1] - d1[:, 1] * d3[:, 0]
+        D = d1[:, 0] ** 2 + d1[:, 1] ** 2
+        dD = 2.0 * (d1[:, 0] * d2[:, 0] + d1[:, 1] * d2[:, 1])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            dk_dt = dN / D**1.5 - 1.5 * N * dD / D**2.5
+            return dk_dt / np.sqrt(D)
+
+    # -- arc length ------------------------------------------------------------------------------------
+    @cached_property
+    def _panels(self) -> tuple[np.ndarray, np.ndarray]:
+        edges = np.linspace(0.0, 1.0, _N_PANELS + 1)
+        h = 1.0 / _N_PANELS
+        t = (edges[:-1, None] + h * _GL_X[None, :]).ravel()
+        speed = self.speed_t(t).reshape(_N_PANELS, -1)
+        cum = np.concatenate([[0.0], np.cumsum(h * speed @ _GL_W)])
+        return edges, cum
+
+    @property
+    def length(self) -> float:
+        return float(self._panels[1][-1])
+
+    def arclength_t(self, t) -> np.ndarray:
+        """Arc length (m) from t = 0 to each t."""
+        t = np.clip(np.atleast_1d(np.asarray(t, dtype=float)), 0.0, 1.0)
+        edges, cum = self._panels
+        k = np.minimum((t * _N_PANELS).astype(int), _N_PANELS - 1)
+        a = edges[k]
+        h = t - a
+        nodes = a[:, None] + h[:, None] * _GL_X[None, :]
+        speed = self.speed_t(nodes.ravel()).reshape(nodes.shape)
+        return cum[k] + h * (speed @ _GL_W)
+
+    def t_at(self, s) -> np.ndarray:
+        """Parameter t at arc lengths s (m), by table look-up and Newton iterations on S(t) = s."""
+        s = np.atleast_1d(np.asarray(s, dtype=float))
+        edges, cum = self._panels
+        L = cum[-1]
+        s = np.clip(s, 0.0, L)
+        k = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, _N_PANELS - 1)
+        span = cum[k + 1] - cum[k]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            frac = np.where(span > 0, (s - cum[k]) / np.where(span > 0, span, 1.0), 0.0)
+        t = edges[k] + frac / _N_PANELS
+        lo, hi = edges[k], edges[k + 1]
+        for _ in range(6):
+            f = self.arclength_t(t) - s
+            sp = self.speed_t(t)
+            step = np.where(sp > 0, f / np.where(sp > 0, sp, 1.0), 0.0)
+            t = np.clip(t - step, lo, hi)
+            if np.max(np.abs(f)) < 1e-13 * max(L, 1.0):
+                break
+        return t
+
+    # -- Piece interface -------------------------------------------------------------------------------
+    def point_at(self, s) -> np.ndarray:
+        return self.point_t(self.t_at(s))
+
+    def heading_at(self, s) -> np.ndarray:
+        d = self.d1_t(self.t_at(s))
+        return np.arctan2(d[:, 1], d[:, 0])
+
+    def curvature_at(self, s) -> np.ndarray:
+        return self.curvature_t(self.t_at(s))
+
+    @property
+    def start(self) -> np.ndarray:
+        return self.P[0].copy()
+
+    @property
+    def end(self) -> np.ndarray:
+        return self.P[-1].copy()
+
+    @property
+    def start_heading(self) -> float:
+        d = self.d1_t(np.array([0.0]))[0]
+        return math.atan2(d[1], d[0])
+
+    @property
+    def end_heading(self) -> float:
+        d = self.d1_t(np.array([1.0]))[0]
+        return math.atan2(d[1], d[0])
+
+    @property
+    def start_curvature(self) -> float:
+        return float(self.curvature_t(np.array([0.0]))[0])
+
+    @property
+    def end_curvature(self) -> float:
+        return float(self.curvature_t(np.array([1.0]))[0])
+
+    def _max_abs(self, fun, samples: int = 64) -> float:
+        """Maximum of |fun(t)| on [0, 1]: dense samples, then bounded Brent refinement of each local
+        maximum of the samples (endpoints included as candidates)."""
+        t = np.linspace(0.0, 1.0, samples + 1)
+        v = np.abs(fun(t))
+        if not np.all(np.isfinite(v)):
+            return math.inf
+        best = float(v.max())
+        interior = np.nonzero((v[1:-1] >= v[:-2]) & (v[1:-1] >= v[2:]))[0] + 1
+        for i in interior:
+            if v[i] < 0.5 * best:
+                continue
+            res = minimize_scalar(lambda x: -abs(float(fun(np.array([x]))[0])),
+                                  bounds=(t[i - 1], t[i + 1]), method="bounded",
+                                  options={"xatol": 1e-13})
+            best = max(best, -float(res.fun))
+        return best
+
+    def max_abs_curvature(self) -> float:
+        return self._max_abs(self.curvature_t)
+
+    def max_abs_curvature_rate(self) -> float:
+        return self._max_abs(self.curvature_rate_t)
+
+    @cached_property
+    def _power(self) -> np.ndarray:
+        """Power-basis coefficients (n+1, 2): B(t) = sum_j a_j t^j."""
+        n = self.degree
+        a = np.zeros((n + 1, 2))
+        for j in range(n + 1):
+            for i in range(j + 1):
+                a[j] += comb(n, j) * comb(j, i) * (-1) ** (j - i) * self.P[i]
+        return a
+
+    @cached_property
+    def _bound(self) -> tuple[np.ndarray, float]:
+        """A disc containing the control polygon (hence the curve): centre and radius."""
+        c = self.P.mean(axis=0)
+        return c, float(np.max(np.hypot(*(self.P - c).T)))
+
+    def project_t(self, p) -> tuple[float, float]:
+        """Closest point to p over t in [0, 1]: (t, distance). Exact: the stationary points of the squared
+        distance are the real roots in [0, 1] of its derivative, a polynomial of degree 2n - 1; the chosen
+        root is polished by Newton steps (companion-matrix roots carry ~1e-8 relative error)."""
+        a = self._power
+        ax = a[:, 0].copy()
+        ay = a[:, 1].copy()
+        ax[0] -= p[0]
+        ay[0] -= p[1]
+        sq = npoly.polyadd(npoly.polymul(ax, ax), npoly.polymul(ay, ay))
+        dsq = npoly.polyder(sq)
+        cand = [0.0, 1.0]
+        if len(dsq) > 1:
+            for r in npoly.polyroots(dsq):
+                if abs(r.imag) < 1e-6 and -1e-9 <= r.real <= 1.0 + 1e-9:
+                    cand.append(min(max(r.real, 0.0), 1.0))
+        tc = np.array(cand)
+        # Distances from the evaluated points, not from the expanded polynomial (which cancels badly when
+        # the point is close to the curve).
+        vals = npoly.polyval(tc, ax) ** 2 + npoly.polyval(tc, ay) ** 2
+        i = int(np.argmin(vals))
+        t_best, v_best = float(tc[i]), float(vals[i])
+        if 0.0 < t_best < 1.0:
+            d2sq = npoly.polyder(dsq)
+            t = t_best
+            for _ in range(4):
+                h = npoly.polyval(t, d2sq)
+                if h <= 0:
+                    break
+                t = min(max(t - npoly.polyval(t, dsq) / h, 0.0), 1.0)
+            v = float(npoly.polyval(t, ax) ** 2 + npoly.polyval(t, ay) ** 2)
+            if v < v_best:
+                t_best, v_best = t, v
+        return t_best, math.sqrt(max(v_best, 0.0))
+
+    def min_distance(self, p) -> float:
+        return self.project_t(p)[1]
+
+    def distance_lower_bound(self, p) -> float:
+        """A cheap lower bound on the distance from p to the curve (from a disc holding the control points)."""
+        c, r = self._bound
+        return float(math.hypot(p[0] - c[0], p[1] - c[1]) - r)
+
+    def project(self, p) -> tuple[float, float]:
+        t, d = self.project_t(p)
+        return float(self.arclength_t(t)[0]), d
+
+    def split(self, t: float) -> tuple[Bezier, Bezier]:
+        """De Casteljau split at parameter t into two Béziers of the same degree."""
+        pts = self.P.copy()
+        left, right = [pts[0]], [pts[-1]]
+        while pts.shape[0] > 1:
+            pts = (1 - t) * pts[:-1] + t * pts[1:]
+            left.append(pts[0])
+            right.append(pts[-1])
+        return type(self)(np.array(left)), type(self)(np.array(right[::-1]))
+
+
+class CubicBezier(Bezier):
+    """Cubic Bézier curve with control points P0..P3, (4, 2) in metres."""
+
+    def __init__(self, control_points):
+        super().__init__(control_points)
+        if self.degree != 3:
+            raise GeometryError(f"a CubicBezier needs 4 control points, got {self.degree + 1}")
