@@ -19,6 +19,11 @@ __all__ = ["Method", "Param", "ParameterError", "PlanResult", "STATUSES", "avail
 #: registry name -> "module:ClassName"
 _REGISTRY: dict[str, str] = {
     "g2cbs-paper": "methods.g2cbs_paper:G2CBSPaper",
+    "g2cbs": "methods.g2cbs_corrected:G2CBSCorrected",
+    "dubins": "methods.dubins:DubinsMethod",
+    "dubins-fillet": "methods.dubins_fillet:DubinsFillet",
+    "casadi-bspline": "methods.casadi_bspline:CasadiBSpline",
+    "convex-bspline": "methods.convex_bspline:ConvexBSpline",
 }
 _LOADED: dict[str, type[Method]] = {}
 
