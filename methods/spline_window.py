@@ -1,0 +1,328 @@
+"""The avoidance window shared by the spline optimisers (``casadi-bspline``, ``convex-bspline``).
+
+An optimiser replaces one stretch of the route, from an ``entry`` point on the route before the obstacle(s)
+to an ``exit`` point after them, by a clamped B-spline that leaves and rejoins the straight legs G2
+(position, heading and zero curvature at both ends). The rest of the route is kept and smoothed by G2CBS
+at its corners. This module chooses that stretch (``choose_window``), gives the fixed end control points
+(``end_condition_controls``) and joins the pieces into one ``Path`` (``assemble``).
+
+Choice of the window (documented interpretation, kept simple):
+
+* An obstacle *touches the route* when its safety circle meets the route polyline, or meets the
+  G2CBS-smoothed route (corner cuts). Each touching obstacle covers a station interval [s_in, s_out] of
+  route arc length (where the polyline is inside its circle; for an obstacle met only by a corner cut, the
+  closest station +- its safety radius).
+* There is one window, from before the first touching obstacle to after the last:
+  ``entry = s_lo - lead`` and ``exit = s_hi + lead`` with ``lead = lead_factor / kappa_max + R`` (R the
+  safety radius of the first / last obstacle), clamped to the route's ends.
+* With a ``reference`` path (e.g. the corrected G2CBS path), the window also covers the stretch where the
+  reference leaves the route around the obstacles (the earlier entry and the later exit of the two rules).
+* Entry and exit must leave the route's remaining corners their G2CBS distance d (eq. 19,
+  ``methods.g2cbs.corner_d``): an entry that falls within d after a corner moves back to d before that
+  corner (the corner's waypoint is then inside the window and dropped: the spline replaces it); the exit
+  likewise. Waypoints strictly inside the window are dropped.
+* ``Window.obstacles`` are the touching obstacles plus every obstacle whose safety circle comes within
+  ``lead`` of the windowed part of the route (the spline may swing towards them).
+
+Units: metres, radians (CCW from +x), curvature 1/m.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from scenarios import Obstacle, Scenario
+
+from .g2cbs import GAMMA_STRAIGHT, C2Choice, corner_d, deflection, smooth
+from .geometry import Line, Path
+
+__all__ = ["Window", "WindowError", "assemble", "choose_window", "end_condition_controls", "route_stations",
+           "point_at_station", "project_to_route", "obstacle_interval", "DEFAULT_LEAD_FACTOR"]
+
+#: lead before/after the obstacles, in turning radii 1/kappa_max (plus the safety radius)
+DEFAULT_LEAD_FACTOR = 3.0
+
+
+class WindowError(ValueError):
+    """No avoidance window can be placed on the route (the reason is in the message)."""
+
+
+@dataclass(frozen=True)
+class Window:
+    """The stretch of route the spline replaces.
+
+    entry, exit: (2,) points on the route (m); entry_heading, exit_heading: the legs' headings there (rad);
+    entry_leg, exit_leg: indices of the legs holding them; prefix: route polyline from the first waypoint to
+    entry (k, 2), ending at entry (k = 1 when entry is the first waypoint); suffix: from exit to the last
+    waypoint, starting at exit; obstacles: the obstacles the spline must clear; entry_s, exit_s: route
+    stations (m) of entry and exit; dropped: indices of the waypoints inside the window.
+    """
+
+    entry: np.ndarray
+    exit: np.ndarray
+    entry_heading: float
+    exit_heading: float
+    entry_leg: int
+    exit_leg: int
+    prefix: np.ndarray
+    suffix: np.ndarray
+    obstacles: tuple
+    entry_s: float = 0.0
+    exit_s: float = 0.0
+    dropped: tuple = ()
+
+    @property
+    def chord(self) -> float:
+        """Straight-line distance (m) from entry to exit."""
+        return float(math.hypot(*(self.exit - self.entry)))
+
+    @property
+    def entry_tangent(self) -> np.ndarray:
+        return np.array([math.cos(self.entry_heading), math.sin(self.entry_heading)])
+
+    @property
+    def exit_tangent(self) -> np.ndarray:
+        return np.array([math.cos(self.exit_heading), math.sin(self.exit_heading)])
+
+
+# -- route polyline helpers ------------------------------------------------------------------------------
+def route_stations(waypoints) -> np.ndarray:
+    """Cumulative arc length (m) of the route polyline at each waypoint (first 0)."""
+    W = np.asarray(waypoints, dtype=float)
+    return np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(W, axis=0).T))])
+
+
+def point_at_station(waypoints, s: float, prefer: str = "after") -> tuple[np.ndarray, int]:
+    """Point (m) at route station s (m) and the index of the leg holding it. At a waypoint, ``prefer``
+    "after" gives the leg leaving it, "before" the leg arriving (clamped at the route's ends)."""
+    W = np.asarray(waypoints, dtype=float)
+    cum = route_stations(W)
+    n_legs = len(W) - 1
+    s = float(np.clip(s, 0.0, cum[-1]))
+    side = "right" if prefer == "after" else "left"
+    j = int(np.clip(np.searchsorted(cum, s, side=side) - 1, 0, n_legs - 1))
+    L = cum[j + 1] - cum[j]
+    t = (s - cum[j]) / L
+    return W[j] + t * (W[j + 1] - W[j]), j
+
+
+def project_to_route(waypoints, points) -> tuple[np.ndarray, np.ndarray]:
+    """Closest points of the route polyline to ``points`` (n, 2): (stations (m), distances (m))."""
+    W = np.asarray(waypoints, dtype=float)
+    P = np.atleast_2d(np.asarray(points, dtype=float))
+    A, B = W[:-1], W[1:]
+    D = B - A
+    L2 = np.einsum("ij,ij->i", D, D)
+    rel = P[:, None, :] - A[None, :, :]
+    t = np.clip(np.einsum("nij,ij->ni", rel, D) / L2, 0.0, 1.0)
+    Q = A[None] + t[..., None] * D[None]
+    dist = np.hypot(*(P[:, None, :] - Q).transpose(2, 0, 1))
+    k = np.argmin(dist, axis=1)
+    cum = route_stations(W)
+    rows = np.arange(len(P))
+    return cum[k] + t[rows, k] * np.sqrt(L2[k]), dist[rows, k]
+
+
+def obstacle_interval(waypoints, center, radius: float) -> tuple[float, float] | None:
+    """Station interval [s_in, s_out] (m) where the route polyline is inside the circle (first entry to
+    last exit), or None if the polyline stays outside (touching counts as outside)."""
+    W = np.asarray(waypoints, dtype=float)
+    cum = route_stations(W)
+    c = np.asarray(center, dtype=float)
+    lo, hi = math.inf, -math.inf
+    for j in range(len(W) - 1):
+        A, B = W[j], W[j + 1]
+        L = cum[j + 1] - cum[j]
+        u = (B - A) / L
+        along = float(np.dot(c - A, u))
+        perp2 = float(np.dot(c - A, c - A)) - along * along
+        disc = radius * radius - perp2
+        if disc <= 0.0:
+            continue
+        h = math.sqrt(disc)
+        t1, t2 = max(along - h, 0.0), min(along + h, L)
+        if t1 < t2:
+            lo, hi = min(lo, cum[j] + t1), max(hi, cum[j] + t2)
+    return None if lo > hi else (lo, hi)
+
+
+def _corner_ds(W: np.ndarray, kappa_max: float, c2: C2Choice | float) -> np.ndarray:
+    """d (m, eq. 19) at every waypoint: 0 at the ends and at straight corners, inf at U-turns."""
+    d = np.zeros(len(W))
+    for i in range(1, len(W) - 1):
+        g = deflection(W[i - 1], W[i], W[i + 1])
+        if g >= GAMMA_STRAIGHT:
+            d[i] = corner_d(g, kappa_max, c2)
+    return d
+
+
+def _smoothed_route(W: np.ndarray, kappa_max: float, c2) -> Path | None:
+    try:
+        return smooth(W, kappa_max, c2)
+    except ValueError:
+        return None
+
+
+# -- the window ------------------------------------------------------------------------------------------
+def _touching(scenario: Scenario, c2) -> list[tuple[Obstacle, float, float]]:
+    W = scenario.waypoints
+    smoothed = None
+    out = []
+    for ob in scenario.obstacles:
+        R = ob.safety_radius
+        iv = obstacle_interval(W, ob.center, R)
+        if iv is None:
+            if smoothed is None:
+                smoothed = _smoothed_route(W, scenario.kappa_max, c2) or False
+            if smoothed and smoothed.min_distance(ob.center) < R:
+                s_c = float(project_to_route(W, ob.center)[0][0])
+                iv = (s_c - R, s_c + R)
+        if iv is not None:
+            out.append((ob, iv[0], iv[1]))
+    return out
+
+
+def _reference_span(scenario: Scenario, reference: Path, s_lo: float, s_hi: float) -> tuple[float, float]:
+    """Route stations where ``reference`` leaves the route before the obstacles and rejoins it after: the
+    runs of reference samples off the route polyline (> 1e-6 m scaled) whose stations overlap [s_lo, s_hi]."""
+    W = scenario.waypoints
+    step = max(reference.length / 4000.0, 1e-3)
+    pts = reference.sample(step)
+    st, dist = project_to_route(W, pts)
+    tol = 1e-6 * max(1.0, float(np.max(np.abs(W))))
+    off = dist > tol
+    lo, hi = s_lo, s_hi
+    i = 0
+    n = len(off)
+    while i < n:
+        if not off[i]:
+            i += 1
+            continue
+        j = i
+        while j + 1 < n and off[j + 1]:
+            j += 1
+        a, b = float(st[max(i - 1, 0)]), float(st[min(j + 1, n - 1)])
+        if min(a, b) <= s_hi and max(a, b) >= s_lo:
+            lo, hi = min(lo, a, b), max(hi, a, b)
+        i = j + 1
+    return lo, hi
+
+
+def choose_window(scenario: Scenario, reference: Path | None = None,
+                  lead_factor: float = DEFAULT_LEAD_FACTOR, c2: C2Choice | float = "exact") -> Window | None:
+    """The window the spline replaces (see the module docstring), or None when no obstacle touches the
+    route (nor the G2CBS-smoothed route). Raises ``WindowError`` saying why none can be placed (first or last
+    waypoint inside a safety circle, a U-turn corner next to the window)."""
+    if not (isinstance(lead_factor, (int, float)) and math.isfinite(lead_factor) and lead_factor >= 0):
+        raise WindowError(f"lead_factor must be a finite number >= 0 (turning radii), got {lead_factor!r}")
+    W = np.asarray(scenario.waypoints, dtype=float)
+    kappa = scenario.kappa_max
+    for ob in scenario.obstacles:
+        for end, name in ((W[0], "first"), (W[-1], "last")):
+            if math.hypot(*(end - ob.center)) <= ob.safety_radius:
+                raise WindowError(f"the {name} waypoint {end.tolist()} is inside the safety circle of {ob!r}: "
+                                  "the route cannot be left and rejoined outside it")
+    touching = _touching(scenario, c2)
+    if not touching:
+        return None
+    cum = route_stations(W)
+    total = float(cum[-1])
+    first = min(touching, key=lambda t: t[1])
+    last = max(touching, key=lambda t: t[2])
+    s_lo, s_hi = first[1], last[2]
+    s_e = s_lo - (lead_factor / kappa + first[0].safety_radius)
+    s_x = s_hi + (lead_factor / kappa + last[0].safety_radius)
+    if reference is not None:
+        r_lo, r_hi = _reference_span(scenario, reference, s_lo, s_hi)
+        s_e, s_x = min(s_e, r_lo), max(s_x, r_hi)
+    d = _corner_ds(W, kappa, c2)
+    # entry: at least d_j after the waypoint W_j that starts its leg, else move to d_j before W_j
+    s_e = max(s_e, 0.0)
+    while True:
+        _, j = point_at_station(W, s_e, "after")
+        if s_e - cum[j] >= d[j] or j == 0:
+            break
+        if not math.isfinite(d[j]):
+            raise WindowError(f"waypoint {j} is a U-turn next to the avoidance window: no G2CBS corner fits")
+        s_e = max(cum[j] - d[j], 0.0)
+    s_x = min(s_x, total)
+    while True:
+        _, j = point_at_station(W, s_x, "before")
+        if cum[j + 1] - s_x >= d[j + 1] or j == len(W) - 2:
+            break
+        if not math.isfinite(d[j + 1]):
+            raise WindowError(f"waypoint {j + 1} is a U-turn next to the avoidance window: no G2CBS corner fits")
+        s_x = min(cum[j + 1] + d[j + 1], total)
+    entry, e_leg = point_at_station(W, s_e, "after")
+    exit_, x_leg = point_at_station(W, s_x, "before")
+    heading = [math.atan2(*(W[k + 1] - W[k])[::-1]) for k in range(len(W) - 1)]
+    scale = max(1.0, float(np.max(np.abs(W))))
+    eps = 1e-9 * scale
+    prefix = [W[k] for k in range(len(W)) if cum[k] < s_e - eps] + [entry]
+    suffix = [exit_] + [W[k] for k in range(len(W)) if cum[k] > s_x + eps]
+    dropped = tuple(k for k in range(len(W)) if s_e - eps <= cum[k] <= s_x + eps)
+    # obstacles the spline must clear: touching ones and those near the windowed route
+    lead = lead_factor / kappa + max(t[0].safety_radius for t in touching)
+    inner = np.array([entry] + [W[k] for k in dropped if s_e < cum[k] < s_x] + [exit_])
+    chosen = []
+    touching_set = {id(t[0]) for t in touching}
+    for ob in scenario.obstacles:
+        if id(ob) in touching_set:
+            chosen.append(ob)
+            continue
+        dist = float(project_to_route(inner, ob.center)[1][0]) if len(inner) > 1 else math.inf
+        if dist - ob.safety_radius < lead:
+            chosen.append(ob)
+    return Window(entry=entry, exit=exit_, entry_heading=heading[e_leg], exit_heading=heading[x_leg],
+                  entry_leg=e_leg, exit_leg=x_leg, prefix=np.array(prefix), suffix=np.array(suffix),
+                  obstacles=tuple(chosen), entry_s=float(s_e), exit_s=float(s_x), dropped=dropped)
+
+
+# -- end conditions --------------------------------------------------------------------------------------
+def end_condition_controls(window: Window, n_ctrl: int, degree: int = 3,
+                           step: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The fixed first and last three control points (each (3, 2), m) of a clamped B-spline from
+    ``window.entry`` to ``window.exit``: P0 = entry, P1 = entry + step t, P2 = entry + 2 step t along the
+    entry tangent t; and P_{n-1} = exit, P_{n-2} = exit - step t', P_{n-3} = exit - 2 step t'.
+
+    For a clamped B-spline r(0) = P0, r'(0) is parallel to P1 - P0, and r''(0) is a combination of P1 - P0
+    and P2 - P1; P0, P1, P2 collinear on the entry ray gives the position, the heading and zero curvature
+    at the start (any degree >= 2), and likewise at the end: the spline joins the straight legs G2.
+    ``step`` (m) defaults to the chord / (n_ctrl - 1), the spacing of a straight spline with uniform knots.
+    Returned ``(head, tail)`` with tail ordered P_{n-3}, P_{n-2}, P_{n-1}.
+    """
+    if degree < 2:
+        raise ValueError(f"degree must be >= 2 for zero end curvature, got {degree}")
+    if n_ctrl < 6:
+        raise ValueError(f"n_ctrl must be >= 6 (three fixed control points at each end), got {n_ctrl}")
+    if step is None:
+        step = window.chord / (n_ctrl - 1)
+    if not (math.isfinite(step) and step > 0):
+        raise ValueError(f"step must be a finite number > 0 m, got {step!r}")
+    te, tx = window.entry_tangent, window.exit_tangent
+    head = np.array([window.entry, window.entry + step * te, window.entry + 2 * step * te])
+    tail = np.array([window.exit - 2 * step * tx, window.exit - step * tx, window.exit])
+    return head, tail
+
+
+# -- assembly --------------------------------------------------------------------------------------------
+def _smooth_part(points: np.ndarray, kappa_max: float, c2) -> list:
+    if len(points) < 2:
+        return []
+    if len(points) == 2:
+        return [Line(points[0], points[1])] if math.hypot(*(points[1] - points[0])) > 0 else []
+    return list(smooth(points, kappa_max, c2).pieces)
+
+
+def assemble(scenario: Scenario, window: Window, spline_path: Path, c2: C2Choice | float = "exact") -> Path:
+    """One ``Path``: the G2CBS-smoothed prefix (first waypoint to entry), the spline, and the smoothed
+    suffix (exit to last waypoint). The prefix ends and the suffix starts with straight pieces along the
+    legs, so the joints are G2 when the spline meets the end conditions. Raises ``SmoothingError`` when the
+    prefix or suffix cannot be smoothed (a leg too short for its corners, a U-turn)."""
+    pieces = _smooth_part(window.prefix, scenario.kappa_max, c2)
+    pieces += list(spline_path.pieces)
+    pieces += _smooth_part(window.suffix, scenario.kappa_max, c2)
+    return Path(pieces)
