@@ -283,7 +283,7 @@ def choose_window(scenario: Scenario, reference: Path | None = None,
 
 # -- end conditions --------------------------------------------------------------------------------------
 def end_condition_controls(window: Window, n_ctrl: int, degree: int = 3,
-                           step: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+                           step: float | None = None, ratio: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
     """The fixed first and last three control points (each (3, 2), m) of a clamped B-spline from
     ``window.entry`` to ``window.exit``: P0 = entry, P1 = entry + step t, P2 = entry + 2 step t along the
     entry tangent t; and P_{n-1} = exit, P_{n-2} = exit - step t', P_{n-3} = exit - 2 step t'.
@@ -293,6 +293,11 @@ def end_condition_controls(window: Window, n_ctrl: int, degree: int = 3,
     at the start (any degree >= 2), and likewise at the end: the spline joins the straight legs G2.
     ``step`` (m) defaults to the chord / (n_ctrl - 1), the spacing of a straight spline with uniform knots.
     Returned ``(head, tail)`` with tail ordered P_{n-3}, P_{n-2}, P_{n-1}.
+
+    ``ratio`` (> 0) sets |P2 - P1| = ratio * step (and |P_{n-3} - P_{n-2}| likewise); the default 1 is the
+    equal spacing above. With uniform clamped knots ratio = 2 also makes r''(0) = 0 (the first two
+    derivative control points equal), which ``convex-bspline`` needs for its curvature certificate; the
+    end conditions (position, heading, zero curvature) hold for every ratio.
     """
     if degree < 2:
         raise ValueError(f"degree must be >= 2 for zero end curvature, got {degree}")
@@ -302,9 +307,12 @@ def end_condition_controls(window: Window, n_ctrl: int, degree: int = 3,
         step = window.chord / (n_ctrl - 1)
     if not (math.isfinite(step) and step > 0):
         raise ValueError(f"step must be a finite number > 0 m, got {step!r}")
+    if not (isinstance(ratio, (int, float)) and math.isfinite(ratio) and ratio > 0):
+        raise ValueError(f"ratio must be a finite number > 0, got {ratio!r}")
     te, tx = window.entry_tangent, window.exit_tangent
-    head = np.array([window.entry, window.entry + step * te, window.entry + 2 * step * te])
-    tail = np.array([window.exit - 2 * step * tx, window.exit - step * tx, window.exit])
+    far = (1.0 + ratio) * step
+    head = np.array([window.entry, window.entry + step * te, window.entry + far * te])
+    tail = np.array([window.exit - far * tx, window.exit - step * tx, window.exit])
     return head, tail
 
 
