@@ -13,12 +13,11 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import numpy as np
 from numpy.polynomial import polynomial as npoly
 from scipy.optimize import minimize_scalar
-from scipy.special import comb
 
 __all__ = ["Piece", "Line", "Arc", "Bezier", "CubicBezier", "GeometryError"]
 
@@ -237,15 +236,42 @@ class Arc(Piece):
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(10)
 _GL_X = 0.5 * (_GL_X + 1.0)
 _GL_W = 0.5 * _GL_W
-_N_PANELS = 24
+_N_PANELS = 8
+
+
+def _roots_in_unit(c: np.ndarray, lo: float = 0.0, hi: float = 1.0, imag_tol: float = 1e-7) -> np.ndarray:
+    """Real roots in [lo, hi] of the power-basis polynomial c; leading coefficients negligible against the
+    largest (|c_k| < 1e-13 max|c|) are dropped first, so the companion matrix stays finite."""
+    c = np.asarray(c, dtype=float)
+    scale = np.max(np.abs(c)) if c.size else 0.0
+    if scale == 0.0 or not np.isfinite(scale):
+        return np.zeros(0)
+    keep = np.nonzero(np.abs(c) > 1e-13 * scale)[0]
+    c = c[: keep[-1] + 1]
+    if len(c) < 2:
+        return np.zeros(0)
+    r = npoly.polyroots(c / scale)
+    r = r.real[np.abs(r.imag) < imag_tol]
+    return np.sort(r[(r >= lo) & (r <= hi)])
+
+
+@lru_cache(maxsize=16)
+def _power_matrix(n: int) -> np.ndarray:
+    """M (n+1, n+1) with power-basis coefficients a = M @ P: a_j = C(n, j) sum_i C(j, i) (-1)^(j-i) P_i."""
+    M = np.zeros((n + 1, n + 1))
+    for j in range(n + 1):
+        for i in range(j + 1):
+            M[j, i] = math.comb(n, j) * math.comb(j, i) * (-1) ** (j - i)
+    M.flags.writeable = False
+    return M
 
 
 class Bezier(Piece):
     """Bézier curve of degree n >= 1 with control points P (n+1, 2) in metres.
 
     The curve's own parameter t in [0, 1] is available through the ``*_t`` methods; the ``Piece`` methods
-    take arc length s. Arc length is computed by composite Gauss-Legendre quadrature (24 panels x 10 nodes)
-    and inverted by Newton's method, accurate to about 1e-12 relative for curves without cusps.
+    take arc length s. Arc length is computed by composite Gauss-Legendre quadrature (24 panels x 10 nodes,
+    with the speed's minima as extra panel edges) and inverted by Newton's method.
     """
 
     def __init__(self, control_points):
@@ -258,34 +284,37 @@ class Bezier(Piece):
         self.P.flags.writeable = False
         self.degree = P.shape[0] - 1
         n = self.degree
-        self._D1 = n * np.diff(P, axis=0)
-        self._D2 = (n - 1) * np.diff(self._D1, axis=0) if n >= 2 else np.zeros((1, 2))
-        self._D3 = (n - 2) * np.diff(self._D2, axis=0) if n >= 3 else np.zeros((1, 2))
+        # Power-basis coefficients (rows a_0..a_n) of B and of its first three derivatives; evaluation is
+        # by Horner's rule, which is both faster and as accurate as Bernstein sums for degrees <= 5.
+        self._power = _power_matrix(n) @ P
+        self._c1 = self._power[1:] * np.arange(1, n + 1)[:, None]
+        self._c2 = self._c1[1:] * np.arange(1, n)[:, None] if n >= 2 else np.zeros((1, 2))
+        self._c3 = self._c2[1:] * np.arange(1, n - 1)[:, None] if n >= 3 else np.zeros((1, 2))
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}({self.P.tolist()})"
 
     # -- parameter-domain evaluation ------------------------------------------------------------------
     @staticmethod
-    def _bernstein(ctrl: np.ndarray, t: np.ndarray) -> np.ndarray:
-        m = ctrl.shape[0] - 1
-        if m == 0:
-            return np.broadcast_to(ctrl[0], (t.shape[0], 2)).copy()
-        k = np.arange(m + 1)
-        basis = comb(m, k) * t[:, None] ** k * (1.0 - t[:, None]) ** (m - k)
-        return basis @ ctrl
+    def _horner(c: np.ndarray, t) -> np.ndarray:
+        t = np.atleast_1d(np.asarray(t, dtype=float))[:, None]
+        out = np.broadcast_to(c[-1], (t.shape[0], 2)).copy()
+        for j in range(c.shape[0] - 2, -1, -1):
+            out *= t
+            out += c[j]
+        return out
 
     def point_t(self, t) -> np.ndarray:
-        return self._bernstein(self.P, np.atleast_1d(np.asarray(t, dtype=float)))
+        return self._horner(self._power, t)
 
     def d1_t(self, t) -> np.ndarray:
-        return self._bernstein(self._D1, np.atleast_1d(np.asarray(t, dtype=float)))
+        return self._horner(self._c1, t)
 
     def d2_t(self, t) -> np.ndarray:
-        return self._bernstein(self._D2, np.atleast_1d(np.asarray(t, dtype=float)))
+        return self._horner(self._c2, t)
 
     def d3_t(self, t) -> np.ndarray:
-        return self._bernstein(self._D3, np.atleast_1d(np.asarray(t, dtype=float)))
+        return self._horner(self._c3, t)
 
     def speed_t(self, t) -> np.ndarray:
         d = self.d1_t(t)
@@ -313,12 +342,50 @@ class Bezier(Piece):
     # -- arc length ------------------------------------------------------------------------------------
     @cached_property
     def _panels(self) -> tuple[np.ndarray, np.ndarray]:
-        edges = np.linspace(0.0, 1.0, _N_PANELS + 1)
-        h = 1.0 / _N_PANELS
-        t = (edges[:-1, None] + h * _GL_X[None, :]).ravel()
-        speed = self.speed_t(t).reshape(_N_PANELS, -1)
-        cum = np.concatenate([[0.0], np.cumsum(h * speed @ _GL_W)])
+        """Panel edges on [0, 1] and the arc length at each edge. The minima of the speed (roots of the
+        derivative of |B'|^2, a polynomial) are added as edges, so that a near-cusp, where the speed has a
+        kink-like minimum, never sits inside a Gauss-Legendre panel."""
+        edges = np.unique(np.concatenate([np.linspace(0.0, 1.0, _N_PANELS + 1), self._speed_minima]))
+        # Adaptive refinement: split every panel whose 10-node estimate disagrees with the sum over its two
+        # halves (the halves are then the new panels, with their estimates kept).
+        a, b = edges[:-1], edges[1:]
+        whole = self._gl(a, b)
+        done_a, done_v = [], []
+        for _ in range(40):
+            m = 0.5 * (a + b)
+            left, right = self._gl(a, m), self._gl(m, b)
+            halves = left + right
+            tol = 1e-13 * max(float(np.sum(halves)), 1e-300) / len(halves)
+            ok = np.abs(whole - halves) <= tol
+            done_a += [a[ok], m[ok]]
+            done_v += [left[ok], right[ok]]
+            if ok.all():
+                break
+            bad = ~ok
+            a, b = np.concatenate([a[bad], m[bad]]), np.concatenate([m[bad], b[bad]])
+            whole = np.concatenate([left[bad], right[bad]])
+        starts = np.concatenate(done_a)
+        vals = np.concatenate(done_v)
+        order = np.argsort(starts)
+        edges = np.concatenate([starts[order], [1.0]])
+        cum = np.concatenate([[0.0], np.cumsum(vals[order])])
         return edges, cum
+
+    @cached_property
+    def _speed_minima(self) -> np.ndarray:
+        """Interior stationary points of the speed |B'(t)| (roots of d|B'|^2/dt): where near-cusps and
+        sharp curvature peaks sit."""
+        if self.degree < 2:
+            return np.zeros(0)
+        d1 = self._c1
+        sp2 = npoly.polyadd(npoly.polymul(d1[:, 0], d1[:, 0]), npoly.polymul(d1[:, 1], d1[:, 1]))
+        return _roots_in_unit(npoly.polyder(sp2), 1e-9, 1.0 - 1e-9, imag_tol=1e-9)
+
+    def _gl(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Gauss-Legendre estimate of the arc length over each [a_k, b_k]."""
+        h = b - a
+        t = (a[:, None] + h[:, None] * _GL_X[None, :]).ravel()
+        return h * (self.speed_t(t).reshape(len(h), -1) @ _GL_W)
 
     @property
     def length(self) -> float:
@@ -328,7 +395,7 @@ class Bezier(Piece):
         """Arc length (m) from t = 0 to each t."""
         t = np.clip(np.atleast_1d(np.asarray(t, dtype=float)), 0.0, 1.0)
         edges, cum = self._panels
-        k = np.minimum((t * _N_PANELS).astype(int), _N_PANELS - 1)
+        k = np.clip(np.searchsorted(edges, t, side="right") - 1, 0, len(edges) - 2)
         a = edges[k]
         h = t - a
         nodes = a[:, None] + h[:, None] * _GL_X[None, :]
@@ -341,19 +408,19 @@ class Bezier(Piece):
         edges, cum = self._panels
         L = cum[-1]
         s = np.clip(s, 0.0, L)
-        k = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, _N_PANELS - 1)
+        k = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(edges) - 2)
         span = cum[k + 1] - cum[k]
         with np.errstate(divide="ignore", invalid="ignore"):
             frac = np.where(span > 0, (s - cum[k]) / np.where(span > 0, span, 1.0), 0.0)
-        t = edges[k] + frac / _N_PANELS
         lo, hi = edges[k], edges[k + 1]
-        for _ in range(6):
+        t = lo + frac * (hi - lo)
+        for _ in range(8):
             f = self.arclength_t(t) - s
+            if np.max(np.abs(f)) < 1e-13 * max(L, 1.0):
+                break
             sp = self.speed_t(t)
             step = np.where(sp > 0, f / np.where(sp > 0, sp, 1.0), 0.0)
             t = np.clip(t - step, lo, hi)
-            if np.max(np.abs(f)) < 1e-13 * max(L, 1.0):
-                break
         return t
 
     # -- Piece interface -------------------------------------------------------------------------------
@@ -396,7 +463,12 @@ class Bezier(Piece):
     def _max_abs(self, fun, samples: int = 64) -> float:
         """Maximum of |fun(t)| on [0, 1]: dense samples, then bounded Brent refinement of each local
         maximum of the samples (endpoints included as candidates)."""
-        t = np.linspace(0.0, 1.0, samples + 1)
+        t = np.unique(np.concatenate([np.linspace(0.0, 1.0, samples + 1), self._speed_minima]))
+        # near a speed minimum curvature can peak sharply: add a geometric cluster of samples around it
+        for r in self._speed_minima:
+            off = np.geomspace(1e-7, 0.05, 24)
+            t = np.concatenate([t, np.clip(r - off, 0, 1), np.clip(r + off, 0, 1)])
+        t = np.unique(t)
         v = np.abs(fun(t))
         if not np.all(np.isfinite(v)):
             return math.inf
@@ -418,16 +490,6 @@ class Bezier(Piece):
         return self._max_abs(self.curvature_rate_t)
 
     @cached_property
-    def _power(self) -> np.ndarray:
-        """Power-basis coefficients (n+1, 2): B(t) = sum_j a_j t^j."""
-        n = self.degree
-        a = np.zeros((n + 1, 2))
-        for j in range(n + 1):
-            for i in range(j + 1):
-                a[j] += comb(n, j) * comb(j, i) * (-1) ** (j - i) * self.P[i]
-        return a
-
-    @cached_property
     def _bound(self) -> tuple[np.ndarray, float]:
         """A disc containing the control polygon (hence the curve): centre and radius."""
         c = self.P.mean(axis=0)
@@ -444,12 +506,7 @@ class Bezier(Piece):
         ay[0] -= p[1]
         sq = npoly.polyadd(npoly.polymul(ax, ax), npoly.polymul(ay, ay))
         dsq = npoly.polyder(sq)
-        cand = [0.0, 1.0]
-        if len(dsq) > 1:
-            for r in npoly.polyroots(dsq):
-                if abs(r.imag) < 1e-6 and -1e-9 <= r.real <= 1.0 + 1e-9:
-                    cand.append(min(max(r.real, 0.0), 1.0))
-        tc = np.array(cand)
+        tc = np.concatenate([[0.0, 1.0], np.clip(_roots_in_unit(dsq, -1e-9, 1.0 + 1e-9, 1e-6), 0.0, 1.0)])
         # Distances from the evaluated points, not from the expanded polynomial (which cancels badly when
         # the point is close to the curve).
         vals = npoly.polyval(tc, ax) ** 2 + npoly.polyval(tc, ay) ** 2

@@ -1,0 +1,212 @@
+"""The geometry home against closed forms, quadrature and dense sampling."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.integrate import quad
+from scipy.interpolate import BSpline
+
+from methods.geometry import (
+    Arc,
+    Bezier,
+    BSplineCurve,
+    CubicBezier,
+    GeometryError,
+    Line,
+    Path,
+    bspline_to_path,
+    clamped_knots,
+)
+
+coord = st.floats(-100, 100, allow_nan=False)
+point = st.tuples(coord, coord)
+
+
+def test_arc_curvature_length_and_end_pose_closed_form():
+    R, sweep = 7.5, -2.0
+    a = Arc([1.0, 2.0], R, 0.3, sweep)
+    assert a.length == pytest.approx(R * 2.0, rel=1e-15)
+    assert np.all(a.curvature_at(np.linspace(0, a.length, 9)) == pytest.approx(-1 / R, rel=1e-15))
+    assert a.max_abs_curvature() == pytest.approx(1 / R)
+    end_angle = 0.3 + sweep
+    assert a.end == pytest.approx([1 + R * math.cos(end_angle), 2 + R * math.sin(end_angle)], abs=1e-12)
+    # clockwise arc: heading is the radius angle minus pi/2
+    assert math.cos(a.end_heading - (end_angle - math.pi / 2)) == pytest.approx(1.0)
+
+
+@given(st.floats(0.01, 10), st.floats(-math.pi, math.pi), st.floats(0.1, 50), point)
+@settings(max_examples=60, deadline=None)
+def test_arc_from_pose_starts_at_pose(kappa, heading, length, p):
+    for sign in (1, -1):
+        a = Arc.from_pose(p, heading, sign * kappa, length)
+        assert a.start == pytest.approx(p, abs=1e-9)
+        assert math.cos(a.start_heading - heading) == pytest.approx(1.0, abs=1e-12)
+        assert a.length == pytest.approx(length, rel=1e-12)
+        # the heading turns by curvature x length
+        turned = a.end_heading - a.start_heading
+        assert math.cos(turned - sign * kappa * length) == pytest.approx(1.0, abs=1e-9)
+
+
+@given(point, point, point)
+@settings(max_examples=100, deadline=None)
+def test_line_distance_closed_form(p0, p1, q):
+    p0, p1, q = map(np.array, (p0, p1, q))
+    if np.hypot(*(p1 - p0)) < 1e-3:
+        return
+    seg = Line(p0, p1)
+    u = (p1 - p0) / np.linalg.norm(p1 - p0)
+    t = np.dot(q - p0, u)
+    if 0 <= t <= seg.length:
+        expected = abs(u[0] * (q - p0)[1] - u[1] * (q - p0)[0])
+    else:
+        expected = min(np.linalg.norm(q - p0), np.linalg.norm(q - p1))
+    assert seg.min_distance(q) == pytest.approx(expected, abs=1e-9)
+
+
+@given(point, st.floats(0.5, 30), st.floats(-math.pi, math.pi), st.floats(0.05, 6.2), point)
+@settings(max_examples=100, deadline=None)
+def test_arc_distance_matches_dense_sampling(c, R, a0, sweep, q):
+    for sgn in (1, -1):
+        arc = Arc(c, R, a0, sgn * sweep)
+        dense = arc.point_at(np.linspace(0, arc.length, 20001))
+        d_dense = np.min(np.hypot(*(dense - q).T))
+        d = arc.min_distance(q)
+        assert d <= d_dense + 1e-12
+        assert d == pytest.approx(d_dense, abs=arc.length / 20000 + 1e-9)
+
+
+def test_arc_distance_closed_form_inside_span():
+    arc = Arc([0, 0], 5.0, 0.0, math.pi)
+    assert arc.min_distance([0, 2]) == pytest.approx(3.0)  # on the span, inside
+    assert arc.min_distance([0, 9]) == pytest.approx(4.0)  # on the span, outside
+    assert arc.min_distance([0, -3]) == pytest.approx(math.hypot(5, 3))  # off the span: an end point
+    assert arc.min_distance([0, 0]) == pytest.approx(5.0)
+
+
+bez_pts = st.lists(point, min_size=4, max_size=4).map(np.array)
+
+
+@given(bez_pts)
+@settings(max_examples=60, deadline=None)
+def test_bezier_length_against_adaptive_quadrature(P):
+    b = CubicBezier(P)
+    if b.length < 1e-3:
+        return
+    ref = quad(lambda t: b.speed_t(t)[0], 0, 1, epsabs=1e-13, epsrel=1e-13, limit=400)[0]
+    assert b.length == pytest.approx(ref, rel=1e-8)
+
+
+@given(bez_pts, point)
+@settings(max_examples=80, deadline=None)
+def test_bezier_distance_is_exact_minimum(P, q):
+    b = CubicBezier(P)
+    t = np.linspace(0, 1, 200001)
+    d_dense = np.min(np.hypot(*(b.point_t(t) - q).T))
+    d = b.min_distance(q)
+    assert d <= d_dense + 1e-9
+    # the dense grid can only overestimate, by at most its spacing times the speed
+    assert d >= d_dense - np.max(b.speed_t(t)) / 200000 - 1e-9
+
+
+@given(bez_pts)
+@settings(max_examples=60, deadline=None)
+def test_bezier_max_curvature_bounds_dense_samples(P):
+    b = CubicBezier(P)
+    k_dense = np.max(np.abs(b.curvature_t(np.linspace(0, 1, 200001))))
+    if not np.isfinite(k_dense):
+        return  # an exact cusp: curvature is unbounded
+    k = b.max_abs_curvature()
+    assert k >= k_dense * (1 - 1e-12)  # the exact maximum is never below a sample
+    speed = b.speed_t(np.linspace(0, 1, 2001))
+    if speed.min() > 1e-2 * speed.mean():  # away from near-cusps the dense grid resolves the peak
+        assert k <= k_dense * (1 + 1e-4) + 1e-12
+
+
+def test_bezier_curvature_closed_form_parabola():
+    # A quadratic Bézier (0,0),(1,0),(2,2) is the parabola y = x^2/2: curvature 1/(1+x^2)^(3/2), max 1 at x=0.
+    b = Bezier([[0, 0], [1, 0], [2, 2]])
+    assert b.max_abs_curvature() == pytest.approx(1.0, rel=1e-12)
+    x = b.point_t(0.5)[0, 0]
+    assert b.curvature_t(0.5)[0] == pytest.approx(1 / (1 + x * x) ** 1.5, rel=1e-12)
+
+
+def test_bezier_arclength_inversion_roundtrip():
+    b = CubicBezier([[0, 0], [3, 0], [5, 4], [6, 9]])
+    s = np.linspace(0, b.length, 101)
+    assert b.arclength_t(b.t_at(s)) == pytest.approx(s, abs=1e-11)
+
+
+def test_sample_spacing_and_ends():
+    p = Path([Line([0, 0], [10, 0]), Arc.from_pose([10, 0], 0.0, 0.2, 7.0),
+              CubicBezier([[0, 0], [1, 0], [2, 1], [3, 3]])])
+    # the Bézier does not start where the arc ends: sampling works on arc length regardless
+    pts = p.sample(0.37)
+    s = p.stations(0.37)
+    assert s[0] == 0.0 and s[-1] == pytest.approx(p.length)
+    assert np.all(np.diff(s) <= 0.37 + 1e-12)
+    assert np.allclose(np.diff(s), np.diff(s)[0])
+    assert pts[0] == pytest.approx([0, 0]) and pts[-1] == pytest.approx([3, 3])
+    assert pts.shape == (len(s), 2)
+    # spacing along the continuous pieces equals the chord for the line part
+    line_part = pts[s <= 10]
+    assert np.allclose(np.hypot(*np.diff(line_part, axis=0).T), np.diff(s)[0])
+    assert p.curvature(0.37).shape == (len(s),)
+
+
+def test_joints_report_gap_heading_and_curvature_jumps():
+    line = Line([0, 0], [10, 0])
+    arc = Arc.from_pose([10, 0], 0.0, 0.25, 3.0)
+    off = Line([20, 1], [30, 1])
+    j = Path([line, arc, off]).joints()
+    assert j[0].position_gap == pytest.approx(0, abs=1e-12)
+    assert j[0].heading_jump == pytest.approx(0, abs=1e-12)
+    assert j[0].curvature_jump == pytest.approx(0.25)
+    assert j[1].position_gap == pytest.approx(np.hypot(*(np.array([20, 1]) - arc.end)))
+    assert j[1].heading_jump == pytest.approx(-0.75, abs=1e-12)
+    assert j[1].curvature_jump == pytest.approx(-0.25)
+
+
+def test_path_project_window_and_min_distance():
+    # a hairpin: the far leg passes near the start
+    p = Path.from_polyline([[0, 0], [10, 0], [10, 1], [0, 1]])
+    s, d = p.project([2, 0.4])
+    assert d == pytest.approx(0.4) and s == pytest.approx(2.0)
+    s2, d2 = p.project([2, 0.4], s_min=11.0)
+    assert s2 == pytest.approx(11 + 8) and d2 == pytest.approx(0.6)
+    assert p.min_distance([5, 3]) == pytest.approx(2.0)
+
+
+def test_bspline_decomposition_matches_scipy():
+    rng = np.random.default_rng(3)
+    for degree in (3, 5):
+        ctrl = rng.normal(size=(9, 2)) * 10
+        knots = clamped_knots(9, degree)
+        path = bspline_to_path(knots, degree, ctrl)
+        spl = BSpline(knots, ctrl, degree)
+        # each Bézier span reproduces the spline (compare at the spans' own parameters)
+        breaks = np.unique(knots[degree:-degree])
+        for piece, a, b in zip(path.pieces, breaks[:-1], breaks[1:], strict=True):
+            t = np.linspace(0, 1, 7)
+            assert piece.point_t(t) == pytest.approx(spl(a + (b - a) * t), abs=1e-10)
+        curve = BSplineCurve(ctrl, degree)
+        assert curve(0.3) == pytest.approx(spl(0.3)[None], abs=1e-12)
+        assert curve(0.3, derivative=2) == pytest.approx(spl.derivative(2)(0.3)[None], abs=1e-9)
+
+
+@pytest.mark.parametrize("bad", [
+    lambda: Line([0, 0], [0, 0]),
+    lambda: Line([0, np.nan], [1, 0]),
+    lambda: Arc([0, 0], 0.0, 0.0, 1.0),
+    lambda: Arc([0, 0], 1.0, 0.0, 0.0),
+    lambda: CubicBezier([[0, 0], [1, 1], [2, 2]]),
+    lambda: Bezier([[0, 0], [np.inf, 1]]),
+    lambda: Path([]),
+    lambda: Path.from_polyline([[0, 0], [1, 1]]).sample(0.0),
+    lambda: Path.from_polyline([[0, 0], [1, 1]]).sample(float("nan")),
+])
+def test_bad_geometry_raises_typed_error(bad):
+    with pytest.raises(GeometryError):
+        bad()
