@@ -101,7 +101,7 @@ def _pose(q: Any, what: str) -> tuple[float, float, float]:
 
 
 def _radius(radius: Any) -> float:
-    if isinstance(radius, bool):
+    if isinstance(radius, bool) or not isinstance(radius, (int, float, np.integer, np.floating)):
         raise DubinsError(f"radius must be a finite number > 0 m, got {radius!r}")
     try:
         r = float(radius)
