@@ -1,0 +1,553 @@
+"""``convex-bspline``: a clamped B-spline through the avoidance window, found by one convex program (CVXPY,
+solved by Clarabel), whose curvature bound and clearance hold on the whole curve by construction.
+
+The window (entry/exit on the route, G2 end conditions, prefix/suffix) is the one ``casadi-bspline`` uses
+(``methods.spline_window``); the reference path that orients the convex constraints is the corrected G2CBS
+path (``g2cbs``), or, when G2CBS finds none, the windowed route pushed out of the safety circles.
+
+Formulation (frame: metres, radians CCW from +x; u in [0, 1] the spline parameter)
+---------------------------------------------------------------------------------
+Variables: the control points P_0..P_{n-1} (m) of a clamped B-spline r(u) of degree p (uniform clamped knots,
+``clamped_knots``). Its derivative splines r'(u), r''(u) (``derivative_control_points``) have control points
+Q_k (n-1 of them, m per unit u) and S_k (n-2, m per unit u^2), each a fixed linear map of the P's. On the
+non-empty knot span j (j = 0..n-p-1) the curve is a convex combination of P_j..P_{j+p}, r' one of
+Q_j..Q_{j+p-1}, and r'' one of S_j..S_{j+p-2} (B-spline bases are non-negative and sum to one).
+
+* End conditions: P_0, P_1, P_2 and P_{n-3}, P_{n-2}, P_{n-1} fixed (``end_condition_controls``, spacing
+  |P1 - P0| = V h / p, |P2 - P1| = 2 |P1 - P0| with h the knot spacing and V the reference stretch's length),
+  i.e. entry/exit position and heading, zero curvature, and also Q_0 = Q_1 (r''(0) = 0, likewise at the
+  end), so the ends are consistent with the curvature constraint below.
+* Clearance: for each span j and obstacle o (centre c, safety radius R) one half-plane
+  a_jo . x >= a_jo . c + R (unit normal a_jo, tangent to the safety circle) holding all of P_j..P_{j+p}.
+  Their convex hull, which contains the span, then lies in the half-plane, which is outside the circle:
+  the whole span keeps |r(u) - c| >= R. The normal is the mean direction from c to the reference's points
+  over that span (the reference stretch is mapped to u in proportion to its arc length).
+* Curvature: for each span a unit direction t_j (the reference's mean tangent over the span) and a speed
+  v_j > 0 with Q_k . t_j >= v_j for k = j..j+p-1, and ||S_k|| <= kappa_max v_j^2 for k = j..j+p-2 (second
+  order cones; S_k shared by several spans takes the smallest bound). Certificate: on span j,
+  r'(u) is a convex combination of the Q_k, so r'(u) . t_j >= v_j, hence |r'(u)| >= v_j > 0 (no cusp); r''(u)
+  is a convex combination of the S_k, which lie in the ball of radius kappa_max v_j^2, hence
+  |r''(u)| <= kappa_max v_j^2; therefore
+      kappa(u) = |r' x r''| / |r'|^3 <= |r''| / |r'|^2 <= kappa_max v_j^2 / v_j^2 = kappa_max.
+  v is in m per unit u: for a spline traversed at uniform speed, |r'| equals its length, so v_j is chosen as
+  ``alpha`` times the reference stretch's length V (``alpha`` < 1 leaves room for the speed's variation and
+  for the angle between r' and t_j; the price is that turns are limited to about alpha^2 kappa_max unless the
+  spline slows down there).
+* Objective (dimensionless, the problem is solved in a frame scaled by V): ``w_length`` mean ||Q_k||^2 (a
+  length proxy: the integral of |r'|^2 is at least the squared length, with equality at uniform speed) +
+  ``w_accel`` mean ||S_k||^2 + ``w_jerk`` mean ||J_k||^2, where S_k and J_k (the third-derivative control
+  points) are the knot-scaled second and third differences of the control points.
+
+Every constraint is tightened by ``tighten`` (relative) so that the solver's feasibility tolerance cannot
+break the certificate; after the solve the fixed control points are set exactly, the certificate's
+inequalities are re-checked on the final numbers, and then the exact path (``bspline_to_path``) is checked:
+exact ``max_curvature() <= kappa_max (1 + 1e-9)`` and exact clearance ``min_distance(c) - R >= -1e-9`` m, on
+the spline and on the assembled path. A violation is reported as "failed" (it would be a bug), never as ok.
+
+The program is built once per shape (n_ctrl, degree, number of obstacles) as a parametrised (DPP) CVXPY
+problem (normals, offsets, directions, speeds, curvature bounds and end controls are ``cp.Parameter``s) and
+re-solved; the default shape (one obstacle) is built in ``setup()``.
+
+Retry schedule when the program is infeasible (each step a re-solve of a cached shape): the first that is
+feasible and verified wins.
+  1. alpha = ``alpha``, n_ctrl = ``n_ctrl``, half-planes and directions from the reference;
+  2. alpha = 0.65 alpha (a slower parametrisation is easier to keep above v, at a smaller curvature budget);
+  3. alpha = min(1, 1.15 alpha) (a larger curvature budget);
+  4. n_ctrl = 1.5 n_ctrl (finer spans: less conservative half-planes), alphas of steps 1-3;
+  5. the reference mirrored across the entry-exit chord (the other side of the obstacles), steps 1-4.
+Then "infeasible" with the reason. After a feasible solve, ``refine`` sequential re-solves re-centre each
+span's directions and half-planes on the solution itself (kept only where the previous solution stays
+feasible, so the objective cannot increase), which removes most of the conservatism of the first guess.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+import numpy as np
+
+from scenarios import Scenario
+
+from .base import Method, Param, PlanResult
+from .g2cbs import SmoothingError, smooth
+from .geometry import Path, bspline_to_path, clamped_knots, derivative_control_points
+from .geometry.bspline import basis_matrix
+from .spline_window import Window, WindowError, assemble, choose_window, end_condition_controls
+
+__all__ = ["ConvexBSpline", "ConvexProgram", "SpanParameters", "WindowSolution", "certificate_bound",
+           "detour_reference", "solve_window", "span_parameters"]
+
+#: verification tolerances of the issue (relative curvature, absolute clearance in m)
+KAPPA_RTOL = 1e-9
+CLEARANCE_ATOL = 1e-9
+#: samples of the reference per span used to orient its constraints
+_PER_SPAN = 8
+
+
+def _derivative_maps(n_ctrl: int, degree: int) -> tuple[np.ndarray, list[np.ndarray]]:
+    """Knots and the matrices D1, D2, D3 with Q = D1 P, S = D2 P, J = D3 P (derivative control points)."""
+    knots = clamped_knots(n_ctrl, degree)
+    maps = []
+    k, M, p = knots, np.eye(n_ctrl), degree
+    for _ in range(min(3, degree)):
+        M, k = derivative_control_points(k, p, M)
+        p -= 1
+        maps.append(M)
+    return knots, maps
+
+
+class ConvexProgram:
+    """The parametrised convex program of one shape: ``n_ctrl`` control points of degree ``degree`` and
+    ``n_obs`` obstacles, in a scaled frame (coordinates divided by the window's speed scale V).
+
+    ``solve`` takes the parameter values (scaled) and returns the control points (scaled) or None.
+    """
+
+    def __init__(self, n_ctrl: int, degree: int, n_obs: int, w_length: float, w_accel: float, w_jerk: float):
+        import cvxpy as cp
+
+        self.n_ctrl, self.degree, self.n_obs = n_ctrl, degree, n_obs
+        self.knots, maps = _derivative_maps(n_ctrl, degree)
+        D1, D2 = maps[0], maps[1]
+        n, p = n_ctrl, degree
+        ns = n - p
+        self.n_spans = ns
+        X = cp.Variable((n, 2), name="P")
+        self.head = cp.Parameter((3, 2), name="head")
+        self.tail = cp.Parameter((3, 2), name="tail")
+        self.normals = [cp.Parameter((ns, 2), name=f"a{o}") for o in range(n_obs)]
+        self.offsets = [cp.Parameter(ns, name=f"b{o}") for o in range(n_obs)]
+        self.tdir = cp.Parameter((ns, 2), name="t")
+        self.vmin = cp.Parameter(ns, name="v")
+        self.smax = cp.Parameter(n - 2, nonneg=True, name="s")
+        Q, S = D1 @ X, D2 @ X
+        cons = [X[:3] == self.head, X[-3:] == self.tail]
+        for a, b in zip(self.normals, self.offsets, strict=True):
+            for i in range(p + 1):  # every control point of span j in its half-plane
+                cons.append(cp.sum(cp.multiply(a, X[i:i + ns]), axis=1) >= b)
+        for i in range(p):  # every r' control point of span j: Q . t_j >= v_j
+            cons.append(cp.sum(cp.multiply(self.tdir, Q[i:i + ns]), axis=1) >= self.vmin)
+        cons.append(cp.norm(S, 2, axis=1) <= self.smax)  # ||S_k|| <= kappa_max v^2
+        obj = w_length * cp.sum_squares(Q) / Q.shape[0] + w_accel * cp.sum_squares(S) / S.shape[0]
+        if len(maps) > 2 and w_jerk > 0:
+            J = maps[2] @ X
+            obj = obj + w_jerk * cp.sum_squares(J) / J.shape[0]
+        self.X = X
+        self.problem = cp.Problem(cp.Minimize(obj), cons)
+        assert self.problem.is_dcp(dpp=True)
+        self._cp = cp
+
+    def solve(self, head, tail, normals, offsets, tdir, vmin, smax) -> tuple[np.ndarray | None, str, float]:
+        """(control points or None, solver status, solve wall time in s)."""
+        cp = self._cp
+        self.head.value, self.tail.value = head, tail
+        for o in range(self.n_obs):
+            self.normals[o].value, self.offsets[o].value = normals[o], offsets[o]
+        self.tdir.value, self.vmin.value, self.smax.value = tdir, vmin, smax
+        t0 = time.perf_counter()
+        try:
+            self.problem.solve(solver=cp.CLARABEL)
+        except cp.error.SolverError as e:
+            return None, f"solver error: {e}", time.perf_counter() - t0
+        dt = time.perf_counter() - t0
+        status = self.problem.status
+        if status != cp.OPTIMAL or self.X.value is None:
+            return None, f"convex program {status}", dt
+        return np.array(self.X.value), str(status), dt
+
+
+@dataclass
+class SpanParameters:
+    """Per-span choices orienting the convex constraints (metres, unscaled): unit tangents t (ns, 2),
+    speeds v (ns,) in m per unit u, and per obstacle unit normals (n_obs, ns, 2) and offsets (n_obs, ns) of
+    the half-planes a . x >= b."""
+
+    tdir: np.ndarray
+    vmin: np.ndarray
+    normals: np.ndarray
+    offsets: np.ndarray
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    return v / np.where(n > 0, n, 1.0)
+
+
+def span_parameters(points: np.ndarray, tangents: np.ndarray, n_spans: int, obstacles, speed: float,
+                    alpha: float) -> SpanParameters:
+    """Constraint orientation from a guide curve sampled at ``n_spans * m + 1`` points evenly in u
+    (``points``, unit ``tangents``): t_j = mean tangent over span j, v_j = alpha * speed, and for each
+    obstacle the normal = mean unit direction from its centre to the span's points (the direction of the
+    nearest point when the mean degenerates), offset a . c + R."""
+    m = (len(points) - 1) // n_spans
+    idx = np.arange(n_spans)[:, None] * m + np.arange(m + 1)[None, :]
+    pts, tan = points[idx], tangents[idx]  # (ns, m+1, 2)
+    tdir = _unit(tan.mean(axis=1))
+    normals = np.zeros((len(obstacles), n_spans, 2))
+    offsets = np.zeros((len(obstacles), n_spans))
+    for o, ob in enumerate(obstacles):
+        c = np.asarray(ob.center, dtype=float)
+        rel = pts - c
+        d = np.linalg.norm(rel, axis=-1)
+        mean = (rel / np.where(d > 0, d, 1.0)[..., None]).mean(axis=1)
+        near = rel[np.arange(n_spans), np.argmin(d, axis=1)]
+        weak = np.linalg.norm(mean, axis=1) < 0.2
+        a = np.where(weak[:, None], near, mean)
+        a = _unit(a)
+        a[np.linalg.norm(a, axis=1) == 0] = np.array([0.0, 1.0])
+        normals[o] = a
+        offsets[o] = a @ c + ob.safety_radius
+    return SpanParameters(tdir, np.full(n_spans, alpha * speed), normals, offsets)
+
+
+def _s_bounds(vmin: np.ndarray, n_ctrl: int, degree: int, kappa_max: float) -> np.ndarray:
+    """Bound on ||S_k|| (k = 0..n-3): the smallest kappa_max v_j^2 over the spans j holding S_k
+    (j = k-p+2..k)."""
+    ns = n_ctrl - degree
+    out = np.empty(n_ctrl - 2)
+    for k in range(n_ctrl - 2):
+        js = range(max(0, k - degree + 2), min(ns - 1, k) + 1)
+        out[k] = kappa_max * min(vmin[j] for j in js) ** 2
+    return out
+
+
+def certificate_bound(ctrl: np.ndarray, degree: int, tdir: np.ndarray) -> np.ndarray:
+    """Per span j, the certified curvature bound max_k ||S_k|| / (min_k Q_k . t_j)^2 (1/m) of the control
+    points ``ctrl`` (m) with directions ``tdir``; inf where some Q_k . t_j <= 0."""
+    n = len(ctrl)
+    knots = clamped_knots(n, degree)
+    Q, k1 = derivative_control_points(knots, degree, ctrl)
+    S, _ = derivative_control_points(k1, degree - 1, Q)
+    ns = n - degree
+    out = np.empty(ns)
+    for j in range(ns):
+        speed = float(np.min(Q[j:j + degree] @ tdir[j]))
+        acc = float(np.max(np.linalg.norm(S[j:j + degree - 1], axis=1)))
+        out[j] = acc / speed**2 if speed > 0 else math.inf
+    return out
+
+
+def _clearance_margin(ctrl: np.ndarray, degree: int, params: SpanParameters) -> float:
+    """min over (span, obstacle) of a . P_k - b over the span's control points (m); >= 0 certifies."""
+    if params.normals.shape[0] == 0:
+        return math.inf
+    ns = len(ctrl) - degree
+    worst = math.inf
+    for o in range(params.normals.shape[0]):
+        for i in range(degree + 1):
+            worst = min(worst, float(np.min(np.einsum("ij,ij->i", params.normals[o], ctrl[i:i + ns])
+                                            - params.offsets[o])))
+    return worst
+
+
+@dataclass
+class WindowSolution:
+    """Result of ``solve_window``: status "ok"/"infeasible"/"failed", the spline's control points (m) and
+    exact ``Path``, and facts about the solve (attempts, solver times, certified bounds)."""
+
+    status: str
+    ctrl: np.ndarray | None = None
+    path: Path | None = None
+    message: str = ""
+    info: dict[str, Any] = field(default_factory=dict)
+
+
+def _guide_from_path(ref: Path, s0: float, s1: float, n_spans: int) -> tuple[np.ndarray, np.ndarray]:
+    s = np.linspace(s0, s1, n_spans * _PER_SPAN + 1)
+    pts = ref.point_at(s)
+    h = ref.heading_at(s)
+    return pts, np.stack([np.cos(h), np.sin(h)], axis=1)
+
+
+def _guide_from_spline(ctrl: np.ndarray, degree: int, n_spans: int) -> tuple[np.ndarray, np.ndarray]:
+    knots = clamped_knots(len(ctrl), degree)
+    u = np.linspace(0.0, 1.0, n_spans * _PER_SPAN + 1)
+    return basis_matrix(knots, degree, u) @ ctrl, _unit(basis_matrix(knots, degree, u, 1) @ ctrl)
+
+
+def _mirror(points: np.ndarray, tangents: np.ndarray, a: np.ndarray, b: np.ndarray):
+    """Reflect points and tangents across the line through a and b."""
+    e = _unit(b - a)
+    rel = points - a
+    along = rel @ e
+    pts = a + 2.0 * along[:, None] * e - rel
+    tan = 2.0 * (tangents @ e)[:, None] * e - tangents
+    return pts, tan
+
+
+class _Solver:
+    """The per-shape program cache of one ConvexBSpline instance."""
+
+    def __init__(self, degree: int, weights: tuple[float, float, float], tighten: float):
+        self.degree, self.weights, self.tighten = degree, weights, tighten
+        self.programs: dict[tuple[int, int], ConvexProgram] = {}
+
+    def program(self, n_ctrl: int, n_obs: int) -> ConvexProgram:
+        key = (n_ctrl, n_obs)
+        if key not in self.programs:
+            self.programs[key] = ConvexProgram(n_ctrl, self.degree, n_obs, *self.weights)
+        return self.programs[key]
+
+    def attempt(self, window: Window, kappa_max: float, n_ctrl: int, params: SpanParameters,
+                speed: float, obstacles) -> tuple[np.ndarray | None, str, float]:
+        """One solve with the given orientation (``params`` is adjusted in place at the fixed ends, see
+        ``_fit_ends``): (control points in m or None, status, solve time s)."""
+        p = self.degree
+        prog = self.program(n_ctrl, len(params.normals))
+        h = 1.0 / (n_ctrl - p)
+        head, tail = end_condition_controls(window, n_ctrl, p, step=speed * h / p, ratio=2.0)
+        reason = _fit_ends(params, head, tail, p, window, obstacles, speed)
+        if reason:
+            return None, reason, 0.0
+        o, V = window.entry, speed  # scaled frame: x' = (x - o) / V
+        eps = self.tighten
+        normals = params.normals
+        offsets = [((params.offsets[k] - normals[k] @ o) / V) * (1 + eps) + eps for k in range(len(normals))]
+        vmin = params.vmin / V
+        smax = _s_bounds(vmin, n_ctrl, p, kappa_max * V) * (1 - eps)
+        X, status, dt = prog.solve((head - o) / V, (tail - o) / V, list(normals), offsets, params.tdir,
+                                   vmin * (1 + eps), smax)
+        if X is None:
+            return None, status, dt
+        ctrl = o + V * X
+        ctrl[:3], ctrl[-3:] = head, tail  # the end conditions exactly
+        return ctrl, status, dt
+
+
+def _fit_ends(params: SpanParameters, head: np.ndarray, tail: np.ndarray, degree: int, window: Window,
+              obstacles, speed: float) -> str:
+    """Make the spans holding fixed control points consistent with them (in place), or say why not.
+
+    Directions: a span whose fixed r' control points (Q_0 = Q_1 = V t_entry, V = ``speed``, likewise at the exit) fail
+    Q . t >= v gets the entry (exit) tangent. Half-planes: a span whose fixed control points are not all in
+    its half-plane gets the normal pointing from the centre to its nearest fixed point, if that holds them
+    all. Returns "" or the reason no choice works (a fixed point inside a safety circle)."""
+    ns = len(params.tdir)
+    n = ns + degree
+    fixed = {0: head[0], 1: head[1], 2: head[2], n - 3: tail[0], n - 2: tail[1], n - 1: tail[2]}
+    for j in range(ns):
+        for k in (0, 1, n - 3, n - 2):  # fixed r' control points (indices of Q)
+            if j <= k <= j + degree - 1:
+                t_end = window.entry_tangent if k < 2 else window.exit_tangent
+                if speed * float(np.dot(t_end, params.tdir[j])) < params.vmin[j] * (1 + 1e-5):
+                    params.tdir[j] = t_end
+    for o, ob in enumerate(obstacles):
+        c, R = np.asarray(ob.center, dtype=float), ob.safety_radius
+        for j in range(ns):
+            pts = [fixed[k] for k in range(j, j + degree + 1) if k in fixed]
+            if not pts:
+                continue
+            P = np.array(pts)
+            a, b = params.normals[o, j], params.offsets[o, j]
+            if np.min(P @ a) - b >= 1e-9 * R:
+                continue
+            d = np.linalg.norm(P - c, axis=1)
+            if np.min(d) <= R * (1 + 1e-6):
+                return (f"a fixed end control point ({P[np.argmin(d)].tolist()}) is within the safety circle of "
+                        f"obstacle {o}: the end conditions leave no room at this n_ctrl")
+            a = (P[np.argmin(d)] - c) / np.min(d)
+            b = float(a @ c + R)
+            if np.min(P @ a) - b < 1e-9 * R:
+                return f"the fixed end control points of span {j} fit in no half-plane outside obstacle {o}"
+            params.normals[o, j], params.offsets[o, j] = a, b
+    return ""
+
+
+def _certified(ctrl: np.ndarray, degree: int, params: SpanParameters, kappa_max: float) -> tuple[bool, float, float]:
+    kb = float(np.max(certificate_bound(ctrl, degree, params.tdir)))
+    cm = _clearance_margin(ctrl, degree, params)
+    return (kb <= kappa_max and cm >= 0.0), kb, cm
+
+
+def _refined(ctrl: np.ndarray, degree: int, old: SpanParameters, obstacles, kappa_max: float) -> SpanParameters:
+    """Directions, speeds and half-planes re-centred on the solution ``ctrl``, span by span, kept only where
+    ``ctrl`` satisfies them (so the previous solution stays feasible and the objective cannot increase)."""
+    n = len(ctrl)
+    ns = n - degree
+    pts, tan = _guide_from_spline(ctrl, degree, ns)
+    new = span_parameters(pts, tan, ns, obstacles, 1.0, 0.0)
+    knots = clamped_knots(n, degree)
+    Q, _ = derivative_control_points(knots, degree, ctrl)
+    tdir, vmin = old.tdir.copy(), old.vmin.copy()
+    for j in range(ns):
+        v_new = 0.999 * float(np.min(Q[j:j + degree] @ new.tdir[j]))  # 0.999: room for the tightening
+        if v_new >= old.vmin[j]:  # keeps Q . t >= v and ||S|| <= kappa_max v^2 for the old solution
+            tdir[j], vmin[j] = new.tdir[j], v_new
+    normals, offsets = old.normals.copy(), old.offsets.copy()
+    for o in range(len(obstacles)):
+        for j in range(ns):
+            a, b = new.normals[o, j], new.offsets[o, j]
+            if np.min(ctrl[j:j + degree + 1] @ a) - b >= 0.0:
+                normals[o, j], offsets[o, j] = a, b
+    return SpanParameters(tdir, vmin, normals, offsets)
+
+
+def _verify(path: Path, obstacles, kappa_max: float) -> tuple[bool, float, float]:
+    """Exact max curvature (1/m) and exact clearance (m) of ``path``; ok when within the issue's bounds."""
+    kmax = path.max_curvature()
+    clear = min((path.min_distance(ob.center) - ob.safety_radius for ob in obstacles), default=math.inf)
+    return (kmax <= kappa_max * (1 + KAPPA_RTOL) and clear >= -CLEARANCE_ATOL), kmax, clear
+
+
+def solve_window(window: Window, kappa_max: float, reference: Path, solver: _Solver, n_ctrl: int,
+                 alpha: float, refine: int = 1, obstacles=None) -> WindowSolution:
+    """The certified spline for ``window`` following the retry schedule of the module docstring.
+
+    ``reference`` orients the constraints over the stretch between the projections of entry and exit on it.
+    ``obstacles`` defaults to ``window.obstacles``.
+    """
+    p = solver.degree
+    obstacles = tuple(window.obstacles if obstacles is None else obstacles)
+    s0 = reference.project(window.entry)[0]
+    s1 = reference.project(window.exit)[0]
+    if not s1 > s0:
+        return WindowSolution("failed", message="the reference does not run from the window's entry to its exit")
+    speed = s1 - s0
+    info: dict[str, Any] = {"attempts": [], "solve_time": 0.0, "reference_length": speed}
+    sides = ("reference", "mirrored")
+    shapes = (n_ctrl, int(math.ceil(1.5 * n_ctrl)))
+    alphas = (alpha, 0.65 * alpha, min(1.0, 1.15 * alpha))
+    last = "no attempt"
+    for side in sides:
+        for n in shapes:
+            ns = n - p
+            pts, tan = _guide_from_path(reference, s0, s1, ns)
+            if side == "mirrored":
+                pts, tan = _mirror(pts, tan, window.entry, window.exit)
+            for a in alphas:
+                params = span_parameters(pts, tan, ns, obstacles, speed, a)
+                ctrl, status, dt = solver.attempt(window, kappa_max, n, params, speed, obstacles)
+                info["solve_time"] += dt
+                info["attempts"].append({"side": side, "n_ctrl": n, "alpha": a, "status": status})
+                if ctrl is None:
+                    last = f"{status} (side {side}, n_ctrl {n}, alpha {a:.3g})"
+                    continue
+                ok, kb, cm = _certified(ctrl, p, params, kappa_max)
+                if not ok:  # would be a bug: tightening too small for the solver's tolerance
+                    return WindowSolution("failed", message=f"certificate violated after solve: bound {kb:.9g} "
+                                          f"vs kappa_max {kappa_max}, clearance margin {cm:.3g} m", info=info)
+                for _ in range(refine):
+                    new = _refined(ctrl, p, params, obstacles, kappa_max)
+                    c2, status2, dt2 = solver.attempt(window, kappa_max, n, new, speed, obstacles)
+                    info["solve_time"] += dt2
+                    if c2 is None:
+                        break
+                    ok2, kb2, cm2 = _certified(c2, p, new, kappa_max)
+                    if not ok2:
+                        return WindowSolution("failed", message=f"certificate violated after refinement: "
+                                              f"bound {kb2:.9g}, clearance margin {cm2:.3g} m", info=info)
+                    ctrl, params, kb, cm = c2, new, kb2, cm2
+                info.update(side=side, n_ctrl=n, alpha=a, certified_kappa=kb, certified_clearance=cm)
+                path = bspline_to_path(clamped_knots(n, p), p, ctrl)
+                return WindowSolution("ok", ctrl, path, info=info)
+    return WindowSolution("infeasible", message=f"no certified spline in the retry schedule; last: {last}",
+                          info=info)
+
+
+def detour_reference(scenario: Scenario, window: Window | None = None) -> Path:
+    """A guide when G2CBS gives none: the route densely sampled, every sample inside a safety circle (times
+    1.05) pushed radially out to it (on the side the route passes the centre; right of the route if through
+    it). Its curvature is not bounded: it only orients the convex constraints."""
+    route = Path.from_polyline(np.asarray(scenario.waypoints, dtype=float))
+    if window is None:
+        pts = route.sample(max(route.length / 400.0, 1e-3))
+        obstacles = scenario.obstacles
+    else:
+        pts = route.point_at(np.linspace(window.entry_s, window.exit_s, 241))
+        obstacles = window.obstacles
+    for ob in obstacles:
+        c, R = np.asarray(ob.center, dtype=float), 1.05 * ob.safety_radius
+        rel = pts - c
+        d = np.linalg.norm(rel, axis=1)
+        inside = d < R
+        if not np.any(inside):
+            continue
+        # points at (numerically) the centre are pushed to the right of their leg
+        k = np.nonzero(inside)[0]
+        tangent = _unit(pts[np.minimum(k + 1, len(pts) - 1)] - pts[np.maximum(k - 1, 0)])
+        right = np.stack([tangent[:, 1], -tangent[:, 0]], axis=1)
+        dirs = np.where((d[k] > 1e-9 * R)[:, None], rel[k] / np.maximum(d[k], 1e-300)[:, None], right)
+        pts[k] = c + R * dirs
+    keep = np.concatenate([[True], np.linalg.norm(np.diff(pts, axis=0), axis=1) > 1e-9])
+    return Path.from_polyline(pts[keep])
+
+
+class ConvexBSpline(Method):
+    """Certified convex B-spline avoidance (see the module docstring for the program and its certificate)."""
+
+    name: ClassVar[str] = "convex-bspline"
+    handles_multiple_obstacles: ClassVar[bool] = True
+    parameters: ClassVar[dict[str, Param]] = {
+        "n_ctrl": Param(20, "control points of the spline (first retry shape: 1.5x)", low=7, high=200),
+        "degree": Param(3, "B-spline degree p", choices=(3, 4, 5)),
+        "alpha": Param(0.85, "v_min as a fraction of the reference stretch's length (m per unit u)",
+                       low=0.05, high=1.0),
+        "w_length": Param(1.0, "weight of the length proxy mean ||r' control points||^2 (dimensionless)",
+                          low=0.0),
+        "w_accel": Param(1e-3, "weight of mean ||r'' control points||^2 (dimensionless, scaled frame)", low=0.0),
+        "w_jerk": Param(1e-6, "weight of mean ||r''' control points||^2 (dimensionless, scaled frame)", low=0.0),
+        "refine": Param(1, "sequential re-solves re-centring constraints on the solution", low=0, high=10),
+        "tighten": Param(1e-6, "relative tightening of every constraint against solver tolerance",
+                         low=0.0, high=1e-2),
+        "lead_factor": Param(3.0, "window lead before/after the obstacles in turning radii (spline_window)",
+                             low=0.0, high=50.0),
+        "verify": Param("exact", "'exact': exact max curvature and clearance of the path before ok; "
+                        "'certificate': only the certificate's inequalities", choices=("exact", "certificate")),
+        "c2": Param("exact", "G2CBS constant c2 for prefix/suffix/reference", choices=("exact", "paper")),
+    }
+
+    def setup(self) -> None:
+        p = self.params
+        self._solver = _Solver(p["degree"], (p["w_length"], p["w_accel"], p["w_jerk"]), p["tighten"])
+        t0 = time.perf_counter()
+        self._solver.program(p["n_ctrl"], 1)
+        self.setup_time = time.perf_counter() - t0
+
+    def _reference(self, scenario: Scenario) -> tuple[Path | None, str]:
+        from . import get_method
+
+        try:
+            res = get_method("g2cbs", c2=self.params["c2"]).plan(scenario)
+        except (ImportError, KeyError, TypeError):  # g2cbs not available or without c2
+            res = None
+        if res is not None and res.status == "ok":
+            return res.path, "g2cbs"
+        return None, "detour"
+
+    def _plan(self, scenario: Scenario) -> PlanResult:
+        p = self.params
+        t0 = time.perf_counter()
+        ref, ref_kind = self._reference(scenario)
+        t_ref = time.perf_counter() - t0
+        try:
+            window = choose_window(scenario, ref, lead_factor=p["lead_factor"], c2=p["c2"])
+        except WindowError as e:
+            return PlanResult("infeasible", message=f"no avoidance window: {e}")
+        if window is None:  # nothing to avoid: the G2CBS-smoothed route
+            try:
+                path = smooth(scenario.waypoints, scenario.kappa_max, p["c2"])
+            except SmoothingError as e:
+                return PlanResult("infeasible", message=f"route cannot be smoothed: {e}")
+            return PlanResult("ok", path, "no obstacle touches the route", {"window": None})
+        if ref is None or ref.project(window.entry)[1] > 1e-6 * max(1.0, float(np.max(np.abs(window.entry)))):
+            ref, ref_kind = detour_reference(scenario, window), "detour"
+        sol = solve_window(window, scenario.kappa_max, ref, self._solver, p["n_ctrl"], p["alpha"], p["refine"])
+        info = dict(sol.info, reference=ref_kind, reference_time=t_ref, window=(window.entry_s, window.exit_s))
+        if sol.status != "ok":
+            return PlanResult(sol.status, None, sol.message, info)
+        try:
+            full = assemble(scenario, window, sol.path, p["c2"])
+        except SmoothingError as e:
+            return PlanResult("infeasible", None, f"prefix/suffix cannot be smoothed: {e}", info)
+        if p["verify"] == "exact":
+            ok, kmax, clear = _verify(full, scenario.obstacles, scenario.kappa_max)
+            info.update(exact_max_curvature=kmax, exact_clearance=clear)
+            if not ok:
+                return PlanResult("failed", None, f"exact verification failed: max curvature {kmax:.12g} 1/m "
+                                  f"(kappa_max {scenario.kappa_max}), clearance {clear:.3g} m", info)
+        info["ctrl"] = sol.ctrl
+        return PlanResult("ok", full, "", info)
+

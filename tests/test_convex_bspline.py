@@ -1,0 +1,261 @@
+"""convex-bspline: the certificate (curvature and clearance by the convex-hull property) checked numerically,
+independently of the optimiser (scipy's B-spline evaluation on dense grids), on random scenarios."""
+
+from __future__ import annotations
+
+import math
+import pickle
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+from scipy.interpolate import BSpline
+
+from methods import ParameterError, get_method
+from methods.convex_bspline import (
+    KAPPA_RTOL,
+    ConvexBSpline,
+    _Solver,
+    certificate_bound,
+    solve_window,
+)
+from methods.geometry import Path, clamped_knots
+from methods.spline_window import Window
+from scenarios import Obstacle, Scenario
+
+
+@pytest.fixture(scope="module")
+def method() -> ConvexBSpline:
+    m = get_method("convex-bspline")
+    m.setup()
+    m._ready = True
+    return m
+
+
+def dense_curvature(ctrl: np.ndarray, degree: int = 3, n: int = 20001) -> np.ndarray:
+    """|kappa| of the clamped B-spline on a dense u grid, from scipy's own derivatives (independent of
+    ``bspline_to_path`` and of the certificate)."""
+    spl = BSpline(clamped_knots(len(ctrl), degree), ctrl, degree)
+    u = np.linspace(0.0, 1.0, n)
+    d1, d2 = spl.derivative(1)(u), spl.derivative(2)(u)
+    return np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]) / np.hypot(d1[:, 0], d1[:, 1]) ** 3
+
+
+def dense_clearance(ctrl: np.ndarray, obstacles, degree: int = 3, n: int = 20001) -> float:
+    spl = BSpline(clamped_knots(len(ctrl), degree), ctrl, degree)
+    pts = spl(np.linspace(0.0, 1.0, n))
+    return min(float(np.min(np.hypot(*(pts - ob.center).T))) - ob.safety_radius for ob in obstacles)
+
+
+def check_ok_result(res, sc: Scenario) -> None:
+    """Every ok result: exact and dense curvature <= kappa_max (1 + 1e-9), clearance >= -1e-9 m, on the
+    spline and on the assembled path; the path starts and ends on the route's ends with its headings."""
+    k = sc.kappa_max
+    path = res.path
+    assert path.max_curvature() <= k * (1 + KAPPA_RTOL)
+    assert np.max(np.abs(path.curvature(0.05))) <= k * (1 + KAPPA_RTOL)
+    for ob in sc.obstacles:
+        assert path.min_distance(ob.center) - ob.safety_radius >= -1e-9
+        pts = path.sample(0.05)
+        assert np.min(np.hypot(*(pts - ob.center).T)) - ob.safety_radius >= -1e-9
+    ctrl = res.info.get("ctrl")
+    if ctrl is not None:
+        assert np.max(dense_curvature(ctrl)) <= k * (1 + KAPPA_RTOL)
+        assert dense_clearance(ctrl, sc.obstacles) >= -1e-9
+    assert np.allclose(path.start, sc.waypoints[0], atol=1e-6)
+    assert np.allclose(path.end, sc.waypoints[-1], atol=1e-6)
+    for j in path.joints():
+        assert j.position_gap < 1e-6 and abs(j.heading_jump) < 1e-6
+
+
+# -- the certificate itself, on arbitrary control points -----------------------------------------------------
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.integers(7, 16))
+def test_certificate_bounds_the_dense_curvature_of_any_spline(seed, n):
+    """The argument of the docstring: on span j, kappa <= max ||S|| / (min Q . t_j)^2 for any unit t_j with
+    min Q . t_j > 0. Random control points (a wiggly walk), t_j = the span's mean r' direction."""
+    rng = np.random.default_rng(seed)
+    steps = rng.normal([3.0, 0.0], [1.0, 1.5], size=(n - 1, 2))
+    ctrl = np.concatenate([[[0.0, 0.0]], np.cumsum(steps, axis=0)])
+    knots = clamped_knots(n, 3)
+    spl = BSpline(knots, ctrl, 3)
+    d1 = spl.derivative(1)
+    ns = n - 3
+    tdir = np.empty((ns, 2))
+    for j in range(ns):
+        mid = d1(np.linspace(knots[j + 3], knots[j + 4], 9)).mean(axis=0)
+        tdir[j] = mid / np.linalg.norm(mid)
+    bound = certificate_bound(ctrl, 3, tdir)
+    kap = dense_curvature(ctrl, n=ns * 400 + 1)
+    u = np.linspace(0.0, 1.0, ns * 400 + 1)
+    span = np.minimum((u * ns).astype(int), ns - 1)
+    finite = np.isfinite(bound)
+    assume(finite.any())  # a span whose r' turns back has no certificate (bound inf): nothing to check there
+    for j in np.nonzero(finite)[0]:
+        assert np.max(kap[span == j]) <= bound[j] * (1 + 1e-9)
+
+
+def test_certificate_of_a_straight_spline_is_zero():
+    """Collinear control points: r'' parallel to r', curvature 0; the bound is 0 only if r'' = 0, so use
+    the uniform-speed spacing of a clamped cubic (0, h/3, h, 2h, ..., 1 - h/3, 1 with h = 1/6)."""
+    h = 1 / 6
+    x = np.array([0, h / 3, h, 2 * h, 3 * h, 4 * h, 5 * h, 1 - h / 3, 1]) * 10
+    ctrl = np.column_stack([x, np.zeros(9)])
+    tdir = np.tile([1.0, 0.0], (6, 1))
+    assert np.max(certificate_bound(ctrl, 3, tdir)) < 1e-13
+    assert np.max(dense_curvature(ctrl)) == 0.0
+
+
+# -- the optimiser on hand-made windows ----------------------------------------------------------------------
+def straight_window(L: float = 60.0, heading: float = 0.3, obstacles=()) -> tuple[Window, Path]:
+    e = np.array([10.0, -5.0])
+    t = np.array([math.cos(heading), math.sin(heading)])
+    x = e + L * t
+    w = Window(entry=e, exit=x, entry_heading=heading, exit_heading=heading, entry_leg=0, exit_leg=0,
+               prefix=np.array([e]), suffix=np.array([x]), obstacles=tuple(obstacles), entry_s=0.0, exit_s=L)
+    return w, Path.from_polyline([e, x])
+
+
+def test_no_obstacle_gives_the_straight_chord():
+    w, ref = straight_window()
+    sol = solve_window(w, 0.5, ref, _Solver(3, (1.0, 1e-3, 1e-6), 1e-6), n_ctrl=20, alpha=0.85)
+    assert sol.status == "ok"
+    e, x = w.entry, w.exit
+    u = (x - e) / np.linalg.norm(x - e)
+    off = (sol.ctrl - e) @ np.array([-u[1], u[0]])
+    assert np.max(np.abs(off)) < 1e-6  # every control point on the chord
+    assert sol.path.length == pytest.approx(w.chord, rel=1e-7)
+    assert sol.path.max_curvature() < 1e-6
+
+
+def test_no_obstacle_scenario_is_the_straight_route(method):
+    sc = Scenario([[0, 0], [100, 0]], [Obstacle([50, 30], 5, 1)], kappa_max=0.5)
+    res = method.plan(sc)
+    assert res.status == "ok"
+    assert res.path.length == pytest.approx(100.0, rel=1e-12)
+    assert res.path.max_curvature() == 0.0
+
+
+def test_obstacle_on_a_straight_window_is_cleared_with_certificate():
+    ob = Obstacle([40.0, 4.0], 5.0, 1.0)
+    w, ref = straight_window(heading=0.0, obstacles=[ob])
+    w = Window(entry=np.array([0.0, 0.0]), exit=np.array([80.0, 0.0]), entry_heading=0.0, exit_heading=0.0,
+               entry_leg=0, exit_leg=0, prefix=np.array([[0.0, 0.0]]), suffix=np.array([[80.0, 0.0]]),
+               obstacles=(ob,), entry_s=0.0, exit_s=80.0)
+    # reference: below the obstacle
+    ref = Path.from_polyline([[0, 0], [25, 0], [33, -4], [47, -4], [55, 0], [80, 0]])
+    sol = solve_window(w, 0.3, ref, _Solver(3, (1.0, 1e-3, 1e-6), 1e-6), n_ctrl=20, alpha=0.85)
+    assert sol.status == "ok"
+    assert sol.path.max_curvature() <= 0.3 * (1 + KAPPA_RTOL)
+    assert np.max(dense_curvature(sol.ctrl)) <= 0.3 * (1 + KAPPA_RTOL)
+    assert sol.path.min_distance(ob.center) >= ob.safety_radius - 1e-9
+    assert sol.info["certified_kappa"] <= 0.3
+    # below the obstacle, as the reference
+    assert sol.path.point_at(np.array([sol.path.length / 2]))[0][1] < 0
+
+
+# -- the method on scenarios ------------------------------------------------------------------------------------
+@st.composite
+def single_obstacle_scenarios(draw):
+    L1 = draw(st.floats(50.0, 150.0))
+    turn = draw(st.floats(-2.0, 2.0))
+    L2 = draw(st.floats(40.0, 120.0))
+    heading = draw(st.floats(-math.pi, math.pi))
+    W1 = np.array([0.0, 0.0])
+    W2 = W1 + L1 * np.array([math.cos(heading), math.sin(heading)])
+    W3 = W2 + L2 * np.array([math.cos(heading + turn), math.sin(heading + turn)])
+    R = draw(st.floats(3.0, 10.0))
+    t = draw(st.floats(0.25, 0.75))
+    off = draw(st.floats(-0.9, 0.9))
+    n = np.array([-math.sin(heading), math.cos(heading)])
+    c = W1 + t * (W2 - W1) + off * R * n
+    kappa = draw(st.sampled_from([0.2, 0.5, 1.0, 2.0]))
+    return Scenario([W1, W2, W3], [Obstacle(c, R - 1.0, 1.0)], kappa_max=kappa)
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(single_obstacle_scenarios())
+def test_every_ok_result_is_certified_on_random_scenarios(method, sc):
+    res = method.plan(sc)
+    assert res.status in ("ok", "infeasible"), res.message
+    if res.status == "ok":
+        check_ok_result(res, sc)
+    else:
+        assert res.message
+
+
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(st.integers(0, 10_000))
+def test_two_obstacles_are_both_cleared(method, seed):
+    rng = np.random.default_rng(seed)
+    sc = Scenario([[0, 0], [160, 0]], [Obstacle([60, rng.uniform(-3, 3)], rng.uniform(3, 6), 1.0),
+                                      Obstacle([100, rng.uniform(-3, 3)], rng.uniform(3, 6), 1.0)],
+                  kappa_max=float(rng.choice([0.5, 1.0])))
+    res = method.plan(sc)
+    assert res.status in ("ok", "infeasible"), res.message
+    if res.status == "ok":
+        check_ok_result(res, sc)
+
+
+def test_mirror_symmetry(method):
+    """Reflecting the scenario across the route reflects the path (same length, mirrored points)."""
+    a = Scenario([[0, 0], [100, 0]], [Obstacle([50, 2.0], 5, 1)], kappa_max=0.5)
+    b = Scenario([[0, 0], [100, 0]], [Obstacle([50, -2.0], 5, 1)], kappa_max=0.5)
+    ra, rb = method.plan(a), method.plan(b)
+    assert ra.status == rb.status == "ok"
+    assert ra.path.length == pytest.approx(rb.path.length, rel=1e-6)
+    s = np.linspace(0, ra.path.length, 101)
+    pa, pb = ra.path.point_at(s), rb.path.point_at(s)
+    assert np.allclose(pa[:, 0], pb[:, 0], atol=1e-4) and np.allclose(pa[:, 1], -pb[:, 1], atol=1e-4)
+    assert pa[50, 1] < 0  # away from the obstacle's side
+
+
+def test_scale_invariance(method):
+    """Scaling lengths by k and kappa_max by 1/k scales the path by k (the program is solved in a frame
+    scaled by the window, so it is the same problem)."""
+    base = Scenario([[0, 0], [80, 0], [80, 60]], [Obstacle([35, 1], 5, 1)], kappa_max=0.5)
+    k = 3.0
+    big = Scenario(base.waypoints * k, [Obstacle(np.array([35, 1]) * k, 5 * k, 1 * k)], kappa_max=0.5 / k)
+    ra, rb = method.plan(base), method.plan(big)
+    assert ra.status == rb.status == "ok"
+    assert rb.path.length == pytest.approx(k * ra.path.length, rel=1e-5)
+    check_ok_result(rb, big)
+
+
+def test_end_point_at_the_circle_is_infeasible_with_a_reason(method):
+    """The last waypoint just outside the safety circle, the route through it: the fixed end controls (the
+    G2 end conditions) sit inside the circle, so no certified spline exists in the schedule."""
+    sc = Scenario([[0, 0], [60, 0]], [Obstacle([54.3, 2.0], 5, 1)], kappa_max=1.0)
+    res = method.plan(sc)
+    assert res.status == "infeasible"
+    assert "circle" in res.message or "infeasible" in res.message
+
+
+def test_pickle_drops_the_cache_and_plans_again(method):
+    sc = Scenario([[0, 0], [100, 0]], [Obstacle([50, 1.0], 5, 1)], kappa_max=0.5)
+    m2 = pickle.loads(pickle.dumps(method))
+    assert not hasattr(m2, "_solver")
+    r1, r2 = method.plan(sc), m2.plan(sc)
+    assert r1.status == r2.status == "ok"
+    # the same program rebuilt: equal to the solver's tolerance (a first solve canonicalises afresh)
+    assert r2.path.length == pytest.approx(r1.path.length, rel=1e-7)
+
+
+def test_bad_parameters_are_rejected():
+    with pytest.raises(ParameterError):
+        get_method("convex-bspline", alpha=1.5)
+    with pytest.raises(ParameterError):
+        get_method("convex-bspline", degree=2)
+    with pytest.raises(ParameterError):
+        get_method("convex-bspline", n_ctrl=5)
+
+
+def test_degree_four_is_certified_too():
+    m = get_method("convex-bspline", degree=4, n_ctrl=16)
+    sc = Scenario([[0, 0], [90, 0], [120, 40]], [Obstacle([45, -1.0], 4, 1)], kappa_max=0.5)
+    res = m.plan(sc)
+    assert res.status == "ok", res.message
+    assert res.path.max_curvature() <= 0.5 * (1 + KAPPA_RTOL)
+    assert np.max(dense_curvature(res.info["ctrl"], degree=4)) <= 0.5 * (1 + KAPPA_RTOL)
+    assert res.path.min_distance(sc.obstacles[0].center) >= 5 - 1e-9
