@@ -524,6 +524,8 @@ def interior_headings(polyline: np.ndarray, start_heading: float, end_heading: f
         a, b = W[i] - W[i - 1], W[i + 1] - W[i]
         th_in = math.atan2(a[1], a[0])
         delta = math.atan2(a[0] * b[1] - a[1] * b[0], a[0] * b[0] + a[1] * b[1])
+        if delta == -math.pi:  # exact U-turn with a negative zero cross product: keep the rule "left"
+            delta = math.pi
         h[i] = th_in + 0.5 * delta
     return h
 
