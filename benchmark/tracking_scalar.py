@@ -1,0 +1,160 @@
+"""The tracking simulation for ONE vehicle in plain Python floats (no per-step numpy calls).
+
+Numpy's per-call overhead dominates a vectorised step when there is a single track (about 100 calls per
+step); this kernel runs the same algorithm as ``benchmark.tracking.simulate_many``'s vectorised loop,
+operation for operation (windowed nearest-sample search, segment refinement, LOS, autopilot, zero-order
+hold, RK4 plant, chord clearances, finish test), in about a tenth of the time. The tests check that both
+give the same results. Units and frames as in ``benchmark.tracking``.
+"""
+
+from __future__ import annotations
+
+import math
+
+from .guidance import HeadingGains, SampledPaths
+from .vehicle import VehicleParams
+
+__all__ = ["run_one"]
+
+_TWO_PI = 2.0 * math.pi
+
+
+def run_one(sp: SampledPaths, track: int, v: VehicleParams, gains: HeadingGains, *, lookahead: float,
+            sigma: float, feedforward: bool, dt: float, U: float, current: tuple[float, float],
+            start: tuple[float, float, float, float, float], limit: float,
+            obstacles: list[tuple[float, float]], record: bool) -> dict:
+    """Simulate path ``track`` of ``sp``; returns the raw accumulators (max_ye, int_ye2, int_abs, n_sat,
+    n_steps, t_finish, t_end, clear: min chord distance per obstacle centre) and, with ``record``, the
+    history lists (t, x, y, psi, r, delta, delta_c, s, ye)."""
+    b0 = int(sp.base[track])
+    n_pts = int(sp.count[track])
+    last = n_pts - 1
+    sl = slice(b0, b0 + n_pts)
+    X, Y, S = sp.x[sl].tolist(), sp.y[sl].tolist(), sp.s[sl].tolist()
+    H, KA = sp.heading[sl].tolist(), sp.kappa[sl].tolist()
+    TX, TY, L = sp.tx[sl].tolist(), sp.ty[sl].tolist(), sp.seg_len[sl].tolist()
+    w, n_back, n_ahead, max_iter = sp.w, sp.n_back, sp.n_ahead, sp.max_iter
+    xe, ye_end, txe, tye = X[last], Y[last], TX[last], TY[last]
+
+    K, T, dmax = v.K, v.T, v.delta_max
+    ideal = v.rudder_tau == 0.0
+    tau = 1.0 if ideal else v.rudder_tau
+    rate = 0.0 if ideal else v.rudder_rate
+    limited = rate != math.inf
+    kp, kd = gains.kp, gains.kd
+    vx, vy = current
+    h2, h6 = 0.5 * dt, dt / 6.0
+
+    x, y, psi, r, d = start
+    idx = 0
+    yint = 0.0
+    prev_beyond = -math.inf
+    max_ye = int_ye2 = int_abs = 0.0
+    n_sat = n_steps = 0
+    t_finish = math.nan
+    clear = [math.inf] * len(obstacles)
+    hist = {key: [] for key in ("t", "x", "y", "psi", "r", "delta", "delta_c", "s", "ye")} if record else None
+
+    def deriv(psi_, r_, d_, dc_):
+        dd = (dc_ - d_) / tau
+        if limited:
+            dd = min(max(dd, -rate), rate)
+        return U * math.cos(psi_) + vx, U * math.sin(psi_) + vy, r_, (K * d_ - r_) / T, dd
+
+    k = 0
+    while True:
+        t = k * dt
+        # -- nearest sample: windowed search around the previous one (as SampledPaths.project)
+        lo, hi = idx - n_back, idx + n_ahead
+        cur = idx
+        for _ in range(max_iter):
+            best_j, best_d2, best_c = 0, math.inf, cur
+            for j in range(2 * w + 1):
+                c = min(max(cur - w + j, 0), last)
+                ddx = X[c] - x
+                ddy = Y[c] - y
+                d2 = ddx * ddx + ddy * ddy
+                if d2 < best_d2:
+                    best_j, best_d2, best_c = j, d2, c
+            nv = min(max(best_c, lo), hi)
+            moved = (best_j == 0 or best_j == 2 * w) and nv != cur and lo < nv < hi
+            cur = nv
+            if not moved:
+                break
+        vtx = cur
+        # -- refine on the segments (vtx-1, vtx) and (vtx, vtx+1)
+        best = None
+        for seg in (max(vtx - 1, 0), min(vtx, last - 1)):
+            qx, qy = x - X[seg], y - Y[seg]
+            tx, ty, ln = TX[seg], TY[seg], L[seg]
+            u = min(max(qx * tx + qy * ty, 0.0), ln)
+            ex, ey = qx - u * tx, qy - u * ty
+            d2 = ex * ex + ey * ey
+            if best is None or d2 < best[0]:
+                best = (d2, seg, u, ln, tx * qy - ty * qx)
+        _, seg, u, ln, ye = best
+        wf = u / ln if ln > 0 else 0.0
+        s_star = S[seg] + wf * (S[seg + 1] - S[seg])
+        hd = H[seg] + wf * (H[seg + 1] - H[seg])
+        kap = KA[seg] + wf * (KA[seg + 1] - KA[seg])
+        beyond = (x - xe) * txe + (y - ye_end) * tye
+        # -- end of the track
+        if k > 0 and seg == last - 1 and beyond >= 0.0:
+            pb = prev_beyond
+            frac = -pb / (beyond - pb if beyond - pb > 0 else 1.0) if pb < 0.0 else 1.0
+            t_finish = t - dt + dt * min(max(frac, 0.0), 1.0)
+            break
+        if (k + 1) * dt > limit + 1e-9:
+            break
+        idx, prev_beyond = vtx, beyond
+        # -- LOS and autopilot
+        chi_d = hd - math.atan((ye + sigma * yint) / lookahead)
+        e = (chi_d - psi + math.pi) % _TWO_PI - math.pi
+        if feedforward:
+            r_d = U * kap
+            dc = r_d / K + kp * e + kd * (r_d - r)
+        else:
+            dc = kp * e - kd * r
+        a = abs(ye)
+        if a > max_ye:
+            max_ye = a
+        int_ye2 += ye * ye * dt
+        int_abs += a * dt
+        n_sat += abs(dc) > dmax
+        n_steps += 1
+        if record:
+            for key, val in (("t", t), ("x", x), ("y", y), ("psi", psi), ("r", r), ("delta", d),
+                             ("delta_c", dc), ("s", s_star), ("ye", ye)):
+                hist[key].append(val)
+        if sigma > 0.0:
+            eo = ye + sigma * yint
+            yint = yint + dt * (lookahead * ye / (lookahead * lookahead + eo * eo))
+        # -- RK4 with the saturated command held
+        dcs = min(max(dc, -dmax), dmax)
+        if ideal:
+            d = dcs
+        k1 = deriv(psi, r, d, dcs)
+        k2 = deriv(psi + h2 * k1[2], r + h2 * k1[3], d + h2 * k1[4], dcs)
+        k3 = deriv(psi + h2 * k2[2], r + h2 * k2[3], d + h2 * k2[4], dcs)
+        k4 = deriv(psi + dt * k3[2], r + dt * k3[3], d + dt * k3[4], dcs)
+        xn = x + h6 * (k1[0] + 2.0 * (k2[0] + k3[0]) + k4[0])
+        yn = y + h6 * (k1[1] + 2.0 * (k2[1] + k3[1]) + k4[1])
+        psi = psi + h6 * (k1[2] + 2.0 * (k2[2] + k3[2]) + k4[2])
+        r = r + h6 * (k1[3] + 2.0 * (k2[3] + k3[3]) + k4[3])
+        d = d + h6 * (k1[4] + 2.0 * (k2[4] + k3[4]) + k4[4])
+        # -- clearance of the chord (x, y) -> (xn, yn)
+        if obstacles:
+            cdx, cdy = xn - x, yn - y
+            L2 = cdx * cdx + cdy * cdy
+            for i, (ocx, ocy) in enumerate(obstacles):
+                qx, qy = ocx - x, ocy - y
+                tt = min(max((qx * cdx + qy * cdy) / (L2 if L2 > 0 else 1.0), 0.0), 1.0)
+                ex, ey = qx - tt * cdx, qy - tt * cdy
+                dist = math.sqrt(ex * ex + ey * ey)
+                if dist < clear[i]:
+                    clear[i] = dist
+        x, y = xn, yn
+        k += 1
+
+    return {"max_ye": max_ye, "int_ye2": int_ye2, "int_abs": int_abs, "n_sat": n_sat, "n_steps": n_steps,
+            "t_finish": t_finish, "t_end": t, "clear": clear, "hist": hist}
