@@ -14,6 +14,10 @@ Departures from the printed equations (``../shared/notes/g2cbs-errata.md``):
   rounded 7.2364, which leaves a joint gap of about 1.9e-4 d cos(gamma/2);
 * eq. (20): gamma is computed as atan2(|cross|, dot), not arccos, so it is accurate near 0 and pi.
 
+Precision: each spiral is built in its own frame (origin at the corner, x axis along its leg), where
+B0, B1, B2 are exactly collinear and the joint's offset comes from sin(gamma/2) directly, so curvature keeps
+full relative precision however small the deflection; deflections below 1e-9 rad are treated as straight.
+
 Units: metres, radians, 1/m.
 """
 
@@ -30,7 +34,7 @@ from .geometry import CubicBezier, Line, Path
 __all__ = [
     "C1", "C2_EXACT", "C2_PAPER", "GAMMA_STRAIGHT", "Corner", "SmoothingError", "LegTooShortError",
     "UTurnError", "constants", "corner_d", "corner_spirals", "deflection", "gamma_max", "peak_curvature",
-    "smooth", "smooth_corners", "corner_pieces",
+    "smooth", "smooth_corners", "corner_pieces", "path_from_corners",
 ]
 
 C1 = 2.0 * (math.sqrt(6.0) - 1.0) / 5.0  # eq. (15)
@@ -84,9 +88,7 @@ def _const(c2) -> tuple[float, float, float, float]:
 
 def deflection(w1, w2, w3) -> float:
     """Deflection angle gamma (rad, in [0, pi]) at corner w2 (eq. 20, computed with atan2)."""
-    ax, ay = w2[0] - w1[0], w2[1] - w1[1]
-    bx, by = w3[0] - w2[0], w3[1] - w2[1]
-    return math.atan2(abs(ax * by - ay * bx), ax * bx + ay * by)
+    return _gamma(w1, w2, w3)[0]
 
 
 def corner_d(gamma: float, kappa_max: float, c2: C2Choice | float = "exact") -> float:
@@ -118,6 +120,39 @@ def gamma_max(leg_length: float, kappa_max: float, c2: C2Choice | float = "exact
     return 2.0 * math.asin((math.sqrt(1.0 + 4.0 * q * q) - 1.0) / (2.0 * q))
 
 
+def _gamma(w1, w2, w3) -> tuple[float, float, float, float]:
+    """Deflection at w2 (eq. 20, via atan2 of the unit legs).
+
+    Returns gamma (rad), the cross product u1 x u2, and the angles of u1 and u2 (rad). Every caller uses
+    this one computation, so d (eq. 19) and the spirals always see the same gamma to the last bit.
+    """
+    x1, y1 = float(w1[0]), float(w1[1])
+    x2, y2 = float(w2[0]), float(w2[1])
+    x3, y3 = float(w3[0]), float(w3[1])
+    l1 = math.hypot(x1 - x2, y1 - y2)
+    l2 = math.hypot(x3 - x2, y3 - y2)
+    if l1 <= 0.0 or l2 <= 0.0:
+        raise SmoothingError("corner legs must have length > 0 m")
+    u1x, u1y = (x1 - x2) / l1, (y1 - y2) / l1  # eq. (9)
+    u2x, u2y = (x3 - x2) / l2, (y3 - y2) / l2  # eq. (10)
+    cross = u1x * u2y - u1y * u2x
+    gamma = math.atan2(abs(cross), -(u1x * u2x + u1y * u2y))
+    return gamma, cross, math.atan2(u1y, u1x), math.atan2(u2y, u2x)
+
+
+def _corner_frame(w1, w2, w3, kappa_max: float, c2, d: float | None):
+    """Deflection, turn sign, d and the two frame angles of corner w2 (shared by the public builders)."""
+    gamma, cross, phi1, phi2 = _gamma(w1, w2, w3)
+    if gamma < GAMMA_STRAIGHT:
+        raise SmoothingError(f"corner is straight (gamma = {gamma:.3g} rad): nothing to smooth")
+    if gamma > math.pi - UTURN_MARGIN:
+        raise UTurnError(f"corner is a U-turn (gamma = {gamma:.12g} rad): no finite d smooths it")
+    if d is None:
+        d = corner_d(gamma, kappa_max, c2)
+    sigma = 1.0 if cross >= 0.0 else -1.0
+    return gamma, sigma, float(d), phi1, phi2
+
+
 def corner_spirals(w1, w2, w3, kappa_max: float, c2: C2Choice | float = "exact",
                    d: float | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Control points of the two spirals smoothing corner ``w2`` of the polyline w1-w2-w3 (eqs. 1-20).
@@ -128,58 +163,65 @@ def corner_spirals(w1, w2, w3, kappa_max: float, c2: C2Choice | float = "exact",
     Raises ``SmoothingError`` for a straight corner (gamma < 1e-9, nothing to smooth) or a U-turn.
     """
     c1, _, c3, _ = _const(c2)
-    x1, y1 = float(w1[0]), float(w1[1])
-    x2, y2 = float(w2[0]), float(w2[1])
-    x3, y3 = float(w3[0]), float(w3[1])
-    l1 = math.hypot(x1 - x2, y1 - y2)
-    l2 = math.hypot(x3 - x2, y3 - y2)
-    if l1 <= 0.0 or l2 <= 0.0:
-        raise SmoothingError("corner legs must have length > 0 m")
-    u1x, u1y = (x1 - x2) / l1, (y1 - y2) / l1  # eq. (9)
-    u2x, u2y = (x3 - x2) / l2, (y3 - y2) / l2  # eq. (10)
-    # gamma from the incoming direction -u1 and the outgoing u2 (eq. 20 via atan2)
-    gamma = math.atan2(abs(u1x * u2y - u1y * u2x), -(u1x * u2x + u1y * u2y))
-    if gamma < GAMMA_STRAIGHT:
-        raise SmoothingError(f"corner is straight (gamma = {gamma:.3g} rad): nothing to smooth")
-    if gamma > math.pi - UTURN_MARGIN:
-        raise UTurnError(f"corner is a U-turn (gamma = {gamma:.12g} rad): no finite d smooths it")
-    if d is None:
-        d = corner_d(gamma, kappa_max, c2)
+    gamma, sigma, d, phi1, phi2 = _corner_frame(w1, w2, w3, kappa_max, c2, d)
+    Bl, El = _spiral_local(gamma, sigma, d, c1, c3)
+    o = (float(w2[0]), float(w2[1]))
+    return _to_world(Bl, o, phi1), _to_world(El, o, phi2)
+
+
+def _to_world(local: np.ndarray, origin, phi: float) -> np.ndarray:
+    c, s = math.cos(phi), math.sin(phi)
+    return np.column_stack([origin[0] + c * local[:, 0] - s * local[:, 1],
+                            origin[1] + s * local[:, 0] + c * local[:, 1]])
+
+
+def _spiral_local(gamma: float, sigma: float, d: float, c1: float, c3: float) -> tuple[np.ndarray, np.ndarray]:
+    """Eqs. (1)-(8) in the spirals' own frames: origin at the corner W2, x axis along u1 for B and along
+    u2 for E, sigma = sign of u1 x u2. In these frames B0, B1, B2 (E0, E1, E2) lie exactly on the x axis
+    and u_d (eq. 11) is (-cos(gamma/2), sigma sin(gamma/2)) for B and (cos(gamma/2), sigma sin(gamma/2))
+    for E, so the curvature keeps full relative precision even for tiny deflections."""
     g = c1 * c3 * d  # eq. (12)
     h = c3 * d  # eq. (13)
     k = 6.0 * c3 * math.cos(0.5 * gamma) * d / (c1 + 4.0)  # eq. (14), with cos(gamma/2) (errata 1)
-    B = np.empty((4, 2))
-    E = np.empty((4, 2))
-    B[0] = (x2 + d * u1x, y2 + d * u1y)  # eq. (1)
-    B[1] = B[0] - g * np.array((u1x, u1y))  # eq. (2)
-    B[2] = B[1] - h * np.array((u1x, u1y))  # eq. (3)
-    E[0] = (x2 + d * u2x, y2 + d * u2y)  # eq. (5)
-    E[1] = E[0] - g * np.array((u2x, u2y))  # eq. (6)
-    E[2] = E[1] - h * np.array((u2x, u2y))  # eq. (7)
-    diff = E[2] - B[2]
-    ud = diff / math.hypot(diff[0], diff[1])  # eq. (11)
-    B[3] = B[2] + k * ud  # eq. (4)
-    E[3] = E[2] - k * ud  # eq. (8), with a minus (errata 2)
+    r = d - g - h  # |B2 - W2| = |E2 - W2|
+    ch, sh = math.cos(0.5 * gamma), math.sin(0.5 * gamma)
+    B = np.array([[d, 0.0],  # eq. (1)
+                  [d - g, 0.0],  # eq. (2)
+                  [r, 0.0],  # eq. (3)
+                  [r - k * ch, sigma * k * sh]])  # eq. (4): B2 + k u_d
+    E = np.array([[d, 0.0],  # eq. (5)
+                  [d - g, 0.0],  # eq. (6)
+                  [r, 0.0],  # eq. (7)
+                  [r - k * ch, -sigma * k * sh]])  # eq. (8): E2 - k u_d (errata 2)
     return B, E
 
 
 @dataclass(frozen=True)
 class Corner:
-    """One smoothed corner: waypoint index, deflection gamma (rad), d (m), and control points B, E."""
+    """One smoothed corner: waypoint index, the corner point W (m), deflection gamma (rad), d (m), and the
+    spirals' control points in their own frames (``B_local`` at angle ``phi1`` = direction of u1,
+    ``E_local`` at ``phi2`` = direction of u2); world control points as ``B``, ``E``."""
 
     index: int
+    W: np.ndarray
     gamma: float
     d: float
-    B: np.ndarray
-    E: np.ndarray
+    phi1: float
+    phi2: float
+    B_local: np.ndarray
+    E_local: np.ndarray
+
+    @property
+    def B(self) -> np.ndarray:
+        return _to_world(self.B_local, self.W, self.phi1)
+
+    @property
+    def E(self) -> np.ndarray:
+        return _to_world(self.E_local, self.W, self.phi2)
 
 
 def _deflections(W: np.ndarray) -> np.ndarray:
-    a = W[1:-1] - W[:-2]
-    b = W[2:] - W[1:-1]
-    cross = np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])
-    dot = a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1]
-    return np.arctan2(cross, dot)
+    return np.array([_gamma(W[i], W[i + 1], W[i + 2])[0] for i in range(len(W) - 2)])
 
 
 def corner_distances(waypoints, kappa_max: float, c2: C2Choice | float = "exact",
@@ -239,22 +281,21 @@ def smooth_corners(waypoints, kappa_max: float, c2: C2Choice | float = "exact",
     if len(bad):
         j = int(bad[0])
         raise LegTooShortError(j, float(need[j]), float(legs[j]))
+    c1, _, c3, _ = _const(c2)
     out = []
     for i, (g, di) in enumerate(zip(gam, d, strict=True)):
         if g < GAMMA_STRAIGHT:
             continue
-        B, E = corner_spirals(W[i], W[i + 1], W[i + 2], kappa_max, c2, d=float(di))
-        out.append(Corner(i + 1, float(g), float(di), B, E))
+        gamma, sigma, dd, phi1, phi2 = _corner_frame(W[i], W[i + 1], W[i + 2], kappa_max, c2, float(di))
+        Bl, El = _spiral_local(gamma, sigma, dd, c1, c3)
+        out.append(Corner(i + 1, W[i + 1].copy(), gamma, dd, phi1, phi2, Bl, El))
     return out
 
 
 def corner_pieces(corner: Corner) -> tuple[CubicBezier, CubicBezier]:
     """The two spirals of a corner as path pieces, in travel order (B0->B3, then E3->E0)."""
-    return CubicBezier(corner.B), CubicBezier(corner.E[::-1])
-
-
-def _line_if_long(a: np.ndarray, b: np.ndarray, eps: float) -> list:
-    return [Line(a, b)] if math.hypot(b[0] - a[0], b[1] - a[1]) > eps else []
+    return (CubicBezier(corner.B_local, origin=corner.W, angle=corner.phi1),
+            CubicBezier(corner.E_local[::-1], origin=corner.W, angle=corner.phi2))
 
 
 def smooth(waypoints, kappa_max: float, c2: C2Choice | float = "exact",
@@ -265,16 +306,34 @@ def smooth(waypoints, kappa_max: float, c2: C2Choice | float = "exact",
     ``LegTooShortError`` / ``UTurnError`` (both ``SmoothingError``) when the polyline cannot be smoothed.
     """
     W = np.asarray(waypoints, dtype=float)
-    corners = smooth_corners(W, kappa_max, c2, d_policy)
+    return path_from_corners(W, smooth_corners(W, kappa_max, c2, d_policy))
+
+
+def path_from_corners(waypoints, corners: list[Corner]) -> Path:
+    """The path through a polyline (m) given its smoothed corners (from ``smooth_corners``).
+
+    Straight parts run along the legs' exact unit directions (the same floats the spirals' frames use), so
+    a connecting line that is very short (a leg exactly holding its two corners) adds no heading jump.
+    """
+    W = np.asarray(waypoints, dtype=float)
     scale = max(float(np.max(np.abs(W))), 1.0)
     eps = 1e-12 * scale
     pieces: list = []
     cursor = W[0]
-    for c in corners:
-        pieces += _line_if_long(cursor, c.B[0], eps)
-        pieces += corner_pieces(c)
-        cursor = c.E[0]
-    pieces += _line_if_long(cursor, W[-1], eps)
-    if not pieces:  # pragma: no cover - a route has length > 0
-        pieces = [Line(W[0], W[-1])]
+    ends = [(c.index, corner_pieces(c)) for c in corners]
+    for k, (first, second) in ends + [(len(W), (None, None))]:
+        # the straight part ends on the leg into waypoint k (or at the last waypoint)
+        target = first.P[0] if first is not None else W[-1]
+        j = min(k - 1, len(W) - 2)  # leg index, from waypoint j to j + 1
+        dx, dy = float(W[j + 1][0]) - float(W[j][0]), float(W[j + 1][1]) - float(W[j][1])
+        length = math.hypot(dx, dy)
+        u = (dx / length, dy / length)
+        ax, ay = target[0] - cursor[0], target[1] - cursor[1]
+        # a leg holding its corners only to the tolerance of smooth_corners leaves no line (or a tiny
+        # overlap, ax u < 0): the spirals then meet directly
+        if math.hypot(ax, ay) > eps and ax * u[0] + ay * u[1] > 0.0:
+            pieces.append(Line(cursor, target, direction=u))
+        if first is not None:
+            pieces += [first, second]
+            cursor = second.P[-1]
     return Path(pieces)

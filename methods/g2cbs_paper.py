@@ -37,7 +37,7 @@ import numpy as np
 from scenarios import Obstacle, Scenario
 
 from .base import Method, Param, PlanResult
-from .g2cbs import SmoothingError, constants, corner_d, smooth, smooth_corners
+from .g2cbs import SmoothingError, constants, corner_d, path_from_corners, smooth_corners
 
 __all__ = ["G2CBSPaper", "PrintedSteps", "printed_steps", "crossed_leg"]
 
@@ -218,7 +218,7 @@ class G2CBSPaper(Method):
     def _smooth(W: np.ndarray, kappa: float, c2: str, info: dict, message: str) -> PlanResult:
         try:
             corners = smooth_corners(W, kappa, c2)
-            path = smooth(W, kappa, c2)
+            path = path_from_corners(W, corners)
         except SmoothingError as exc:
             return PlanResult("failed", None, f"the printed waypoints cannot be smoothed: {exc}", info)
         info["corner_d"] = [c.d for c in corners]

@@ -43,10 +43,14 @@ class Path:
         for p in self.pieces:
             if not isinstance(p, Piece):
                 raise GeometryError(f"a Path is made of Piece objects, got {type(p).__name__}")
+
+    @cached_property
+    def _offsets(self) -> np.ndarray:
+        # computed on first use: a planner builds a Path cheaply, the benchmark pays for arc lengths
         lengths = np.array([p.length for p in self.pieces], dtype=float)
         if not np.all(np.isfinite(lengths)):
             raise GeometryError("every piece of a Path must have a finite length")
-        self._offsets = np.concatenate([[0.0], np.cumsum(lengths)])
+        return np.concatenate([[0.0], np.cumsum(lengths)])
 
     @classmethod
     def from_polyline(cls, points: Sequence) -> Path:

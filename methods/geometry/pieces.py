@@ -104,17 +104,33 @@ class Piece(ABC):
 
 
 class Line(Piece):
-    """Straight segment from p0 to p1 (metres). Curvature 0."""
+    """Straight segment from p0 to p1 (metres). Curvature 0.
 
-    def __init__(self, p0, p1):
+    ``direction`` (a unit vector) may be given when it is known more precisely than p1 - p0 conveys, e.g.
+    the direction of the route leg a short connecting segment lies on; the segment then runs from p0 along
+    it for |p1 - p0| metres.
+    """
+
+    def __init__(self, p0, p1, direction=None):
         self.p0 = _as_point(p0, "Line start")
-        self.p1 = _as_point(p1, "Line end")
-        delta = self.p1 - self.p0
+        p1 = _as_point(p1, "Line end")
+        delta = p1 - self.p0
         self._length = float(math.hypot(delta[0], delta[1]))
         if self._length <= 0.0:
             raise GeometryError("a Line needs two distinct end points")
-        self._u = delta / self._length
-        self._heading = math.atan2(delta[1], delta[0])
+        if direction is None:
+            self._u = delta / self._length
+            self.p1 = p1
+        else:
+            u = _as_point(direction, "Line direction")
+            n = math.hypot(u[0], u[1])
+            if abs(n - 1.0) > 1e-12:
+                raise GeometryError(f"a Line direction must be a unit vector, got norm {n}")
+            if float(np.dot(u, delta)) <= 0.0:
+                raise GeometryError("a Line direction must point from p0 towards p1")
+            self._u = u
+            self.p1 = self.p0 + self._length * u
+        self._heading = math.atan2(self._u[1], self._u[0])
 
     def __repr__(self) -> str:
         return f"Line({self.p0.tolist()}, {self.p1.tolist()})"
@@ -274,22 +290,72 @@ class Bezier(Piece):
     with the speed's minima as extra panel edges) and inverted by Newton's method.
     """
 
-    def __init__(self, control_points):
-        P = np.array(control_points, dtype=float)
-        if P.ndim != 2 or P.shape[1] != 2 or P.shape[0] < 2:
-            raise GeometryError(f"Bézier control points must be an (n+1, 2) array with n >= 1, got {P.shape}")
-        if not np.all(np.isfinite(P)):
+    def __init__(self, control_points, origin=None, angle: float = 0.0):
+        """``control_points`` (n+1, 2) in metres. With ``origin`` (2,) they are offsets from it, in a local
+        frame rotated by ``angle`` (rad, CCW) from the world frame: world = origin + R(angle) @ local.
+
+        All evaluation is relative to an origin (the given one, else P0), and curvature is computed in the
+        local frame: a small curve far from the frame's origin keeps full relative precision, and a builder
+        that knows exact local coordinates (e.g. G2CBS control points in the frame of their incoming leg,
+        where B0, B1, B2 are exactly collinear) can pass them without rounding them first.
+        """
+        rel = np.array(control_points, dtype=float)
+        if rel.ndim != 2 or rel.shape[1] != 2 or rel.shape[0] < 2:
+            raise GeometryError(f"Bézier control points must be an (n+1, 2) array with n >= 1, got {rel.shape}")
+        if origin is None:
+            o = rel[0].copy()
+            rel = rel - o
+            angle = 0.0
+        else:
+            o = np.array(origin, dtype=float)
+            if o.shape != (2,):
+                raise GeometryError(f"Bézier origin must be a point (x, y), got shape {o.shape}")
+        if not (math.isfinite(float(rel.sum())) and math.isfinite(float(o.sum())) and math.isfinite(angle)):
             raise GeometryError("Bézier control points must be finite")
-        self.P = P
-        self.P.flags.writeable = False
-        self.degree = P.shape[0] - 1
+        self.origin = o
+        self.angle = float(angle)
+        self._cs = (math.cos(angle), math.sin(angle))
+        self._rel = rel
+        self.degree = rel.shape[0] - 1
+
+    # Power-basis coefficients (rows a_0..a_n, local frame) of B and of its first three derivatives,
+    # computed on first use (a planner builds many pieces it never evaluates); evaluation is by Horner's
+    # rule, as accurate as Bernstein sums for degrees <= 5.
+    @cached_property
+    def P(self) -> np.ndarray:
+        """Control points (n+1, 2), world frame, metres."""
+        P = self.origin + self._rotate(self._rel)
+        P.flags.writeable = False
+        return P
+
+    @cached_property
+    def _power(self) -> np.ndarray:
+        return _power_matrix(self.degree) @ self._rel
+
+    @cached_property
+    def _c1(self) -> np.ndarray:
+        return self._power[1:] * np.arange(1, self.degree + 1)[:, None]
+
+    @cached_property
+    def _c2(self) -> np.ndarray:
         n = self.degree
-        # Power-basis coefficients (rows a_0..a_n) of B and of its first three derivatives; evaluation is
-        # by Horner's rule, which is both faster and as accurate as Bernstein sums for degrees <= 5.
-        self._power = _power_matrix(n) @ P
-        self._c1 = self._power[1:] * np.arange(1, n + 1)[:, None]
-        self._c2 = self._c1[1:] * np.arange(1, n)[:, None] if n >= 2 else np.zeros((1, 2))
-        self._c3 = self._c2[1:] * np.arange(1, n - 1)[:, None] if n >= 3 else np.zeros((1, 2))
+        return self._c1[1:] * np.arange(1, n)[:, None] if n >= 2 else np.zeros((1, 2))
+
+    @cached_property
+    def _c3(self) -> np.ndarray:
+        n = self.degree
+        return self._c2[1:] * np.arange(1, n - 1)[:, None] if n >= 3 else np.zeros((1, 2))
+
+    def _rotate(self, v: np.ndarray) -> np.ndarray:
+        if self.angle == 0.0:
+            return v
+        c, s = self._cs
+        return np.column_stack([c * v[:, 0] - s * v[:, 1], s * v[:, 0] + c * v[:, 1]])
+
+    def _to_local(self, p) -> tuple[float, float]:
+        dx, dy = float(p[0]) - self.origin[0], float(p[1]) - self.origin[1]
+        c, s = self._cs
+        return c * dx + s * dy, -s * dx + c * dy
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}({self.P.tolist()})"
@@ -305,24 +371,26 @@ class Bezier(Piece):
         return out
 
     def point_t(self, t) -> np.ndarray:
-        return self._horner(self._power, t)
+        """Points (n, 2), world frame, at parameters t."""
+        return self.origin + self._rotate(self._horner(self._power, t))
 
     def d1_t(self, t) -> np.ndarray:
-        return self._horner(self._c1, t)
+        """First derivative dB/dt (world frame) at parameters t."""
+        return self._rotate(self._horner(self._c1, t))
 
     def d2_t(self, t) -> np.ndarray:
-        return self._horner(self._c2, t)
+        return self._rotate(self._horner(self._c2, t))
 
     def d3_t(self, t) -> np.ndarray:
-        return self._horner(self._c3, t)
+        return self._rotate(self._horner(self._c3, t))
 
     def speed_t(self, t) -> np.ndarray:
-        d = self.d1_t(t)
+        d = self._horner(self._c1, t)
         return np.hypot(d[:, 0], d[:, 1])
 
     def curvature_t(self, t) -> np.ndarray:
         """Signed curvature (1/m) at parameters t: (x'y'' - y'x'') / (x'^2 + y'^2)^(3/2)."""
-        d1, d2 = self.d1_t(t), self.d2_t(t)
+        d1, d2 = self._horner(self._c1, t), self._horner(self._c2, t)  # local frame: exact collinearity
         num = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
         den = (d1[:, 0] ** 2 + d1[:, 1] ** 2) ** 1.5
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -330,7 +398,7 @@ class Bezier(Piece):
 
     def curvature_rate_t(self, t) -> np.ndarray:
         """d curvature / ds (1/m^2) at parameters t, from the analytic third derivative."""
-        d1, d2, d3 = self.d1_t(t), self.d2_t(t), self.d3_t(t)
+        d1, d2, d3 = (self._horner(c, t) for c in (self._c1, self._c2, self._c3))
         N = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
         dN = d1[:, 0] * d3[:, 1] - d1[:, 1] * d3[:, 0]
         D = d1[:, 0] ** 2 + d1[:, 1] ** 2
@@ -502,8 +570,9 @@ class Bezier(Piece):
         a = self._power
         ax = a[:, 0].copy()
         ay = a[:, 1].copy()
-        ax[0] -= p[0]
-        ay[0] -= p[1]
+        px, py = self._to_local(p)
+        ax[0] -= px
+        ay[0] -= py
         sq = npoly.polyadd(npoly.polymul(ax, ax), npoly.polymul(ay, ay))
         dsq = npoly.polyder(sq)
         tc = np.concatenate([[0.0, 1.0], np.clip(_roots_in_unit(dsq, -1e-9, 1.0 + 1e-9, 1e-6), 0.0, 1.0)])
@@ -539,19 +608,20 @@ class Bezier(Piece):
 
     def split(self, t: float) -> tuple[Bezier, Bezier]:
         """De Casteljau split at parameter t into two Béziers of the same degree."""
-        pts = self.P.copy()
+        pts = self._rel.copy()
         left, right = [pts[0]], [pts[-1]]
         while pts.shape[0] > 1:
             pts = (1 - t) * pts[:-1] + t * pts[1:]
             left.append(pts[0])
             right.append(pts[-1])
-        return type(self)(np.array(left)), type(self)(np.array(right[::-1]))
+        return (type(self)(np.array(left), origin=self.origin, angle=self.angle),
+                type(self)(np.array(right[::-1]), origin=self.origin, angle=self.angle))
 
 
 class CubicBezier(Bezier):
     """Cubic Bézier curve with control points P0..P3, (4, 2) in metres."""
 
-    def __init__(self, control_points):
-        super().__init__(control_points)
+    def __init__(self, control_points, origin=None, angle: float = 0.0):
+        super().__init__(control_points, origin, angle)
         if self.degree != 3:
             raise GeometryError(f"a CubicBezier needs 4 control points, got {self.degree + 1}")
