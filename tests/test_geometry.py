@@ -95,8 +95,18 @@ def test_bezier_length_against_adaptive_quadrature(P):
     b = CubicBezier(P)
     if b.length < 1e-3:
         return
-    ref = quad(lambda t: b.speed_t(t)[0], 0, 1, epsabs=1e-13, epsrel=1e-13, limit=400)[0]
+    # independent reference: |B'|^2 is a quartic; fit it exactly from samples of the derivative, and give
+    # its stationary points (where a near-cusp puts a kink in the speed) to the adaptive quadrature
+    t = np.linspace(0, 1, 9)
+    d = 3 * (1 - t)[:, None] ** 2 * (P[1] - P[0]) + 6 * (t * (1 - t))[:, None] * (P[2] - P[1]) \
+        + 3 * (t ** 2)[:, None] * (P[3] - P[2])
+    quartic = np.polynomial.Polynomial.fit(t, (d ** 2).sum(axis=1), 4, domain=[0, 1], window=[0, 1])
+    pts = [r.real for r in quartic.deriv().roots() if abs(r.imag) < 1e-9 and 0 < r.real < 1]
+    ref = quad(lambda x: b.speed_t(x)[0], 0, 1, epsabs=1e-13, epsrel=1e-13, limit=400, points=pts or None)[0]
     assert b.length == pytest.approx(ref, rel=1e-8)
+    # and the polyline through dense points is never longer than the curve
+    chord = np.hypot(*np.diff(b.point_t(np.linspace(0, 1, 20001)), axis=0).T).sum()
+    assert chord <= b.length * (1 + 1e-12)
 
 
 @given(bez_pts, point)
