@@ -50,10 +50,11 @@ re-solved; the default shape (one obstacle) is built in ``setup()``.
 
 Retry schedule when the program is infeasible (each step a re-solve of a cached shape): the first that is
 feasible and verified wins.
-  1. alpha = ``alpha``, n_ctrl = ``n_ctrl``, half-planes and directions from the reference;
+  1. alpha = ``alpha``, n control points (``shape_for``: at least ``n_ctrl`` and ``ctrl_density`` spans per
+     turning radius of the reference stretch), half-planes and directions from the reference;
   2. alpha = 0.65 alpha (a slower parametrisation is easier to keep above v, at a smaller curvature budget);
   3. alpha = min(1, 1.15 alpha) (a larger curvature budget);
-  4. n_ctrl = 1.5 n_ctrl (finer spans: less conservative half-planes), alphas of steps 1-3;
+  4. 1.5 n control points (finer spans: less conservative half-planes), alphas of steps 1-3;
   5. the reference mirrored across the entry-exit chord (the other side of the obstacles), steps 1-4.
 Then "infeasible" with the reason. After a feasible solve, ``refine`` sequential re-solves re-centre each
 span's directions and half-planes on the solution itself (kept only where the previous solution stays
@@ -392,8 +393,17 @@ def _verify(path: Path, obstacles, kappa_max: float) -> tuple[bool, float, float
     return (kmax <= kappa_max * (1 + KAPPA_RTOL) and clear >= -CLEARANCE_ATOL), kmax, clear
 
 
+def shape_for(length: float, kappa_max: float, degree: int, n_min: int, density: float, n_max: int) -> int:
+    """Control points for a window whose reference stretch is ``length`` m: at least ``n_min``, and at least
+    ``density`` spans per turning radius 1/kappa_max of the stretch, rounded up to a multiple of 4 (so few
+    shapes are built), at most ``n_max``."""
+    n = max(n_min, degree + 1 + int(math.ceil(density * length * kappa_max)))
+    return int(min(max(n_max, n_min), 4 * math.ceil(n / 4)))
+
+
 def solve_window(window: Window, kappa_max: float, reference: Path, solver: _Solver, n_ctrl: int,
-                 alpha: float, refine: int = 1, obstacles=None) -> WindowSolution:
+                 alpha: float, refine: int = 1, obstacles=None, density: float = 0.0,
+                 n_max: int = 96) -> WindowSolution:
     """The certified spline for ``window`` following the retry schedule of the module docstring.
 
     ``reference`` orients the constraints over the stretch between the projections of entry and exit on it.
@@ -406,9 +416,10 @@ def solve_window(window: Window, kappa_max: float, reference: Path, solver: _Sol
     if not s1 > s0:
         return WindowSolution("failed", message="the reference does not run from the window's entry to its exit")
     speed = s1 - s0
-    info: dict[str, Any] = {"attempts": [], "solve_time": 0.0, "reference_length": speed}
+    info: dict[str, Any] = {"attempts": [], "solve_time": 0.0, "solve_times": [], "reference_length": speed}
     sides = ("reference", "mirrored")
-    shapes = (n_ctrl, int(math.ceil(1.5 * n_ctrl)))
+    n0 = shape_for(speed, kappa_max, p, n_ctrl, density, n_max)
+    shapes = (n0, shape_for(speed, kappa_max, p, int(math.ceil(1.5 * n0)), 0.0, n_max))
     alphas = (alpha, 0.65 * alpha, min(1.0, 1.15 * alpha))
     last = "no attempt"
     for side in sides:
@@ -421,6 +432,8 @@ def solve_window(window: Window, kappa_max: float, reference: Path, solver: _Sol
                 params = span_parameters(pts, tan, ns, obstacles, speed, a)
                 ctrl, status, dt = solver.attempt(window, kappa_max, n, params, speed, obstacles)
                 info["solve_time"] += dt
+                if dt > 0:
+                    info["solve_times"].append(dt)
                 info["attempts"].append({"side": side, "n_ctrl": n, "alpha": a, "status": status})
                 if ctrl is None:
                     last = f"{status} (side {side}, n_ctrl {n}, alpha {a:.3g})"
@@ -433,6 +446,7 @@ def solve_window(window: Window, kappa_max: float, reference: Path, solver: _Sol
                     new = _refined(ctrl, p, params, obstacles, kappa_max)
                     c2, status2, dt2 = solver.attempt(window, kappa_max, n, new, speed, obstacles)
                     info["solve_time"] += dt2
+                    info["solve_times"].append(dt2)
                     if c2 is None:
                         break
                     ok2, kb2, cm2 = _certified(c2, p, new, kappa_max)
@@ -481,7 +495,11 @@ class ConvexBSpline(Method):
     name: ClassVar[str] = "convex-bspline"
     handles_multiple_obstacles: ClassVar[bool] = True
     parameters: ClassVar[dict[str, Param]] = {
-        "n_ctrl": Param(20, "control points of the spline (first retry shape: 1.5x)", low=7, high=200),
+        "n_ctrl": Param(20, "least number of control points of the spline", low=7, high=200),
+        "ctrl_density": Param(0.5, "least number of spans per turning radius 1/kappa_max of the reference "
+                              "stretch (the shape grows with long windows; rounded up to a multiple of 4)",
+                              low=0.0, high=10.0),
+        "n_ctrl_max": Param(96, "most control points (also of the 1.5x retry shape)", low=7, high=400),
         "degree": Param(3, "B-spline degree p", choices=(3, 4, 5)),
         "alpha": Param(0.85, "v_min as a fraction of the reference stretch's length (m per unit u)",
                        low=0.05, high=1.0),
@@ -510,8 +528,10 @@ class ConvexBSpline(Method):
         from . import get_method
 
         try:
-            res = get_method("g2cbs", c2=self.params["c2"]).plan(scenario)
-        except (ImportError, KeyError, TypeError):  # g2cbs not available or without c2
+            if getattr(self, "_g2cbs", None) is None:
+                self._g2cbs = get_method("g2cbs", c2=self.params["c2"])
+            res = self._g2cbs.plan(scenario)
+        except (ImportError, KeyError, ValueError):  # g2cbs not available (or without a c2 parameter)
             res = None
         if res is not None and res.status == "ok":
             return res.path, "g2cbs"
@@ -532,9 +552,12 @@ class ConvexBSpline(Method):
             except SmoothingError as e:
                 return PlanResult("infeasible", message=f"route cannot be smoothed: {e}")
             return PlanResult("ok", path, "no obstacle touches the route", {"window": None})
-        if ref is None or ref.project(window.entry)[1] > 1e-6 * max(1.0, float(np.max(np.abs(window.entry)))):
+        # the reference only orients the constraints: it must pass near entry and exit, not exactly
+        tol = 1e-3 * max(window.chord, 1.0)
+        if ref is None or ref.project(window.entry)[1] > tol or ref.project(window.exit)[1] > tol:
             ref, ref_kind = detour_reference(scenario, window), "detour"
-        sol = solve_window(window, scenario.kappa_max, ref, self._solver, p["n_ctrl"], p["alpha"], p["refine"])
+        sol = solve_window(window, scenario.kappa_max, ref, self._solver, p["n_ctrl"], p["alpha"], p["refine"],
+                           density=p["ctrl_density"], n_max=p["n_ctrl_max"])
         info = dict(sol.info, reference=ref_kind, reference_time=t_ref, window=(window.entry_s, window.exit_s))
         if sol.status != "ok":
             return PlanResult(sol.status, None, sol.message, info)
