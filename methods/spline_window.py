@@ -30,7 +30,7 @@ Units: metres, radians (CCW from +x), curvature 1/m.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -40,7 +40,7 @@ from .g2cbs import GAMMA_STRAIGHT, C2Choice, corner_d, deflection, smooth
 from .geometry import Line, Path
 
 __all__ = ["Window", "WindowError", "assemble", "choose_window", "end_condition_controls", "route_stations",
-           "point_at_station", "project_to_route", "obstacle_interval", "DEFAULT_LEAD_FACTOR"]
+           "point_at_station", "project_to_route", "obstacle_interval", "path_polyline", "DEFAULT_LEAD_FACTOR"]
 
 #: lead before/after the obstacles, in turning radii 1/kappa_max (plus the safety radius)
 DEFAULT_LEAD_FACTOR = 3.0
@@ -58,7 +58,8 @@ class Window:
     entry_leg, exit_leg: indices of the legs holding them; prefix: route polyline from the first waypoint to
     entry (k, 2), ending at entry (k = 1 when entry is the first waypoint); suffix: from exit to the last
     waypoint, starting at exit; obstacles: the obstacles the spline must clear; entry_s, exit_s: route
-    stations (m) of entry and exit; dropped: indices of the waypoints inside the window.
+    stations (m) of entry and exit; dropped: indices of the waypoints inside the window (inclusive of one
+    coinciding with entry or exit); inner: the waypoints strictly between entry and exit (j, 2).
     """
 
     entry: np.ndarray
@@ -73,6 +74,12 @@ class Window:
     entry_s: float = 0.0
     exit_s: float = 0.0
     dropped: tuple = ()
+    inner: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+
+    @property
+    def route(self) -> np.ndarray:
+        """The route polyline the spline replaces: entry, the waypoints strictly inside, exit (k, 2), m."""
+        return np.vstack([self.entry[None], np.asarray(self.inner).reshape(-1, 2), self.exit[None]])
 
     @property
     def chord(self) -> float:
@@ -185,12 +192,30 @@ def _touching(scenario: Scenario, c2) -> list[tuple[Obstacle, float, float]]:
     return out
 
 
+def path_polyline(path: Path, per_piece: int = 16) -> np.ndarray:
+    """A cheap polyline through a path (m): each line's end points, ``per_piece`` + 1 points uniform in the
+    parameter of every other piece (Bézier t, or arc length for arcs). Needs no arc-length inversion."""
+    from .geometry import Bezier
+
+    pts = [np.asarray(path.pieces[0].start, dtype=float)[None]]
+    for piece in path.pieces:
+        if isinstance(piece, Line):
+            pts.append(np.asarray(piece.end, dtype=float)[None])
+        elif isinstance(piece, Bezier):
+            pts.append(piece.point_t(np.linspace(0.0, 1.0, per_piece + 1)[1:]))
+        else:
+            pts.append(piece.point_at(np.linspace(0.0, piece.length, per_piece + 1)[1:]))
+    out = np.vstack(pts)
+    keep = np.concatenate([[True], np.hypot(*np.diff(out, axis=0).T) > 0.0])
+    return out[keep]
+
+
 def _reference_span(scenario: Scenario, reference: Path, s_lo: float, s_hi: float) -> tuple[float, float]:
     """Route stations where ``reference`` leaves the route before the obstacles and rejoins it after: the
-    runs of reference samples off the route polyline (> 1e-6 m scaled) whose stations overlap [s_lo, s_hi]."""
+    runs of reference points off the route polyline (> 1e-6 m scaled) whose stations overlap [s_lo, s_hi]
+    (points from ``path_polyline``; a run is bounded by its last on-route neighbours)."""
     W = scenario.waypoints
-    step = max(reference.length / 4000.0, 1e-3)
-    pts = reference.sample(step)
+    pts = path_polyline(reference)
     st, dist = project_to_route(W, pts)
     tol = 1e-6 * max(1.0, float(np.max(np.abs(W))))
     off = dist > tol
@@ -266,7 +291,8 @@ def choose_window(scenario: Scenario, reference: Path | None = None,
     dropped = tuple(k for k in range(len(W)) if s_e - eps <= cum[k] <= s_x + eps)
     # obstacles the spline must clear: touching ones and those near the windowed route
     lead = lead_factor / kappa + max(t[0].safety_radius for t in touching)
-    inner = np.array([entry] + [W[k] for k in dropped if s_e < cum[k] < s_x] + [exit_])
+    inner_pts = np.array([W[k] for k in dropped if s_e < cum[k] < s_x]).reshape(-1, 2)
+    inner = np.vstack([entry[None], inner_pts, exit_[None]])
     chosen = []
     touching_set = {id(t[0]) for t in touching}
     for ob in scenario.obstacles:
@@ -278,7 +304,8 @@ def choose_window(scenario: Scenario, reference: Path | None = None,
             chosen.append(ob)
     return Window(entry=entry, exit=exit_, entry_heading=heading[e_leg], exit_heading=heading[x_leg],
                   entry_leg=e_leg, exit_leg=x_leg, prefix=np.array(prefix), suffix=np.array(suffix),
-                  obstacles=tuple(chosen), entry_s=float(s_e), exit_s=float(s_x), dropped=dropped)
+                  obstacles=tuple(chosen), entry_s=float(s_e), exit_s=float(s_x), dropped=dropped,
+                  inner=inner_pts)
 
 
 # -- end conditions --------------------------------------------------------------------------------------

@@ -1,0 +1,141 @@
+"""Study for ``casadi-bspline``: control points x collocation density against success, plan time and length.
+
+    OPENBLAS_NUM_THREADS=1 .venv/bin/python -m benchmark.study_casadi --n 100 --seed 1
+
+On a sample of the ``single`` family (``scenarios.generators.generate("single", n, seed)``), for every
+(n_ctrl, colloc_per_ctrl) of the grid: one instance, ``setup()`` timed apart, one untimed warm-up plan, then
+every scenario planned once (``time.perf_counter`` around ``plan``), single-threaded BLAS. Each ok path is
+re-verified here, independently of the method's own check, with the geometry home's exact functions:
+max curvature <= kappa_max (1 + 1e-3) and clearance >= -1e-3 m. Success is also reported on the subset where
+the corrected G2CBS (``g2cbs``) succeeds, when that method is available. Writes
+``results/casadi-study.csv`` (one row per configuration x scenario) and ``results/casadi-study.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import time
+from pathlib import Path as FsPath
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from methods import get_method  # noqa: E402
+from scenarios.generators import generate  # noqa: E402
+
+RESULTS = FsPath(__file__).resolve().parent.parent / "results"
+GRID_CTRL = (10, 13, 16, 20, 26)
+GRID_COLLOC = (5, 8, 12)
+
+
+def verify(scenario, path) -> tuple[float, float]:
+    """(max curvature excess ratio - 1, min clearance in m) of a path, exact."""
+    k = path.max_curvature() / scenario.kappa_max - 1.0
+    c = min((path.min_distance(o.center) - o.safety_radius for o in scenario.obstacles), default=np.inf)
+    return float(k), float(c)
+
+
+def g2cbs_ok(scenarios) -> list[bool] | None:
+    try:
+        g = get_method("g2cbs")
+    except Exception:  # noqa: BLE001 - the corrected G2CBS may not exist yet
+        return None
+    out = []
+    for sc in scenarios:
+        try:
+            out.append(g.plan(sc).status == "ok")
+        except Exception:  # noqa: BLE001
+            out.append(False)
+    return out
+
+
+def run(n: int, seed: int, grid_ctrl=GRID_CTRL, grid_colloc=GRID_COLLOC, extra: dict | None = None) -> pd.DataFrame:
+    scenarios = generate("single", n, seed)
+    ref = g2cbs_ok(scenarios)
+    rows = []
+    for n_ctrl in grid_ctrl:
+        for cpc in grid_colloc:
+            m = get_method("casadi-bspline", n_ctrl=n_ctrl, colloc_per_ctrl=cpc, **(extra or {}))
+            t0 = time.perf_counter()
+            m.setup()
+            m._ready = True
+            setup = time.perf_counter() - t0
+            m.plan(scenarios[0])  # warm-up
+            for i, sc in enumerate(scenarios):
+                t0 = time.perf_counter()
+                r = m.plan(sc)
+                dt = time.perf_counter() - t0
+                k_ex, clr = verify(sc, r.path) if r.status == "ok" else (np.nan, np.nan)
+                rows.append({"n_ctrl": n_ctrl, "colloc_per_ctrl": cpc, "scenario": sc.name, "status": r.status,
+                             "plan_ms": dt * 1e3, "setup_s": setup, "length": r.path.length if r.path else np.nan,
+                             "iterations": r.info.get("iterations", 0), "solves": len(r.info.get("attempts", [])),
+                             "kappa_excess": k_ex, "clearance": clr,
+                             "verified": bool(r.status == "ok" and k_ex <= 1e-3 and clr >= -1e-3),
+                             "g2cbs_ok": (ref[i] if ref is not None else np.nan), "message": r.message[:160]})
+            d = pd.DataFrame([r for r in rows if r["n_ctrl"] == n_ctrl and r["colloc_per_ctrl"] == cpc])
+            print(f"n_ctrl={n_ctrl:3d} colloc/ctrl={cpc:2d}: ok {np.mean(d.status == 'ok'):.3f} "
+                  f"median {d.plan_ms.median():6.1f} ms p95 {d.plan_ms.quantile(0.95):7.1f} ms", flush=True)
+    return pd.DataFrame(rows)
+
+
+def summarise(df: pd.DataFrame) -> pd.DataFrame:
+    has_ref = df["g2cbs_ok"].notna().any()
+    # length relative to the shortest verified length per scenario over all configurations
+    best = df[df.verified].groupby("scenario")["length"].min()
+    df = df.assign(rel_length=df["length"] / df["scenario"].map(best))
+    out = []
+    for (nc, cpc), d in df.groupby(["n_ctrl", "colloc_per_ctrl"]):
+        row = {"n_ctrl": nc, "colloc_per_ctrl": cpc, "n": len(d), "ok": float(np.mean(d.status == "ok")),
+               "verified": float(np.mean(d.verified)),
+               "plan_median_ms": d.plan_ms.median(), "plan_p95_ms": d.plan_ms.quantile(0.95),
+               "plan_max_ms": d.plan_ms.max(), "iter_median": d.iterations.median(),
+               "rel_length_median": d.rel_length.median(), "setup_s": d.setup_s.iloc[0]}
+        if has_ref:
+            sub = d[d.g2cbs_ok.astype(bool)]
+            row["n_g2cbs_ok"] = len(sub)
+            row["ok_where_g2cbs_ok"] = float(np.mean(sub.verified)) if len(sub) else np.nan
+        out.append(row)
+    return pd.DataFrame(out)
+
+
+def write(df: pd.DataFrame, summary: pd.DataFrame, n: int, seed: int, note: str = "") -> None:
+    RESULTS.mkdir(exist_ok=True)
+    df.to_csv(RESULTS / "casadi-study.csv", index=False)
+    lines = ["# casadi-bspline: control points x collocation density", "",
+             f"Sample: `generate(\"single\", {n}, seed={seed})`. Machine: {platform.machine()}, "
+             f"{os.cpu_count()} cores shared with other agents while this ran (timings are noisy upward), "
+             f"Python {platform.python_version()}, OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}. "
+             "Setup (NLP builds) timed apart; one warm-up plan; then one timed `plan` per scenario "
+             "(the method is deterministic and keeps no solution across plans).", "",
+             "`ok`: share returned ok; `verified`: share ok and re-checked here exactly (max curvature <= "
+             "kappa_max (1 + 1e-3), clearance >= -1e-3 m); `rel_length_median`: median of length / the shortest "
+             "verified length of that scenario over all configurations; `ok_where_g2cbs_ok`: verified share "
+             "on the scenarios where the corrected G2CBS succeeds.", "",
+             summary.to_markdown(index=False, floatfmt=".4g"), ""]
+    if note:
+        lines += [note, ""]
+    (RESULTS / "casadi-study.md").write_text("\n".join(lines))
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=100)
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--ctrl", type=int, nargs="*", default=list(GRID_CTRL))
+    ap.add_argument("--colloc", type=int, nargs="*", default=list(GRID_COLLOC))
+    ap.add_argument("--no-write", action="store_true")
+    a = ap.parse_args(argv)
+    df = run(a.n, a.seed, a.ctrl, a.colloc)
+    summary = summarise(df)
+    print(summary.to_string(index=False))
+    if not a.no_write:
+        write(df, summary, a.n, a.seed)
+
+
+if __name__ == "__main__":
+    main()

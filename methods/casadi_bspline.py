@@ -1,0 +1,408 @@
+"""``casadi-bspline``: a clamped B-spline around the obstacle(s), optimised by CasADi/IPOPT, dense-verified.
+
+The spline replaces the route between an entry and an exit point (``methods.spline_window``); its first and
+last three control points lie on the entry/exit rays, so it leaves and rejoins the straight legs G2. The
+rest of the route is G2CBS-smoothed. One parametric NLP per shape (degree, control points, collocation
+count, obstacle count) is built once and re-solved with the scenario's numbers as parameters.
+
+NLP (in a frame with origin at the entry and unit length = the entry-exit chord, so every quantity is O(1)):
+
+* variables z: the along-ray offsets of P1, P2 (P1 = e + a1 t_e, P2 = e + (a1 + a2) t_e, a1 >= a_min,
+  a2 >= 0), likewise at the exit, and the free interior control points;
+* objective: ∫|r'(u)|² du / (2 ℓ) (a smooth length proxy: it equals the length at uniform speed, with the
+  length's gradient when ℓ is the current length) + w ∫ (κ/κmax)² ds, w = ``curvature_weight``;
+* at each collocation point u_k (``colloc_per_ctrl`` per control point, uniform in u):
+  curvature, squared and scaled: (x'y'' − y'x'')² / κb² ≤ (x'² + y'²)³;
+  clearance to every safety circle: (|r − c|² − R²) / R² ≥ 0;
+  speed against cusps: x'² + y'² ≥ v_min².
+
+IPOPT's success never makes a result ok: the spline's exact Bézier decomposition is checked for its exact
+maximum curvature and exact distance to every obstacle; on a violation the curvature bound κb is tightened
+by the measured overshoot (and radii inflated by the measured intrusion) and the NLP re-solved from the last
+solution, up to ``refine_rounds`` times. The assembled full path is verified again before returning ok.
+
+Units: metres, radians (CCW from +x), curvature 1/m.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+import numpy as np
+
+from scenarios import Scenario
+
+from .base import Method, Param, PlanResult
+from .g2cbs import SmoothingError
+from .geometry import Path, basis_matrix, bspline_to_path, clamped_knots
+from .spline_window import Window, WindowError, assemble, choose_window, path_polyline, project_to_route, route_stations
+
+__all__ = ["CasadiBSpline", "SplineNLP"]
+
+#: minimum along-ray offset of P1 from P0 (chord units)
+A_MIN = 1e-3
+#: IPOPT options of every NLP (besides quiet output and the limits); the study varies them
+IPOPT_OPTIONS: dict[str, Any] = {"ipopt.tol": 1e-7, "ipopt.acceptable_tol": 1e-5, "ipopt.mu_strategy": "adaptive"}
+#: IPOPT statuses after which the solution is worth verifying
+_SOLVED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+
+
+class SplineNLP:
+    """One parametric IPOPT problem for a shape (degree, n_ctrl, n_colloc, n_obs).
+
+    Parameter vector p = [e (2), t_e (2), x (2), t_x (2), κb, κw, v_min², w, ℓ, (c_x, c_y, R) × n_obs], all in
+    the normalised frame (chord units): κb the curvature bound of the constraints, κw the κmax normalising the
+    objective's curvature term.
+    """
+
+    def __init__(self, degree: int, n_ctrl: int, n_colloc: int, n_obs: int, max_wall_time: float,
+                 max_iter: int = 1000):
+        import casadi as ca
+
+        t0 = time.perf_counter()
+        self.degree, self.n_ctrl, self.n_colloc, self.n_obs = degree, n_ctrl, n_colloc, n_obs
+        self.knots = clamped_knots(n_ctrl, degree)
+        self.u = np.linspace(0.0, 1.0, n_colloc + 2)[1:-1]
+        self.B = [basis_matrix(self.knots, degree, self.u, k) for k in range(3)]
+        n_free = n_ctrl - 6
+        self.nz = 4 + 2 * n_free
+        self.np_ = 13 + 3 * n_obs
+        z = ca.SX.sym("z", self.nz)
+        p = ca.SX.sym("p", self.np_)
+        e, te, x, tx = p[0:2], p[2:4], p[4:6], p[6:8]
+        kb, kw, vmin2, w, ell = p[8], p[9], p[10], p[11], p[12]
+        a1, a2, b1, b2 = z[0], z[1], z[2], z[3]
+        rows = [e.T, (e + a1 * te).T, (e + (a1 + a2) * te).T]
+        rows += [ca.horzcat(z[4 + 2 * i], z[5 + 2 * i]) for i in range(n_free)]
+        rows += [(x - (b1 + b2) * tx).T, (x - b1 * tx).T, x.T]
+        ctrl = ca.vertcat(*rows)  # (n_ctrl, 2)
+        B0, B1, B2 = (ca.sparsify(ca.DM(b)) for b in self.B)
+        r, d1, d2 = B0 @ ctrl, B1 @ ctrl, B2 @ ctrl
+        s2 = d1[:, 0] ** 2 + d1[:, 1] ** 2
+        cross = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
+        g = [s2 ** 3 - (cross / kb) ** 2, s2 - vmin2]
+        for j in range(n_obs):
+            c, R = p[13 + 3 * j: 15 + 3 * j], p[15 + 3 * j]
+            g.append(((r[:, 0] - c[0]) ** 2 + (r[:, 1] - c[1]) ** 2 - R ** 2) / R ** 2)
+        energy = ca.sum1(s2) / n_colloc
+        bend = ca.sum1(cross ** 2 / (s2 ** 2.5)) / n_colloc / kw ** 2
+        f = energy / (2 * ell) + w * bend
+        opts = {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False,
+                "ipopt.max_wall_time": float(max_wall_time), "ipopt.max_iter": int(max_iter),
+                "error_on_fail": False}
+        opts.update(IPOPT_OPTIONS)
+        self.solver = ca.nlpsol("spline", "ipopt", {"x": z, "p": p, "f": f, "g": ca.vertcat(*g)}, opts)
+        self.ng = n_colloc * (2 + n_obs)
+        self.lbx = np.full(self.nz, -np.inf)
+        self.lbx[[0, 2]] = A_MIN
+        self.lbx[[1, 3]] = 0.0
+        self.ubx = np.full(self.nz, np.inf)
+        self.build_time = time.perf_counter() - t0
+
+    # -- maps between z and control points (normalised frame) ----------------------------------------------
+    def ctrl(self, z: np.ndarray, e, te, x, tx) -> np.ndarray:
+        z = np.asarray(z, dtype=float)
+        head = [e, e + z[0] * te, e + (z[0] + z[1]) * te]
+        tail = [x - (z[2] + z[3]) * tx, x - z[2] * tx, x]
+        return np.vstack([head, z[4:].reshape(-1, 2), tail])
+
+    def fit(self, u: np.ndarray, pts: np.ndarray, e, te, x, tx) -> np.ndarray:
+        """Least-squares z whose spline passes near ``pts`` (m, 2) at parameters u (the end structure kept)."""
+        A = basis_matrix(self.knots, self.degree, u, 0)  # (m, n)
+        n = self.n_ctrl
+        # ctrl = const + sum_k z_k * dir_k ; build the (2m, nz) design matrix
+        const = np.zeros((n, 2))
+        const[0] = const[1] = const[2] = e
+        const[-1] = const[-2] = const[-3] = x
+        cols = []
+        for k, (rows, vec) in enumerate([([1, 2], te), ([2], te), ([n - 2, n - 3], -tx), ([n - 3], -tx)]):
+            del k
+            d = np.zeros((n, 2))
+            d[rows] = vec
+            cols.append((A @ d).ravel())
+        for i in range(n - 6):
+            for c in range(2):
+                d = np.zeros((n, 2))
+                d[3 + i, c] = 1.0
+                cols.append((A @ d).ravel())
+        M = np.column_stack(cols)
+        rhs = (pts - A @ const).ravel()
+        z, *_ = np.linalg.lstsq(M, rhs, rcond=None)
+        z[0] = max(z[0], 10 * A_MIN)
+        z[2] = max(z[2], 10 * A_MIN)
+        z[1] = max(z[1], 0.0)
+        z[3] = max(z[3], 0.0)
+        return z
+
+    def solve(self, z0: np.ndarray, p: np.ndarray, lam_x0=None, lam_g0=None) -> dict[str, Any]:
+        args = {"x0": z0, "p": p, "lbx": self.lbx, "ubx": self.ubx, "lbg": 0.0, "ubg": np.inf}
+        if lam_x0 is not None:
+            args["lam_x0"] = lam_x0
+        if lam_g0 is not None:
+            args["lam_g0"] = lam_g0
+        t0 = time.perf_counter()
+        sol = self.solver(**args)
+        wall = time.perf_counter() - t0
+        st = self.solver.stats()
+        return {"z": np.asarray(sol["x"]).ravel(), "lam_x": np.asarray(sol["lam_x"]).ravel(),
+                "lam_g": np.asarray(sol["lam_g"]).ravel(), "f": float(sol["f"]),
+                "status": str(st.get("return_status", "?")), "iterations": int(st.get("iter_count", -1)),
+                "time": wall, "success": bool(st.get("success", False))}
+
+
+class CasadiBSpline(Method):
+    """Clamped B-spline avoidance optimised by CasADi/IPOPT with exact dense verification (module docstring)."""
+
+    name = "casadi-bspline"
+    handles_multiple_obstacles = True
+    parameters = {
+        "degree": Param(3, "B-spline degree", choices=(3, 5)),
+        "n_ctrl": Param(16, "number of control points of the spline", low=7, high=200),
+        "colloc_per_ctrl": Param(8, "collocation points per control point (>= 5)", low=5, high=50),
+        "curvature_weight": Param(0.1, "weight w of ∫(κ/κmax)² ds against length (dimensionless)",
+                                  low=0.0, high=1e3),
+        "v_min": Param(0.3, "speed lower bound |r'(u)|, in units of the initial guess's length (u in [0, 1])",
+                       low=1e-3, high=0.9),
+        "max_wall_time": Param(2.0, "IPOPT wall-time limit per solve (s)", low=1e-4, high=600.0),
+        "refine_rounds": Param(4, "re-solves after a failed dense verification", low=0, high=20),
+        "densify_above": Param(0.02, "a relative curvature overshoot above this switches to doubled collocation",
+                               low=0.0, high=10.0),
+        "kappa_safety": Param(0.995, "first solve uses the bound kappa_safety * κmax", low=0.5, high=1.0),
+        "kappa_rtol": Param(1e-6, "ok needs exact max curvature <= κmax (1 + kappa_rtol)", low=0.0, high=0.1),
+        "clearance_tol": Param(1e-6, "ok needs exact clearance >= -clearance_tol (m)", low=0.0, high=1.0),
+        "radius_pad": Param(1e-4, "safety radii are inflated by this fraction in the NLP", low=0.0, high=0.5),
+        "radius_pad_sagitta": Param(1.5, "safety radii are also inflated by this multiple of h²/(8R), h the "
+                                    "collocation spacing (m)", low=0.0, high=10.0),
+        "lead_factor": Param(3.0, "window lead before/after the obstacles, in turning radii 1/κmax (+ R)",
+                             low=0.0, high=50.0),
+        "initial_guess": Param("g2cbs", "initial guess: fit to the corrected G2CBS path (falls back to an "
+                               "offset polyline) or the offset polyline only", choices=("g2cbs", "offset")),
+    }
+
+    def __init__(self, **params: Any):
+        super().__init__(**params)
+        self._nlps: dict[tuple, SplineNLP] = {}
+        self._g2cbs = None
+
+    # -- NLP cache -------------------------------------------------------------------------------------
+    @property
+    def n_colloc(self) -> int:
+        return int(self.params["n_ctrl"] * self.params["colloc_per_ctrl"])
+
+    def nlp(self, n_obs: int, dense: bool = False) -> SplineNLP:
+        """The cached NLP for ``n_obs`` obstacles (built on first use); ``dense`` doubles the collocation."""
+        n_colloc = self.n_colloc * (2 if dense else 1)
+        key = (self.params["degree"], self.params["n_ctrl"], n_colloc, n_obs, self.params["max_wall_time"])
+        if key not in self._nlps:
+            self._nlps[key] = SplineNLP(*key)
+        return self._nlps[key]
+
+    def setup(self) -> None:
+        """Builds the NLPs for one and two obstacles, normal and dense (others are built on first use)."""
+        for n in (1, 2):
+            self.nlp(n)
+            self.nlp(n, dense=True)
+
+    # -- initial guesses -------------------------------------------------------------------------------
+    def _reference(self, scenario: Scenario) -> Path | None:
+        if self.params["initial_guess"] != "g2cbs":
+            return None
+        try:
+            if self._g2cbs is None:
+                from . import get_method
+
+                self._g2cbs = get_method("g2cbs")
+            res = self._g2cbs.plan(scenario)
+        except Exception:  # noqa: BLE001 - the reference is optional (not written yet, or failing)
+            return None
+        return res.path if res.status == "ok" else None
+
+    @staticmethod
+    def _detour_polyline(win: Window, side: float | None = None) -> np.ndarray:
+        """The route inside the window (entry, dropped waypoints, exit) with each obstacle bypassed by three
+        points at 1.4 R from its centre (at 150°, 90° and 30° from the local leg direction), on the side away
+        from the centre's offset unless ``side`` (+1 left, -1 right) is given. Route vertices closer than
+        1.4 R (in route station) to an obstacle's foot point are removed."""
+        route = win.route
+        cum = route_stations(route)
+        items = [(float(cum[k]), route[k]) for k in range(len(route))]
+        for o in win.obstacles:
+            s_c, _ = project_to_route(route, o.center)
+            s_c = float(s_c[0])
+            k = int(np.clip(np.searchsorted(cum, s_c) - 1, 0, len(route) - 2))
+            t = (route[k + 1] - route[k]) / np.hypot(*(route[k + 1] - route[k]))
+            n = np.array([-t[1], t[0]])
+            sd = side
+            if sd is None:
+                sd = -1.0 if float(np.dot(o.center - route[k], n)) > 0 else 1.0
+            R = 1.4 * o.safety_radius
+            items = [it for it in items if abs(it[0] - s_c) >= R or it[0] in (cum[0], cum[-1])]
+            for phi in (150.0, 90.0, 30.0):
+                a = math.radians(phi)
+                items.append((s_c + R * math.cos(a), o.center + R * (math.cos(a) * t + math.sin(a) * sd * n)))
+        items.sort(key=lambda it: it[0])
+        pts = np.array([it[1] for it in items])
+        keep = np.concatenate([[True], np.hypot(*np.diff(pts, axis=0).T) > 1e-9])
+        return pts[keep]
+
+    @staticmethod
+    def _resample(points: np.ndarray, m: int) -> np.ndarray:
+        seg = np.hypot(*np.diff(points, axis=0).T)
+        cum = np.concatenate([[0.0], np.cumsum(seg)])
+        s = np.linspace(0.0, cum[-1], m)
+        return np.column_stack([np.interp(s, cum, points[:, 0]), np.interp(s, cum, points[:, 1])])
+
+    def _guesses(self, scenario: Scenario, win: Window, reference: Path | None):
+        """Initial point sets (m, 2) in metres along the window, best first: the reference (corrected
+        G2CBS) between entry and exit, then detour polylines (away side, left, right)."""
+        m = 4 * self.params["n_ctrl"]
+        out = []
+        if reference is not None:
+            poly = path_polyline(reference)
+            (s_e, s_x), dist = project_to_route(poly, np.array([win.entry, win.exit]))
+            tol = 1e-6 * max(1.0, float(np.max(np.abs(poly))))
+            if np.all(dist < tol) and s_x > s_e:
+                cum = route_stations(poly)
+                s = np.linspace(s_e, s_x, m)
+                out.append(("g2cbs", np.column_stack([np.interp(s, cum, poly[:, 0]), np.interp(s, cum, poly[:, 1])])))
+        out.append(("detour", self._resample(self._detour_polyline(win), m)))
+        for sd in (1.0, -1.0):
+            out.append((f"detour-{'left' if sd > 0 else 'right'}", self._resample(self._detour_polyline(win, sd), m)))
+        return out
+
+    # -- verification ----------------------------------------------------------------------------------
+    @staticmethod
+    def _clearance(path: Path, obstacles) -> float:
+        return min((path.min_distance(o.center) - o.safety_radius for o in obstacles), default=math.inf)
+
+    # -- planning --------------------------------------------------------------------------------------
+    def _plan(self, scenario: Scenario) -> PlanResult:
+        t_start = time.perf_counter()
+        prm = self.params
+        reference = self._reference(scenario)
+        try:
+            win = choose_window(scenario, reference, prm["lead_factor"])
+        except WindowError as exc:
+            return PlanResult("infeasible", message=str(exc))
+        if win is None:
+            return self._no_window(scenario)
+        info: dict[str, Any] = {"window": (win.entry.tolist(), win.exit.tolist()), "n_obstacles": len(win.obstacles),
+                                "attempts": [], "iterations": 0, "solver_time": 0.0,
+                                "reference": reference is not None}
+        last = "no attempt"
+        deadline = t_start + 3.0 * prm["max_wall_time"]
+        for guess_name, pts in self._guesses(scenario, win, reference):
+            res = self._solve_from(scenario, win, guess_name, pts, info)
+            if isinstance(res, PlanResult):
+                return res
+            last = res
+            if time.perf_counter() > deadline:
+                break
+        info["plan_time"] = time.perf_counter() - t_start
+        return PlanResult("failed", message=f"no verified spline: {last}", info=info)
+
+    def _no_window(self, scenario: Scenario) -> PlanResult:
+        from .g2cbs import smooth
+
+        try:
+            path = smooth(scenario.waypoints, scenario.kappa_max)
+        except SmoothingError as exc:
+            return PlanResult("failed", message=f"no obstacle on the route, but G2CBS cannot smooth it: {exc}")
+        clr = self._clearance(path, scenario.obstacles)
+        if clr < -self.params["clearance_tol"]:
+            return PlanResult("failed", message=f"smoothed route clearance {clr:.3g} m", info={"clearance": clr})
+        return PlanResult("ok", path, "no obstacle touches the route: the G2CBS-smoothed route",
+                          {"window": None, "iterations": 0})
+
+    def _solve_from(self, scenario: Scenario, win: Window, guess_name: str, pts: np.ndarray,
+                    info: dict) -> PlanResult | str:
+        """Solve and refine from one initial point set; a verified ok PlanResult, or the reason it failed."""
+        prm = self.params
+        kappa = scenario.kappa_max
+        t_start = time.perf_counter()
+        # normalised frame: origin at entry, unit = the guess's length (so |r'(u)| is about 1)
+        L = float(np.sum(np.hypot(*np.diff(pts, axis=0).T)))
+        org = win.entry
+        te, tx = win.entry_tangent, win.exit_tangent
+        e_n, x_n = np.zeros(2), (win.exit - org) / L
+        pts_n = (pts - org) / L
+        nlp = self.nlp(len(win.obstacles))
+        z = nlp.fit(np.linspace(0.0, 1.0, len(pts_n)), pts_n, e_n, te, x_n, tx)
+        kb = prm["kappa_safety"] * kappa * L
+        # radii inflated by the sagitta of a circle chord between collocation points (h^2 / 8R, h the spacing
+        # of the guess) times radius_pad_sagitta, plus the relative pad
+        h = L / nlp.n_colloc
+        pad = np.array([(o.safety_radius * (1.0 + prm["radius_pad"]) + prm["radius_pad_sagitta"] * h * h
+                         / (8.0 * o.safety_radius)) / L for o in win.obstacles])
+        centres = np.array([(o.center - org) / L for o in win.obstacles]).reshape(-1, 2)
+        lam_x = lam_g = None
+        dense = False
+        reason = ""
+        for rnd in range(prm["refine_rounds"] + 1):
+            p = np.concatenate([e_n, te, x_n, tx, [kb, kappa * L, prm["v_min"] ** 2, prm["curvature_weight"], 1.0],
+                                np.column_stack([centres, pad]).ravel()])
+            sol = nlp.solve(z, p, lam_x, lam_g)
+            info["iterations"] += sol["iterations"]
+            info["solver_time"] += sol["time"]
+            att = {"guess": guess_name, "round": rnd, "status": sol["status"], "iterations": sol["iterations"],
+                   "time": sol["time"], "kappa_bound": kb / L, "n_colloc": nlp.n_colloc}
+            info["attempts"].append(att)
+            info["ipopt_status"] = sol["status"]
+            if sol["status"] not in _SOLVED:
+                return f"IPOPT {sol['status']} after {sol['iterations']} iterations ({sol['time']:.3g} s)"
+            ctrl = org + L * nlp.ctrl(sol["z"], e_n, te, x_n, tx)
+            spline = bspline_to_path(nlp.knots, nlp.degree, ctrl)
+            kmax = spline.max_curvature()
+            clr_each = [spline.min_distance(o.center) - o.safety_radius for o in win.obstacles]
+            clr = min(clr_each)
+            att.update(max_curvature=kmax, clearance=clr)
+            k_ok = kmax <= kappa * (1.0 + prm["kappa_rtol"])
+            c_ok = clr >= -prm["clearance_tol"]
+            if k_ok and c_ok:
+                info.update(spline_max_curvature=kmax, spline_clearance=clr, guess=guess_name, rounds=rnd)
+                return self._finish(scenario, win, spline, ctrl, info, t_start)
+            reason = (f"dense check after {rnd + 1} solve(s): max curvature {kmax:.9g} (bound {kappa:.9g}), "
+                      f"clearance {clr:.3g} m")
+            z, lam_x, lam_g = sol["z"], sol["lam_x"], sol["lam_g"]
+            # refine: a large overshoot lies between collocation points -> denser collocation; a small one
+            # -> tighten the bound by the measured overshoot; an intrusion -> inflate that radius by it
+            if not k_ok and math.isfinite(kmax) and kmax > kappa * (1.0 + prm["densify_above"]) and not dense:
+                nlp = self.nlp(len(win.obstacles), dense=True)
+                dense = True
+                lam_x = lam_g = None
+            elif not k_ok and math.isfinite(kmax) and kmax > 0:
+                kb *= (kappa / kmax) * (1.0 - 1e-4)
+            for j, cj in enumerate(clr_each):
+                if cj < -prm["clearance_tol"]:
+                    pad[j] += (-cj + 1e-4 * win.obstacles[j].safety_radius) / L
+                    lam_x = lam_g = None
+        return reason
+
+    def _finish(self, scenario: Scenario, win: Window, spline: Path, ctrl: np.ndarray, info: dict,
+                t_start: float) -> PlanResult:
+        """Assemble prefix + spline + suffix and verify the parts the spline check did not cover: the
+        smoothed prefix/suffix (exact curvature, clearance to every obstacle) and the spline's clearance to
+        the obstacles outside the window."""
+        prm = self.params
+        kappa = scenario.kappa_max
+        try:
+            full = assemble(scenario, win, spline)
+        except SmoothingError as exc:
+            return PlanResult("failed", message=f"route outside the window cannot be smoothed: {exc}", info=info)
+        n_pre = len(full.pieces) - len(spline.pieces)
+        others = [p for p in full.pieces if not any(p is q for q in spline.pieces)]
+        del n_pre
+        k_other = max((p.max_abs_curvature() for p in others), default=0.0)
+        kfull = max(k_other, info["spline_max_curvature"])
+        outside = [o for o in scenario.obstacles if not any(o is w for w in win.obstacles)]
+        c_other = min([info["spline_clearance"]]
+                      + [Path(others).min_distance(o.center) - o.safety_radius for o in scenario.obstacles if others]
+                      + [spline.min_distance(o.center) - o.safety_radius for o in outside])
+        info.update(control_points=ctrl, max_curvature=kfull, clearance=c_other,
+                    plan_time=time.perf_counter() - t_start)
+        if kfull > kappa * (1.0 + prm["kappa_rtol"]) or c_other < -prm["clearance_tol"]:
+            return PlanResult("failed", message=f"assembled path fails the dense check: max curvature {kfull:.9g} "
+                              f"(bound {kappa:.9g}), clearance {c_other:.3g} m", info=info)
+        return PlanResult("ok", full, "verified B-spline avoidance", info)
