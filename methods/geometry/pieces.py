@@ -32,7 +32,7 @@ def _as_point(p, what: str) -> np.ndarray:
     a = np.asarray(p, dtype=float)
     if a.shape != (2,):
         raise GeometryError(f"{what} must be a point (x, y) in metres, got shape {a.shape}")
-    if not np.all(np.isfinite(a)):
+    if not (math.isfinite(a[0]) and math.isfinite(a[1])):  # (scalar checks: ~10x faster than np.all)
         raise GeometryError(f"{what} must be finite, got {a.tolist()}")
     return a
 
@@ -229,16 +229,22 @@ class Arc(Piece):
         return 0.0
 
     def project(self, p) -> tuple[float, float]:
-        p = np.asarray(p, dtype=float)
-        v = p - self.center
-        rho = math.hypot(v[0], v[1])
-        best_s, best_d = 0.0, float(np.hypot(*(p - self.start)))
-        d_end = float(np.hypot(*(p - self.end)))
+        # Scalar arithmetic (same formulas as point_at for the two end points): this is called per obstacle
+        # and per piece by every clearance check, and numpy's per-call overhead dominated it.
+        px, py = float(p[0]), float(p[1])
+        cx, cy = float(self.center[0]), float(self.center[1])
+        r = self.radius
+        vx, vy = px - cx, py - cy
+        rho = math.hypot(vx, vy)
+        a0 = self.start_angle
+        a1 = a0 + self._sign * self.length / r
+        best_s, best_d = 0.0, math.hypot(px - (cx + r * math.cos(a0)), py - (cy + r * math.sin(a0)))
+        d_end = math.hypot(px - (cx + r * math.cos(a1)), py - (cy + r * math.sin(a1)))
         if d_end < best_d:
             best_s, best_d = self.length, d_end
         if rho > 0.0:
             # Angle of p measured along the sweep direction from the start angle, in [0, 2 pi).
-            phi = (self._sign * (math.atan2(v[1], v[0]) - self.start_angle)) % _TWO_PI
+            phi = (self._sign * (math.atan2(vy, vx) - self.start_angle)) % _TWO_PI
             if phi <= abs(self.sweep):
                 d = abs(rho - self.radius)
                 if d < best_d:
