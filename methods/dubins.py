@@ -118,7 +118,7 @@ class DubinsPath:
     start pose ``q0``, goal pose ``q1`` and ``radius`` (m). ``path`` is the geometry ``Path`` of its pieces
     of positive length (built on first access), or ``None`` when the length is 0 (start = goal)."""
 
-    __slots__ = ("q0", "q1", "radius", "word", "segments", "length", "_path")
+    __slots__ = ("q0", "q1", "radius", "word", "segments", "length", "_path", "_pieces", "_states")
 
     def __init__(self, q0: tuple[float, float, float], q1: tuple[float, float, float], radius: float,
                  word: str, segments: tuple[float, float, float]):
@@ -129,6 +129,8 @@ class DubinsPath:
         self.segments = segments
         self.length = segments[0] + segments[1] + segments[2]
         self._path: Path | None | bool = False
+        self._pieces: list | None = None
+        self._states: list | None = None
 
     def __repr__(self) -> str:
         seg = ", ".join(f"{s:.6g}" for s in self.segments)
@@ -148,29 +150,50 @@ class DubinsPath:
         k = 1.0 / self.radius
         return tuple(s * k for s in _TURNS[self.word])  # type: ignore[return-value]
 
-    def pieces(self, min_length: float | None = None) -> list[Arc | Line]:
-        """The ``Arc``/``Line`` pieces of the segments longer than ``min_length`` (m; default ``SNAP`` radii),
-        chained from ``q0``."""
+    def states(self, min_length: float | None = None) -> list[tuple[int, float, float, float, float]]:
+        """(turn, length m, x m, y m, heading rad) at the start of each segment longer than ``min_length``
+        (m; default ``SNAP`` radii), chained from ``q0`` by the closed-form arc and line steps."""
+        if min_length is None:
+            if self._states is None:
+                self._states = self.states(SNAP * self.radius)
+            return self._states
         x, y, h = self.q0
         r = self.radius
-        if min_length is None:
-            min_length = SNAP * r
-        out: list[Arc | Line] = []
+        out = []
         for turn, s in zip(_TURNS[self.word], self.segments, strict=True):
             if s <= min_length:
                 continue
+            out.append((turn, s, x, y, h))
             if turn == 0:
-                p1 = (x + s * math.cos(h), y + s * math.sin(h))
-                out.append(Line((x, y), p1))
-                x, y = p1
+                x, y = x + s * math.cos(h), y + s * math.sin(h)
             else:
-                arc = Arc.from_pose((x, y), h, turn / r, s)
-                out.append(arc)
-                a = arc.start_angle + arc.sweep
-                x = arc.center[0] + r * math.cos(a)
-                y = arc.center[1] + r * math.sin(a)
-                h = h + turn * s / r
+                h1 = h + turn * s / r
+                x += turn * r * (math.sin(h1) - math.sin(h))
+                y -= turn * r * (math.cos(h1) - math.cos(h))
+                h = h1
         return out
+
+    def _build(self, state: tuple[int, float, float, float, float]) -> Arc | Line:
+        turn, s, x, y, h = state
+        if turn == 0:
+            return Line((x, y), (x + s * math.cos(h), y + s * math.sin(h)))
+        return Arc.from_pose((x, y), h, turn / self.radius, s)
+
+    def piece(self, j: int) -> Arc | Line:
+        """Piece ``j`` of ``pieces()`` (built alone, or taken from the built path)."""
+        if self._pieces is None:
+            self._pieces = [None] * len(self.states())
+        p = self._pieces[j]
+        if p is None:
+            p = self._pieces[j] = self._build(self.states()[j])
+        return p
+
+    def pieces(self, min_length: float | None = None) -> list[Arc | Line]:
+        """The ``Arc``/``Line`` pieces of the segments longer than ``min_length`` (m; default ``SNAP`` radii),
+        chained from ``q0`` (each starts at the closed-form end of the previous: joints meet to rounding)."""
+        if min_length is not None:
+            return [self._build(st) for st in self.states(min_length)]
+        return [self.piece(j) for j in range(len(self.states()))]
 
     @property
     def path(self) -> Path | None:
@@ -536,22 +559,47 @@ def route_poses(polyline: np.ndarray, start_heading: float, end_heading: float) 
     return [(float(p[0]), float(p[1]), float(t)) for p, t in zip(polyline, h, strict=True)]
 
 
-def connection_clearance(path: Path, start, length: float, scenario: Scenario) -> tuple[float, int]:
-    """Smallest exact clearance (m) of ``path`` to the scenario's safety circles, ``Path.min_distance(c) −
-    safety_radius``, and the index of that obstacle (-1 without obstacles). Obstacles farther from ``start``
-    than ``length`` plus their safety radius cannot be reached by a path of that length from ``start`` and
-    are skipped (their clearance is then reported as at least that bound)."""
+def connection_clearance(dp: DubinsPath, scenario: Scenario) -> tuple[float, int]:
+    """Clearance (m) of the Dubins path ``dp`` to the scenario's safety circles and the index of the obstacle
+    that sets it (-1 without obstacles).
+
+    Cheap lower bounds decide which pieces need the exact distance: an obstacle farther from the start than
+    the path's length plus its safety radius is out of reach; an arc is no closer to a point than the point's
+    distance to the arc's full circle, a line no closer than to its infinite line. Every piece whose bound is
+    inside the safety circle is measured exactly (``Piece.min_distance`` of the geometry home). So a negative
+    value is the exact (most negative) clearance of the path, and a non-negative value is a lower bound on
+    it: the clear / not-clear verdict is exact.
+    """
     best, which = math.inf, -1
-    sx, sy = float(start[0]), float(start[1])
+    if not scenario.obstacles:
+        return best, which
+    sx, sy = dp.q0[0], dp.q0[1]
+    r = dp.radius
+    states = None
     for k, o in enumerate(scenario.obstacles):
         cx, cy = float(o.center[0]), float(o.center[1])
-        bound = math.hypot(cx - sx, cy - sy) - length - o.safety_radius
-        if bound >= best:
+        R = o.safety_radius
+        reach = math.hypot(cx - sx, cy - sy) - dp.length - R
+        if reach >= best:
             continue
-        if bound > 0.0:
-            c = bound  # a lower bound: no point of the path is closer
+        if reach > 0.0:
+            c = reach
         else:
-            c = path.min_distance(o.center) - o.safety_radius
+            if states is None:
+                states = dp.states()
+            c = math.inf
+            for j, (turn, _s, x, y, h) in enumerate(states):
+                if turn == 0:  # distance to the infinite line through (x, y) along h
+                    lb = abs((cx - x) * math.sin(h) - (cy - y) * math.cos(h))
+                else:
+                    ax, ay = x - turn * r * math.sin(h), y + turn * r * math.cos(h)
+                    lb = abs(math.hypot(cx - ax, cy - ay) - r)
+                if lb - R >= c:
+                    continue
+                if lb >= R:
+                    c = lb - R
+                else:
+                    c = min(c, dp.piece(j).min_distance(o.center) - R)
         if c < best:
             best, which = c, k
     return best, which
@@ -593,7 +641,7 @@ class DubinsMethod(Method):
         for i in range(len(poses) - 1):
             q0, q1 = poses[i], poses[i + 1]
             first = shortest_path(q0, q1, radius)
-            if first.path is None:  # repeated pose in the polyline: nothing to join
+            if not first.states():  # repeated pose in the polyline: nothing to join
                 words.append(first.word)
                 segments.append(first.segments)
                 clearances.append(math.inf)
@@ -604,7 +652,7 @@ class DubinsMethod(Method):
             k = 0
             while k < len(options):
                 cand = options[k]
-                c, which = connection_clearance(cand.path, q0, cand.length, scenario)
+                c, which = connection_clearance(cand, scenario)
                 if c >= -CLEARANCE_TOL:
                     chosen = (cand, c)
                     break
@@ -623,7 +671,7 @@ class DubinsMethod(Method):
             cand, c = chosen
             if k > 0:
                 alternatives_used += 1
-            pieces.extend(cand.path.pieces)
+            pieces.extend(cand.pieces())
             words.append(cand.word)
             segments.append(cand.segments)
             clearances.append(c)

@@ -346,10 +346,12 @@ def test_shortest_is_min_over_words_with_tie_rule(q0, q1, r):
         p = word_path(q0, q1, r, w)
         lengths[w] = math.inf if p is None else p.length
     best = min(lengths.values())
-    assert dp.length == pytest.approx(best, rel=1e-12, abs=1e-12)
-    first = next(w for w in WORDS if lengths[w] <= best + 1e-9 * max(best, r))
-    assert dp.word == first
-    assert all_paths(q0, q1, r)[0].length == pytest.approx(best, rel=1e-12, abs=1e-12)
+    tol = 1e-9 * max(best, r)  # the tie rule may return a word up to this much longer than the minimum
+    first = next(w for w in WORDS if lengths[w] <= best + tol)
+    assert dp.word == first and dp.length == lengths[first]
+    assert best <= dp.length <= best + tol
+    ap = all_paths(q0, q1, r)[0]
+    assert ap.word == first and ap.length == pytest.approx(dp.length, rel=1e-12, abs=1e-12)
 
 
 @settings(max_examples=12, deadline=None)
