@@ -141,6 +141,17 @@ class ChainTable:
     beta: np.ndarray  # (N, ne)
     off: np.ndarray  # (N, ne)
     save: np.ndarray  # (N,)
+    # derived, for the closed-form design
+    cot: np.ndarray  # (N,) cot(theta)
+    sin: np.ndarray
+    cos: np.ndarray
+    cot_beta: np.ndarray  # (N, ne)
+    inv_sin_beta: np.ndarray  # (N, ne)
+    cot_beta_minus: np.ndarray  # (N, ne) cot(beta) - cot(theta)
+    pos_den: np.ndarray  # (N, ne) cot(beta) - cot(theta) > 1e-12
+    inv_den: np.ndarray  # (N, ne) its inverse where positive, else 0
+    cot_sum: np.ndarray  # (N, N) cot(theta_i) + cot(theta_j)
+    ht_sum: np.ndarray  # (N, N) tan(theta_i / 2) + tan(theta_j / 2)
 
 
 def spiral_length_ratio(gamma: float, c2: C2Choice = "exact") -> float:
@@ -171,6 +182,14 @@ def chain_table(c2: C2Choice = "exact", n: int = 72, theta_min_deg: float = 1.0)
     if any(len(b) != ne for b in betas):  # pragma: no cover - chains have a fixed vertex count per c2
         raise RuntimeError("chain vertex counts differ across theta")
     arr = [np.array(x) for x in (theta, dk, betas, offs, save)]
+    beta = arr[2]
+    cot = 1.0 / np.tan(theta)
+    cb = 1.0 / np.tan(beta)
+    ht = np.tan(0.5 * theta)
+    den = cb - cot[:, None]
+    pos = den > 1e-12
+    arr += [cot, np.sin(theta), np.cos(theta), cb, 1.0 / np.sin(beta), den, pos,
+            np.where(pos, 1.0 / np.where(pos, den, 1.0), 0.0), cot[:, None] + cot[None, :], ht[:, None] + ht[None, :]]
     for a in arr:
         a.flags.writeable = False
     return ChainTable(*arr)

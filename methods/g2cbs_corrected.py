@@ -44,15 +44,16 @@ from .avoidance import (
 )
 from .base import Method, Param, PlanResult
 from .g2cbs import (
-    GAMMA_STRAIGHT,
     UTURN_MARGIN,
+    LegTooShortError,
     SmoothingError,
     _const,
     corner_distances,
-    corner_spirals,
+    path_from_corners,
     peak_curvature,
+    smooth_corners,
 )
-from .geometry import CubicBezier, Line, Path
+from .geometry import CubicBezier, Path
 
 __all__ = ["AvoidanceInfeasible", "G2CBSCorrected", "avoidance_waypoints", "plan_avoidance", "Avoidance"]
 
@@ -112,50 +113,6 @@ def _route_d(W: np.ndarray, kappa: float, c2: str) -> tuple[np.ndarray, np.ndarr
 # -- the per-group detour design ------------------------------------------------------------------------------
 
 @dataclass
-class _Side:
-    """Closed-form bounds of one side (the W0/W1 side; the W2/W3 side is solved mirrored)."""
-
-    hmin: np.ndarray  # (N,) least h for which the chain constraints and the leg fit hold
-    slope: np.ndarray  # (N, ne+1, nc) b1(h) = min(slope h + icpt)
-    icpt: np.ndarray
-    base: np.ndarray  # (N,) x0 lower bound (W0 at base + ... ) ; a1 = base + h cot(theta)
-    pinned: bool  # W0 is the leg's first waypoint
-    extra: np.ndarray  # (N,) length-estimate change from this side's corners (negative = saving)
-    d_end: np.ndarray  # (N,) d of the end corner (W0, or the merged waypoint's new d)
-
-
-def _side_solve(tab, kappa: float, xc, yc, R, base, leg_need, pinned: bool, extra) -> _Side:
-    th = tab.theta
-    d = tab.dk / kappa
-    cot = 1.0 / np.tan(th)
-    sin = np.sin(th)
-    # chord edges of the chain at W1
-    beta = tab.beta[:, :, None]
-    cb = 1.0 / np.tan(beta)
-    icpt = xc[None, None, :] - cb * yc[None, None, :] + (d[:, None, None] * tab.off[:, :, None]
-                                                          - R[None, None, :]) / np.sin(beta)
-    slope = np.broadcast_to(cb, icpt.shape)
-    # the climb line through W0, W1 (its full line; or, when the circle reaches below the leg and the climb
-    # is steeper than the circle at Pc1, the segment from W0 = Pc1 upward)
-    w = np.sqrt(np.maximum(R * R - yc * yc, 0.0))
-    ic_line = xc[None, :] - cot[:, None] * yc[None, :] - R[None, :] / sin[:, None]
-    valid = (yc[None, :] < 0.0) & (np.abs(yc[None, :]) < R[None, :]) & (
-        np.cos(th)[:, None] * w[None, :] + yc[None, :] * sin[:, None] <= 0.0)
-    ic_climb = np.where(valid, np.maximum(ic_line, (xc - w)[None, :]), ic_line)
-    slope = np.concatenate([np.broadcast_to(cot[:, None, None], (len(th), 1, len(xc))), slope], axis=1)
-    icpt = np.concatenate([ic_climb[:, None, :], icpt], axis=1)
-    # a1(h) = base + h cot <= slope h + icpt for every edge and circle
-    den = slope - cot[:, None, None]
-    num = base[:, None, None] - icpt
-    with np.errstate(divide="ignore", invalid="ignore"):
-        hreq = np.where(den > 1e-12, num / np.where(den > 1e-12, den, 1.0), np.where(num <= 1e-12, -np.inf,
-                                                                                       np.inf))
-    hmin = np.max(hreq.reshape(len(th), -1), axis=1)
-    hmin = np.maximum(hmin, leg_need * sin)
-    return _Side(hmin, slope, icpt, base, pinned, extra, d)
-
-
-@dataclass
 class Design:
     """One placed detour in a leg frame (normalised: the detour towards +y)."""
 
@@ -168,81 +125,122 @@ class Design:
 
 
 def _design_candidates(tab, kappa: float, c2: str, circles: np.ndarray, xlo: float, xhi: float,
-                       L: float, left_merge: dict | None, right_merge: dict | None) -> list[Design]:
-    """Candidate detours for circles (nc, 3) = (xc, yc, R) in the normalised leg frame, within the window
-    [xlo, xhi] (m) that the detour's spirals may use. ``left_merge`` / ``right_merge``: None, or the
-    neighbouring leg's direction (rad, normalised frame), its length and the d of its far corner, when
-    W0 / W3 may coincide with the leg's end waypoint."""
+                       L: float, left_merge: dict | None, right_merge: dict | None) -> _LazyList:
+    """Candidate detours, best estimate first, for circles (nc, 3) = (xc, yc, R) in the normalised leg frame
+    (detour towards +y), within the window [xlo, xhi] (m) that the detour's spirals may use.
+
+    ``left_merge`` / ``right_merge``: None, or facts about the neighbouring leg (its direction ``phi`` in the
+    normalised frame, seen from the merged waypoint as the left side sees its incoming leg; its length;
+    the d of its far corner; the old d and saving of the merged waypoint) when W0 / W3 may coincide with the
+    leg's end waypoint (the paper's "remove W3", step o).
+
+    Closed form (one "side" = W0/W1, the W2/W3 side is the same problem mirrored, x -> -x): every edge e
+    of the inner boundary (the climb line and the chords of the W1 chain, table ``tab``) must keep each
+    circle R below its line, which with W1 = (x1, h) reads x1 <= cot(beta_e) h + icpt_e; W0 = W1 - h
+    (cot theta, 1) must stay right of ``base`` (the window start plus W0's own d), x1 >= base + h cot(theta).
+    Both hold for h >= hmin(theta). Then h = max(hmin(theta1), hmin'(theta2), top of the circles), and
+    the pair is feasible when W0..W3 fit the window with W1W2 holding its two corners. The estimate is
+    h (tan(theta1/2) + tan(theta2/2)) minus what the corners save over their polyline.
+    """
     xc, yc, R = circles[:, 0], circles[:, 1], circles[:, 2] + DESIGN_MARGIN
     th = tab.theta
-    d = tab.dk / kappa
     N = len(th)
-    ht = np.tan(0.5 * th)
+    d = tab.dk / kappa
+    ds = d * tab.save
     h_top = max(float(np.max(yc + R)), 1e-9)
+    # variants: (mirrored?, pinned?, base (N,), leg_need (N,), extra (N,))
+    var = [(False, False, xlo + d, 2.0 * d, -ds), (True, False, -xhi + d, 2.0 * d, -ds)]
+    for mirrored, merge in ((False, left_merge), (True, right_merge)):
+        if merge is None:
+            continue
+        gam = np.abs(_wrap(th - merge["phi"]))
+        dA = _dk(gam, c2) / kappa
+        ok = (gam < math.pi - 1e-6) & (merge["d_far"] + dA <= merge["length"] * (1.0 - 1e-9))
+        extra = np.where(ok, -dA * _save(gam, c2) + merge["d_old"] * merge["s_old"], np.inf)
+        var.append((mirrored, True, np.full(N, -L if mirrored else 0.0), dA + d, extra))
+    V = len(var)
+    sgn = np.array([-1.0 if v[0] else 1.0 for v in var])
+    xcs = sgn[:, None] * xc[None, :]  # (V, nc)
+    base = np.array([v[2] for v in var])  # (V, N)
+    # chords of the W1 chain: x1 <= cot(beta) h + icpt, icpt = xc + Q
+    Q = (d[:, None, None] * tab.off[:, :, None] - R[None, None, :]) * tab.inv_sin_beta[:, :, None] \
+        - tab.cot_beta[:, :, None] * yc[None, None, :]
+    icpt = xcs[:, None, None, :] + Q[None]  # (V, N, ne, nc)
+    # the climb line through W0 and W1: its full line; or, when the circle reaches below the leg and the
+    # climb is steeper than the circle's tangent at Pc1, the segment from W0 = Pc1 upwards
+    w = np.sqrt(np.maximum(R * R - yc * yc, 0.0))
+    P = -tab.cot[:, None] * yc[None, :] - R[None, :] / tab.sin[:, None]  # (N, nc)
+    valid = (yc < 0.0)[None, :] & (np.abs(yc) < R)[None, :] & (tab.cos[:, None] * w + tab.sin[:, None] * yc <= 0.0)
+    ic_climb = xcs[:, None, :] + P[None]
+    ic_climb = np.where(valid[None], np.maximum(ic_climb, (xcs - w[None, :])[:, None, :]), ic_climb)
+    climb_bad = np.any(base[:, :, None] > ic_climb + 1e-12, axis=2)  # (V, N)
+    num = base[:, :, None, None] - icpt
+    hreq = np.where(tab.pos_den[None, :, :, None], num * tab.inv_den[None, :, :, None],
+                    np.where(num <= 1e-12, -np.inf, np.inf))
+    hmin = np.max(hreq.reshape(V, N, -1), axis=2)
+    hmin = np.maximum(hmin, np.array([v[3] for v in var]) * tab.sin[None, :])
+    hmin[climb_bad] = np.inf
+    extra = np.array([v[4] for v in var]) - ds[None, :]
+    li = [k for k in range(V) if not var[k][0]]
+    ri = [k for k in range(V) if var[k][0]]
+    Hl, Hr = hmin[li], hmin[ri]
+    H = np.maximum(np.maximum(Hl[:, None, :, None], Hr[None, :, None, :]), h_top)  # (nl, nr, N, N)
+    slack = ((-base[ri] - d)[None, :, None, :] - (base[li] + d)[:, None, :, None]) - H * tab.cot_sum
+    J = H * tab.ht_sum + extra[li][:, None, :, None] + extra[ri][None, :, None, :]
+    J[~(slack >= 0.0)] = np.inf
+    flat = J.ravel()
+    k = min(MAX_CANDIDATES, flat.size - 1)
+    top = np.argpartition(flat, k)[: k + 1]
+    top = top[np.isfinite(flat[top])]
+    top = top[np.argsort(flat[top])][:MAX_CANDIDATES]
+    cot = tab.cot
 
-    def variants(xc_, base_sep, merge):
-        out = [_side_solve(tab, kappa, xc_, yc, R, base_sep + d, 2.0 * d, False, -d * tab.save)]
-        if merge is not None:
-            gam = np.abs(_wrap(th - merge["phi"]))
-            dA = _dk(gam, c2) / kappa
-            ok = (gam < math.pi - 1e-6) & (merge["d_far"] + dA <= merge["length"] * (1.0 - 1e-9))
-            extra = -dA * _save(gam, c2) + merge["d_old"] * merge["s_old"]
-            extra = np.where(ok, extra, np.inf)
-            out.append(_side_solve(tab, kappa, xc_, yc, R, np.full(N, merge["x_pin"]), dA + d, True, extra))
-            out[-1].d_end = dA
-        return out
-
-    lefts = variants(xc, xlo, left_merge)
-    rmerge = None
-    if right_merge is not None:
-        rmerge = dict(right_merge)
-        rmerge["x_pin"] = -L
-    rights = variants(-xc, -xhi, rmerge)
-    cands: list[tuple[float, int, int, int, int, float]] = []
-    cot = 1.0 / np.tan(th)
-    for li, Ls in enumerate(lefts):
-        for ri, Rs in enumerate(rights):
-            H = np.maximum(np.maximum(Ls.hmin[:, None], Rs.hmin[None, :]), h_top)
-            width = (-Rs.base[None, :] - H * cot[None, :]) - (Ls.base[:, None] + H * cot[:, None])
-            feas = np.isfinite(H) & (width >= (d[:, None] + d[None, :]) * (1.0 + 1e-12))
-            J = H * (ht[:, None] + ht[None, :]) - d[:, None] * tab.save[:, None] - d[None, :] * tab.save[None, :]
-            J = J + Ls.extra[:, None] + Rs.extra[None, :]
-            J = np.where(feas & np.isfinite(J), J, np.inf)
-            flat = np.argsort(J, axis=None)[:MAX_CANDIDATES]
-            for f in flat:
-                i, j = divmod(int(f), N)
-                if np.isfinite(J[i, j]):
-                    cands.append((float(J[i, j]), li, ri, i, j, float(H[i, j])))
-    cands.sort(key=lambda c: c[0])
-    out = []
-    for J, li, ri, i, j, H in cands[:MAX_CANDIDATES]:
-        Ls, Rs = lefts[li], rights[ri]
-        a1 = Ls.base[i] + H * cot[i]
-        b1 = float(np.min(Ls.slope[i] * H + Ls.icpt[i]))
-        b2 = -(Rs.base[j] + H * cot[j])
-        a2 = -float(np.min(Rs.slope[j] * H + Rs.icpt[j]))
+    def place(f) -> Design:
+        a_, b_, i, j = np.unravel_index(int(f), J.shape)
+        vl, vr = li[a_], ri[b_]
+        h = float(H[a_, b_, i, j])
+        pin_l, pin_r = var[vl][1], var[vr][1]
+        a1 = base[vl, i] + h * cot[i]
+        b1 = min(float(np.min(ic_climb[vl, i])) + h * cot[i],
+                 float(np.min(tab.cot_beta[i][:, None] * h + icpt[vl, i])))
+        b2 = -(base[vr, j] + h * cot[j])
+        a2 = -min(float(np.min(ic_climb[vr, j])) + h * cot[j],
+                  float(np.min(tab.cot_beta[j][:, None] * h + icpt[vr, j])))
         wneed = d[i] + d[j]
-        if Ls.pinned and Rs.pinned:
+        if pin_l and pin_r:
             x1, x2 = a1, b2
-        elif Ls.pinned:
+        elif pin_l:
             x1 = a1
             x2 = min(max(a2, x1 + wneed), b2)
-        elif Rs.pinned:
+        elif pin_r:
             x2 = b2
             x1 = max(min(b1, x2 - wneed), a1)
-        else:
+        else:  # W1 and W2 as close to the circles as the chains allow; widen the top if W1W2 is short
             x1, x2 = b1, max(a2, b1 + wneed)
             if x2 > b2:
                 x2 = b2
                 x1 = max(min(b1, x2 - wneed), a1)
-        x0 = x1 - H * cot[i]
-        x3 = x2 + H * cot[j]
-        if Ls.pinned:
-            x0 = 0.0
-        if Rs.pinned:
-            x3 = L
-        out.append(Design(float(th[i]), float(th[j]), H, (x0, x1, x2, x3), (Ls.pinned, Rs.pinned), J))
-    return out
+        x0 = 0.0 if pin_l else x1 - h * cot[i]
+        x3 = L if pin_r else x2 + h * cot[j]
+        return Design(float(th[i]), float(th[j]), h, (float(x0), float(x1), float(x2), float(x3)),
+                      (pin_l, pin_r), float(flat[f]))
+
+    return _LazyList([int(f) for f in top], place)
+
+
+class _LazyList:
+    """A list whose items are built on first access (the placement of a candidate design)."""
+
+    def __init__(self, keys, make):
+        self._keys, self._make, self._done = keys, make, {}
+
+    def __len__(self) -> int:
+        return len(self._keys)
+
+    def __getitem__(self, k):
+        if k not in self._done:
+            self._done[k] = self._make(self._keys[k])
+        return self._done[k]
 
 
 # -- smoothing and certification ------------------------------------------------------------------------------
@@ -252,23 +250,22 @@ class _Smoothed:
     W: np.ndarray
     gam: np.ndarray  # at every vertex (0 at the ends)
     d: np.ndarray
-    spirals: list  # (vertex index, B (4,2), E (4,2))
+    corners: list  # g2cbs.Corner
+    policy: str = "min"
 
 
-def _smooth_polyline(W: np.ndarray, kappa: float, c2: str, d: np.ndarray, gam: np.ndarray) -> _Smoothed:
-    legs = np.hypot(*np.diff(W, axis=0).T)
-    need = d[:-1] + d[1:]
-    bad = np.nonzero(need > legs * (1.0 + 1e-9))[0]
-    if len(bad):
-        j = int(bad[0])
-        raise AvoidanceInfeasible(f"leg {j} ({legs[j]:.4g} m) cannot hold its corners ({need[j]:.4g} m)")
-    spirals = []
-    for i in range(1, len(W) - 1):
-        if gam[i] < GAMMA_STRAIGHT:
-            continue
-        B, E = corner_spirals(W[i - 1], W[i], W[i + 1], kappa, c2, d=float(d[i]))
-        spirals.append((i, B, E))
-    return _Smoothed(W, gam, d, spirals)
+def _smooth_polyline(W: np.ndarray, kappa: float, c2: str, policy: str, gam: np.ndarray) -> _Smoothed:
+    """G2CBS corners of the polyline (the shared ``g2cbs.smooth_corners``, which checks that every leg holds
+    its corners)."""
+    try:
+        corners = smooth_corners(W, kappa, c2, policy)
+    except LegTooShortError as e:
+        raise AvoidanceInfeasible(f"leg {e.leg} ({e.length:.4g} m) cannot hold its corners ({e.needed:.4g} m)"
+                                  ) from None
+    d = np.zeros(len(W))
+    for c in corners:
+        d[c.index] = c.d
+    return _Smoothed(W, gam, d, corners, policy)
 
 
 def _vertex_angles(W: np.ndarray) -> np.ndarray:
@@ -278,63 +275,63 @@ def _vertex_angles(W: np.ndarray) -> np.ndarray:
     return np.concatenate([[0.0], g, [0.0]])
 
 
-def _line_segments(sm: _Smoothed) -> list[tuple[int, np.ndarray, np.ndarray]]:
-    """The straight pieces (leg index, start, end)."""
-    W = sm.W
+def _line_segments(sm: _Smoothed) -> list[tuple[int, tuple, tuple]]:
+    """The straight pieces (leg index, start, end): each leg between its corners' tangent points."""
+    W = sm.W.tolist()
+    d = sm.d.tolist()
     out = []
-    ends = {i: (B[0], E[0]) for i, B, E in sm.spirals}
     for j in range(len(W) - 1):
-        a = ends[j][1] if j in ends else W[j]
-        b = ends[j + 1][0] if (j + 1) in ends else W[j + 1]
-        if math.hypot(*(b - a)) > 1e-12 * max(1.0, float(np.max(np.abs(W)))):
-            out.append((j, a, b))
+        (ax, ay), (bx, by) = W[j], W[j + 1]
+        L = math.hypot(bx - ax, by - ay)
+        ux, uy = (bx - ax) / L, (by - ay) / L
+        s0, s1 = d[j], L - d[j + 1]
+        if s1 - s0 > 1e-12 * L:
+            out.append((j, (ax + s0 * ux, ay + s0 * uy), (ax + s1 * ux, ay + s1 * uy)))
     return out
 
 
 def _certify(sm: _Smoothed, circles: list[tuple[float, float, float]]) -> list[tuple[int, float, int]]:
     """Clearance of every circle: list of (circle index, lower bound of distance - R (m), vertex index of
-    the worst piece, or -1 - leg index for a line). The bound is rigorous; exact where the hulls are not
-    enough."""
+    the worst piece, or -1 - leg index for a line). Rigorous: lines exactly; a corner's spirals lie in the
+    disc of radius d about its waypoint (all their control points do), then in the convex hulls of their
+    de Casteljau halves (``bezier_distance_lb``); the exact distance settles what the hulls leave open."""
     res = []
     lines = _line_segments(sm)
+    corners = [(c, float(c.W[0]), float(c.W[1]), c.d) for c in sm.corners]
     for k, (cx, cy, R) in enumerate(circles):
         worst, where = math.inf, 0
         for j, a, b in lines:
             dd = segment_distance(a[0], a[1], b[0], b[1], cx, cy) - R
             if dd < worst:
                 worst, where = dd, -1 - j
-        for i, B, E in sm.spirals:
-            for P in (B, E):
-                lb = bezier_distance_lb(P, cx, cy, R - CLEAR_TOL, depth=4)
-                if lb < R - CLEAR_TOL:
-                    lb = CubicBezier(P).min_distance((cx, cy))
-                if lb - R < worst:
-                    worst, where = lb - R, i
+        target = R - CLEAR_TOL
+        for c, wx, wy, dc in corners:
+            lb = math.hypot(cx - wx, cy - wy) - dc
+            if lb >= target and lb >= worst + R:
+                continue
+            if lb < target:
+                lb = math.inf
+                for P in (c.B, c.E):
+                    m = bezier_distance_lb(P, cx, cy, target, depth=4)
+                    if m < target:
+                        m = CubicBezier(P).min_distance((cx, cy))
+                    lb = min(lb, m)
+            if lb - R < worst:
+                worst, where = lb - R, c.index
         res.append((k, worst, where))
     return res
 
 
 def _check_curvature(sm: _Smoothed, kappa: float, c2: str) -> None:
-    for i, _, _ in sm.spirals:
-        pk = peak_curvature(float(sm.gam[i]), float(sm.d[i]), c2)
+    for c in sm.corners:
+        i = c.index
+        pk = peak_curvature(float(c.gamma), float(c.d), c2)
         if not pk <= kappa * (1.0 + 1e-9):
             raise AvoidanceInfeasible(f"corner {i} would reach curvature {pk:.6g} 1/m > kappa_max")
 
 
 def _to_path(sm: _Smoothed) -> Path:
-    W = sm.W
-    pieces: list = []
-    cursor = W[0]
-    eps = 1e-12 * max(1.0, float(np.max(np.abs(W))))
-    for _, B, E in sm.spirals:
-        if math.hypot(*(B[0] - cursor)) > eps:
-            pieces.append(Line(cursor, B[0]))
-        pieces.append(CubicBezier(B))
-        pieces.append(CubicBezier(E[::-1]))
-        cursor = E[0]
-    if math.hypot(*(W[-1] - cursor)) > eps:
-        pieces.append(Line(cursor, W[-1]))
-    return Path(pieces)
+    return path_from_corners(sm.W, sm.corners)
 
 
 # -- groups on the route --------------------------------------------------------------------------------------
@@ -350,6 +347,8 @@ class _Group:
     xlo: float = 0.0
     xhi: float = 0.0
     design: Design | None = None
+    pending: list[int] = field(default_factory=list)
+    make: Any = None
 
 
 @dataclass
@@ -506,12 +505,13 @@ def _group_sides(g: _Group, frames, circles, W, side_mode: str) -> list[int]:
 
 
 def _init_group(g: _Group, W, frames, circles, d_r, gam_r, tab, kappa, c2, side_mode) -> None:
+    """Reset the group's candidates: designs on its first side now, on the other side when those run out."""
     g.sides = _group_sides(g, frames, circles, W, side_mode)
     g.cands = []
     g.pick = 0
     g.design = None
-    for s in g.sides:
-        g.cands += [(s, dsg) for dsg in _group_designs(g, s, W, frames, circles, d_r, gam_r, tab, kappa, c2)]
+    g.pending = list(g.sides)
+    g.make = lambda s: _group_designs(g, s, W, frames, circles, d_r, gam_r, tab, kappa, c2)
 
 
 def _group_designs(g: _Group, s: int, W, frames, circles, d_r, gam_r, tab, kappa, c2) -> list[Design]:
@@ -534,7 +534,7 @@ def _group_designs(g: _Group, s: int, W, frames, circles, d_r, gam_r, tab, kappa
     if j + 2 < n and g.xhi == f.L - d_r[j + 1]:
         dout = f.direction_local(W[j + 2] - W[j + 1])
         # mirrored frame: x -> -x, the outgoing direction seen backwards
-        right_merge = {"phi": math.atan2(s * dout[1], -dout[0]), "length": float(np.hypot(*(W[j + 2] - W[j + 1]))),
+        right_merge = {"phi": math.atan2(-s * dout[1], dout[0]), "length": float(np.hypot(*(W[j + 2] - W[j + 1]))),
                        "d_far": float(d_r[j + 2]), "d_old": float(d_r[j + 1]),
                        "s_old": float(_save(gam_r[j + 1], c2)) if d_r[j + 1] > 0 else 0.0}
     return _design_candidates(tab, kappa, c2, arr, g.xlo, g.xhi, f.L, left_merge, right_merge)
@@ -542,9 +542,14 @@ def _group_designs(g: _Group, s: int, W, frames, circles, d_r, gam_r, tab, kappa
 
 def _advance(g: _Group) -> bool:
     """Move the group to its next candidate design; False when none is left."""
-    if g.pick >= len(g.cands):
-        return False
-    g.side, g.design = g.cands[g.pick]
+    while g.pick >= len(g.cands):
+        if not g.pending:
+            return False
+        s = g.pending.pop(0)
+        lazy = g.make(s)
+        g.cands += [(s, lazy, k) for k in range(len(lazy))]
+    s, lazy, k = g.cands[g.pick]
+    g.side, g.design = s, lazy[k]
     g.pick += 1
     return True
 
@@ -608,26 +613,22 @@ def _route_index(owners, i: int):
     return None
 
 
-def _max_fit(sm: _Smoothed, kappa, c2, circles, dmin) -> _Smoothed:
-    """d_policy = "max-fit": the largest d the legs allow (g2cbs.corner_distances), pulled back towards the
-    minimum d (d = dmin + lam (dmax - dmin), lam = 1, 1/2, 1/4, ..., 0) until the clearance certificate
-    holds; lam = 0 is the certified minimum-d path."""
-    _, dmax = corner_distances(sm.W, kappa, c2, "max-fit")
-    dmax = np.concatenate([[0.0], dmax, [0.0]])
-    for lam in (1.0, 0.5, 0.25, 0.125):
-        d = dmin + lam * (dmax - dmin)
-        try:
-            cand = _smooth_polyline(sm.W, kappa, c2, d, sm.gam)
-        except AvoidanceInfeasible:
-            continue
-        if all(m >= -CLEAR_TOL for _, m, _ in _certify(cand, circles)):
-            return cand
+def _max_fit(sm: _Smoothed, kappa, c2, circles) -> _Smoothed:
+    """d_policy = "max-fit": the largest d the legs allow (``g2cbs.corner_distances``) when the clearance
+    certificate holds for it; otherwise the certified minimum-d path is kept (reported in the info)."""
+    try:
+        cand = _smooth_polyline(sm.W, kappa, c2, "max-fit", sm.gam)
+    except AvoidanceInfeasible:  # pragma: no cover - max-fit d never exceeds what the legs hold
+        return sm
+    if all(m >= -CLEAR_TOL for _, m, _ in _certify(cand, circles)):
+        cand.policy = "max-fit"
+        return cand
     return sm
 
 
-def _info(W, Wp, groups, frames, circles, sm, worst) -> dict:
+def _info(W, Wp, groups, frames, circles, sm, worst, owners) -> dict:
     gi = []
-    for g in groups:
+    for k, g in enumerate(groups):
         dsg = g.design
         f = frames[g.leg]
         pts = [f.to_world(np.array(xy)) for xy in ((dsg.x[0], 0.0), (dsg.x[1], g.side * dsg.h),
@@ -636,9 +637,9 @@ def _info(W, Wp, groups, frames, circles, sm, worst) -> dict:
                    "h": dsg.h, "theta1": dsg.theta1, "theta2": dsg.theta2,
                    "W0_merged": dsg.merged[0], "W3_merged": dsg.merged[1],
                    "intermediate_waypoints": np.array(pts).tolist(),
-                   "d": [float(x) for x in sm.d[1:-1] if x > 0]})
-    return {"groups": gi, "d": sm.d.tolist(), "gamma": sm.gam.tolist(), "clearance_lower_bound": worst,
-            "route_waypoints_kept": int(len(W))}
+                   "d": [float(sm.d[i]) for i in range(len(Wp)) if _owner_of(owners, i) == k]})
+    return {"groups": gi, "d": sm.d.tolist(), "gamma": sm.gam.tolist(), "d_policy_applied": sm.policy,
+            "clearance_lower_bound": worst, "route_waypoints_kept": int(len(W))}
 
 
 def _solve_groups(W, groups, frames, circles, d_r, gam_r, tab, kappa, c2, side_mode, d_policy) -> Avoidance:
@@ -673,16 +674,16 @@ def _solve_groups(W, groups, frames, circles, d_r, gam_r, tab, kappa, c2, side_m
             if not _advance(groups[bad]):
                 raise _GroupUnfit(groups[bad])
             continue
-        sm = _smooth_polyline(Wp, kappa, c2, dmin, gam)
+        sm = _smooth_polyline(Wp, kappa, c2, "min", gam)
         cert = _certify(sm, circles)
         fails = [(k, m, where) for k, m, where in cert if m < -CLEAR_TOL]
         if not fails:
             if d_policy == "max-fit":
-                sm = _max_fit(sm, kappa, c2, circles, dmin)
+                sm = _max_fit(sm, kappa, c2, circles)
                 cert = _certify(sm, circles)
             _check_curvature(sm, kappa, c2)
             worst = min((m for _, m, _ in cert), default=math.inf)
-            return Avoidance(Wp, sm, _info(W, Wp, groups, frames, circles, sm, worst), worst)
+            return Avoidance(Wp, sm, _info(W, Wp, groups, frames, circles, sm, worst, owners), worst)
         k, m, where = min(fails, key=lambda f: f[1])
         vert = where if where >= 0 else -1 - where
         bad = _owner_of(owners, vert)
