@@ -631,6 +631,12 @@ class DubinsMethod(Method):
                               {"stage": "waypoints", "reason": str(e)})
         except WaypointsUnavailable as e:
             return PlanResult("failed", None, str(e), {"stage": "waypoints"})
+        return self.connect(scenario, poly, winfo)
+
+    def connect(self, scenario: Scenario, poly: np.ndarray, winfo: dict | None = None) -> PlanResult:
+        """The Dubins part of the plan: poses on the polyline ``poly`` (N, 2) (m) and their connections,
+        checked against ``scenario``'s safety circles (``_plan`` = ``avoidance_polyline`` + this)."""
+        winfo = {} if winfo is None else winfo
         radius = 1.0 / scenario.kappa_max
         poses = route_poses(poly, scenario.start_heading, scenario.end_heading)
         pieces: list = []

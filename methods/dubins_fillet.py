@@ -139,6 +139,12 @@ class DubinsFillet(Method):
                               {"stage": "waypoints", "reason": str(e)})
         except WaypointsUnavailable as e:
             return PlanResult("failed", None, str(e), {"stage": "waypoints"})
+        return self.fillet(scenario, poly, winfo)
+
+    def fillet(self, scenario: Scenario, poly: np.ndarray, winfo: dict | None = None) -> PlanResult:
+        """The fillet part of the plan: the polyline ``poly`` (N, 2) (m) filleted and checked against
+        ``scenario``'s safety circles (``_plan`` = ``avoidance_polyline`` + this)."""
+        winfo = {} if winfo is None else winfo
         info: dict = {"waypoints": poly, **{f"waypoints_{k}": v for k, v in winfo.items()}}
         for end, want, leg in (("start", scenario.start_heading, poly[1] - poly[0]),
                                ("end", scenario.end_heading, poly[-1] - poly[-2])):
