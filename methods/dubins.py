@@ -54,6 +54,7 @@ import numpy as np
 from scenarios import Scenario
 
 from .base import Method, Param, PlanResult
+from .g2cbs import SmoothingError
 from .geometry import Arc, Line, Path
 
 __all__ = [
@@ -508,7 +509,8 @@ def avoidance_polyline(scenario: Scenario, source: str = "avoidance") -> tuple[n
     """The polyline (N, 2) in metres that a method follows, and facts about it.
 
     ``source="avoidance"``: the corrected G2CBS strategy's waypoints (``methods.g2cbs_corrected.
-    avoidance_waypoints``); its ``AvoidanceInfeasible`` is re-raised as ``WaypointsInfeasible``.
+    avoidance_waypoints``); its ``AvoidanceInfeasible`` and any other G2CBS ``SmoothingError`` (a U-turn in
+    the route) are re-raised as ``WaypointsInfeasible``.
     ``source="route"``: the scenario's own waypoints.
     """
     if source == "route":
@@ -523,7 +525,7 @@ def avoidance_polyline(scenario: Scenario, source: str = "avoidance") -> tuple[n
 
     try:
         poly, info = avoidance_waypoints(scenario)
-    except AvoidanceInfeasible as e:
+    except (AvoidanceInfeasible, SmoothingError) as e:  # e.g. a U-turn route: no G2CBS waypoints exist
         raise WaypointsInfeasible(str(e)) from e
     return np.array(poly, dtype=float), {"source": "avoidance", **dict(info)}
 

@@ -42,8 +42,8 @@ def dense_clearance(path, obstacle, step=0.005):
     return float(np.min(np.hypot(*(pts - obstacle.center).T))) - obstacle.safety_radius
 
 
-def check_ok_geometry(result, scenario):
-    """What every ok path of both methods must satisfy."""
+def check_ok_geometry(result, scenario, step=0.005):
+    """What every ok path of both methods must satisfy (clearance also by sampling every ``step`` m)."""
     assert result.status == "ok", result.message
     path = result.path
     k = scenario.kappa_max
@@ -69,7 +69,7 @@ def check_ok_geometry(result, scenario):
     kk = path.curvature_at(s)
     assert np.all(np.isclose(np.abs(kk), k, rtol=1e-12) | (kk == 0.0))
     for o in scenario.obstacles:
-        assert dense_clearance(path, o) >= -1e-9
+        assert dense_clearance(path, o, step) >= -1e-9
         assert path.min_distance(o.center) - o.safety_radius >= -1e-9
     return curv
 
@@ -296,6 +296,28 @@ def test_paper_cases_with_the_real_avoidance_waypoints(name, case):
         check_ok_geometry(res, sc)
     else:
         assert res.message
+
+
+HAS_GENERATORS = importlib.util.find_spec("scenarios.generators") is not None
+
+
+@pytest.mark.skipif(not (HAS_CORRECTED and HAS_GENERATORS), reason="g2cbs_corrected or generators missing")
+@pytest.mark.parametrize("family, n", [("single", 12), ("multi", 8), ("lawnmower", 4), ("degenerate", None)])
+def test_generated_scenarios_ok_with_valid_geometry_or_a_reason(family, n):
+    from scenarios.generators import generate
+
+    counts = {}
+    for sc in generate(family, n, seed=3):
+        for name in METHODS:
+            res = get_method(name).plan(sc)
+            counts[res.status] = counts.get(res.status, 0) + 1
+            assert res.status in ("ok", "infeasible"), (sc.name, name, res.message)
+            if res.status == "ok":
+                check_ok_geometry(res, sc, step=0.02)
+                assert np.array_equal(res.info["waypoints"][[0, -1]], sc.waypoints[[0, -1]])
+            else:
+                assert res.message and res.path is None
+    assert counts.get("ok", 0) > 0
 
 
 # -- interface ------------------------------------------------------------------------------------------
