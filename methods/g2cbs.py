@@ -220,8 +220,8 @@ class Corner:
         return _to_world(self.E_local, self.W, self.phi2)
 
 
-def _deflections(W: np.ndarray) -> np.ndarray:
-    return np.array([_gamma(W[i], W[i + 1], W[i + 2])[0] for i in range(len(W) - 2)])
+def _frames(W: np.ndarray) -> list[tuple[float, float, float, float]]:
+    return [_gamma(W[i], W[i + 1], W[i + 2]) for i in range(len(W) - 2)]
 
 
 def corner_distances(waypoints, kappa_max: float, c2: C2Choice | float = "exact",
@@ -234,7 +234,11 @@ def corner_distances(waypoints, kappa_max: float, c2: C2Choice | float = "exact"
     Raises ``UTurnError`` for a U-turn; does not check the legs (``smooth_corners`` does).
     """
     W = np.asarray(waypoints, dtype=float)
-    gam = _deflections(W) if len(W) > 2 else np.zeros(0)
+    gam = np.array([f[0] for f in _frames(W)]) if len(W) > 2 else np.zeros(0)
+    return _distances(W, gam, kappa_max, c2, d_policy)
+
+
+def _distances(W: np.ndarray, gam: np.ndarray, kappa_max: float, c2, d_policy: str) -> tuple[np.ndarray, np.ndarray]:
     dmin = np.zeros_like(gam)
     for i, g in enumerate(gam):
         if g > math.pi - UTURN_MARGIN:
@@ -270,7 +274,8 @@ def smooth_corners(waypoints, kappa_max: float, c2: C2Choice | float = "exact",
     Raises ``LegTooShortError`` or ``UTurnError``. Straight corners (gamma < 1e-9) are skipped.
     """
     W = np.asarray(waypoints, dtype=float)
-    gam, d = corner_distances(W, kappa_max, c2, d_policy)
+    frames = _frames(W)
+    gam, d = _distances(W, np.array([f[0] for f in frames]), kappa_max, c2, d_policy)
     legs = np.hypot(*np.diff(W, axis=0).T)
     if np.any(legs <= 0.0):
         j = int(np.argmax(legs <= 0.0))
@@ -286,9 +291,9 @@ def smooth_corners(waypoints, kappa_max: float, c2: C2Choice | float = "exact",
     for i, (g, di) in enumerate(zip(gam, d, strict=True)):
         if g < GAMMA_STRAIGHT:
             continue
-        gamma, sigma, dd, phi1, phi2 = _corner_frame(W[i], W[i + 1], W[i + 2], kappa_max, c2, float(di))
-        Bl, El = _spiral_local(gamma, sigma, dd, c1, c3)
-        out.append(Corner(i + 1, W[i + 1].copy(), gamma, dd, phi1, phi2, Bl, El))
+        gamma, cross, phi1, phi2 = frames[i]
+        Bl, El = _spiral_local(gamma, 1.0 if cross >= 0.0 else -1.0, float(di), c1, c3)
+        out.append(Corner(i + 1, W[i + 1].copy(), gamma, float(di), phi1, phi2, Bl, El))
     return out
 
 
@@ -319,21 +324,27 @@ def path_from_corners(waypoints, corners: list[Corner]) -> Path:
     scale = max(float(np.max(np.abs(W))), 1.0)
     eps = 1e-12 * scale
     pieces: list = []
-    cursor = W[0]
-    ends = [(c.index, corner_pieces(c)) for c in corners]
-    for k, (first, second) in ends + [(len(W), (None, None))]:
-        # the straight part ends on the leg into waypoint k (or at the last waypoint)
-        target = first.P[0] if first is not None else W[-1]
-        j = min(k - 1, len(W) - 2)  # leg index, from waypoint j to j + 1
+    cx, cy = float(W[0][0]), float(W[0][1])
+    for c in corners + [None]:
+        if c is not None:
+            # B0 = W + d (cos phi1, sin phi1): the same floats as the first spiral's P0
+            ca, sa = math.cos(c.phi1), math.sin(c.phi1)
+            tx, ty = float(c.W[0]) + (ca * c.d - sa * 0.0), float(c.W[1]) + (sa * c.d + ca * 0.0)
+            j = c.index - 1  # the leg into the corner
+        else:
+            tx, ty = float(W[-1][0]), float(W[-1][1])
+            j = len(W) - 2
         dx, dy = float(W[j + 1][0]) - float(W[j][0]), float(W[j + 1][1]) - float(W[j][1])
         length = math.hypot(dx, dy)
-        u = (dx / length, dy / length)
-        ax, ay = target[0] - cursor[0], target[1] - cursor[1]
+        ux, uy = dx / length, dy / length
+        ax, ay = tx - cx, ty - cy
+        run = math.hypot(ax, ay)
         # a leg holding its corners only to the tolerance of smooth_corners leaves no line (or a tiny
         # overlap, ax u < 0): the spirals then meet directly
-        if math.hypot(ax, ay) > eps and ax * u[0] + ay * u[1] > 0.0:
-            pieces.append(Line(cursor, target, direction=u))
-        if first is not None:
-            pieces += [first, second]
-            cursor = second.P[-1]
+        if run > eps and ax * ux + ay * uy > 0.0:
+            pieces.append(Line._trusted(np.array((cx, cy)), run, (ux, uy)))
+        if c is not None:
+            pieces += corner_pieces(c)
+            cb, sb = math.cos(c.phi2), math.sin(c.phi2)
+            cx, cy = float(c.W[0]) + (cb * c.d - sb * 0.0), float(c.W[1]) + (sb * c.d + cb * 0.0)
     return Path(pieces)

@@ -144,10 +144,18 @@ class Scenario:
         return dict(self._meta)
 
     def validate(self) -> None:
-        """Re-check every invariant (raises ``ScenarioError``); used by methods before planning."""
-        Scenario(self.waypoints, self.obstacles, self.kappa_max, self.name, self.speed)
-        if self.waypoints.flags.writeable:
-            raise ScenarioError("scenario waypoints were made writeable; scenarios are immutable")
+        """Check that the invariants established at construction still hold (raises ``ScenarioError``);
+        used by methods before planning. Cheap when the object is intact (read-only arrays, sane scalars);
+        anything tampered with is re-validated in full."""
+        w = self.waypoints
+        intact = (isinstance(w, np.ndarray) and not w.flags.writeable and w.ndim == 2 and w.shape[1] == 2
+                  and isinstance(self.kappa_max, float) and math.isfinite(self.kappa_max) and self.kappa_max > 0
+                  and isinstance(self.speed, float) and math.isfinite(self.speed) and self.speed > 0
+                  and isinstance(self.obstacles, tuple)
+                  and all(isinstance(o, Obstacle) and not o.center.flags.writeable for o in self.obstacles))
+        if not intact:
+            Scenario(self.waypoints, self.obstacles, self.kappa_max, self.name, self.speed)
+            raise ScenarioError("scenario was modified after construction; scenarios are immutable")
 
     # -- derived facts -----------------------------------------------------------------------------------
     @property

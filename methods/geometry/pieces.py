@@ -132,6 +132,18 @@ class Line(Piece):
             self.p1 = self.p0 + self._length * u
         self._heading = math.atan2(self._u[1], self._u[0])
 
+    @classmethod
+    def _trusted(cls, p0: np.ndarray, length: float, u: tuple[float, float]) -> Line:
+        """Builder for callers that already hold a valid start point (2,) float array, a length > 0 and a
+        unit direction (skips validation; used on planners' hot paths)."""
+        self = cls.__new__(cls)
+        self.p0 = p0
+        self._length = length
+        self._u = np.array(u)
+        self.p1 = p0 + length * self._u
+        self._heading = math.atan2(u[1], u[0])
+        return self
+
     def __repr__(self) -> str:
         return f"Line({self.p0.tolist()}, {self.p1.tolist()})"
 
@@ -356,7 +368,7 @@ class Bezier(Piece):
         if self.angle == 0.0:
             return v
         c, s = self._cs
-        return np.column_stack([c * v[:, 0] - s * v[:, 1], s * v[:, 0] + c * v[:, 1]])
+        return v @ np.array(((c, s), (-s, c)))
 
     def _to_local(self, p) -> tuple[float, float]:
         dx, dy = float(p[0]) - self.origin[0], float(p[1]) - self.origin[1]
@@ -538,8 +550,9 @@ class Bezier(Piece):
         """Maximum of |fun(t)| on [0, 1]: dense samples, then bounded Brent refinement of each local
         maximum of the samples (endpoints included as candidates)."""
         t = np.unique(np.concatenate([np.linspace(0.0, 1.0, samples + 1), self._speed_minima]))
-        # near a speed minimum curvature can peak sharply: add a geometric cluster of samples around it
-        for r in self._speed_minima:
+        # near a speed minimum (interior, or an end where two control points coincide) curvature can peak
+        # sharply: add a geometric cluster of samples around it
+        for r in (0.0, 1.0, *self._speed_minima):
             off = np.geomspace(1e-7, 0.05, 24)
             t = np.concatenate([t, np.clip(r - off, 0, 1), np.clip(r + off, 0, 1)])
         t = np.unique(t)
