@@ -177,7 +177,7 @@ class SampledPaths:
         self.ty[last] = dy[last] / sl
         self.n_back = int(math.ceil(back / step))
         self.n_ahead = int(math.ceil(ahead / step))
-        self.w = 3  # half-width of the local search window (samples)
+        self.w = 2  # half-width of the local search window (samples)
         self.small = np.arange(-self.w, self.w + 1, dtype=np.int64)
         self.max_iter = (self.n_back + self.n_ahead) // self.w + 2
 

@@ -342,9 +342,10 @@ def track_metrics_many(items: Sequence[tuple[Path, Scenario]], params: dict | No
     return out
 
 
-def report_section(df, out_dir) -> str:
+def report_section(df, out_dir, track_params: dict | None = None, flyable: bool = True) -> str:
     """Markdown section of the tracking metrics by method, with one figure per paper case (PNG files in
-    ``out_dir``); see ``benchmark.tracking_report``."""
+    ``out_dir``) and the paper cases scaled to a curvature the vehicle can fly; see
+    ``benchmark.tracking_report.report_section``."""
     from .tracking_report import report_section as _rs
-    return _rs(df, out_dir)
+    return _rs(df, out_dir, track_params=track_params, flyable=flyable)
 

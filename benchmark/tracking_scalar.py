@@ -55,11 +55,7 @@ def run_one(sp: SampledPaths, track: int, v: VehicleParams, gains: HeadingGains,
     clear = [math.inf] * len(obstacles)
     hist = {key: [] for key in ("t", "x", "y", "psi", "r", "delta", "delta_c", "s", "ye")} if record else None
 
-    def deriv(psi_, r_, d_, dc_):
-        dd = (dc_ - d_) / tau
-        if limited:
-            dd = min(max(dd, -rate), rate)
-        return U * math.cos(psi_) + vx, U * math.sin(psi_) + vy, r_, (K * d_ - r_) / T, dd
+    cos, sin = math.cos, math.sin
 
     k = 0
     while True:
@@ -69,13 +65,23 @@ def run_one(sp: SampledPaths, track: int, v: VehicleParams, gains: HeadingGains,
         cur = idx
         for _ in range(max_iter):
             best_j, best_d2, best_c = 0, math.inf, cur
-            for j in range(2 * w + 1):
-                c = min(max(cur - w + j, 0), last)
-                ddx = X[c] - x
-                ddy = Y[c] - y
-                d2 = ddx * ddx + ddy * ddy
-                if d2 < best_d2:
-                    best_j, best_d2, best_c = j, d2, c
+            first = cur - w
+            if first >= 0 and cur + w <= last:  # window inside the path: no clipping needed
+                for c in range(first, cur + w + 1):
+                    ddx = X[c] - x
+                    ddy = Y[c] - y
+                    d2 = ddx * ddx + ddy * ddy
+                    if d2 < best_d2:
+                        best_d2, best_c = d2, c
+                best_j = best_c - first
+            else:
+                for j in range(2 * w + 1):
+                    c = min(max(first + j, 0), last)
+                    ddx = X[c] - x
+                    ddy = Y[c] - y
+                    d2 = ddx * ddx + ddy * ddy
+                    if d2 < best_d2:
+                        best_j, best_d2, best_c = j, d2, c
             nv = min(max(best_c, lo), hi)
             moved = (best_j == 0 or best_j == 2 * w) and nv != cur and lo < nv < hi
             cur = nv
@@ -133,15 +139,31 @@ def run_one(sp: SampledPaths, track: int, v: VehicleParams, gains: HeadingGains,
         dcs = min(max(dc, -dmax), dmax)
         if ideal:
             d = dcs
-        k1 = deriv(psi, r, d, dcs)
-        k2 = deriv(psi + h2 * k1[2], r + h2 * k1[3], d + h2 * k1[4], dcs)
-        k3 = deriv(psi + h2 * k2[2], r + h2 * k2[3], d + h2 * k2[4], dcs)
-        k4 = deriv(psi + dt * k3[2], r + dt * k3[3], d + dt * k3[4], dcs)
-        xn = x + h6 * (k1[0] + 2.0 * (k2[0] + k3[0]) + k4[0])
-        yn = y + h6 * (k1[1] + 2.0 * (k2[1] + k3[1]) + k4[1])
-        psi = psi + h6 * (k1[2] + 2.0 * (k2[2] + k3[2]) + k4[2])
-        r = r + h6 * (k1[3] + 2.0 * (k2[3] + k3[3]) + k4[3])
-        d = d + h6 * (k1[4] + 2.0 * (k2[4] + k3[4]) + k4[4])
+        # (inlined: x' = U cos psi + vx, y' = U sin psi + vy, psi' = r, r' = (K d - r)/T, d' = (dcs - d)/tau)
+        a1 = (K * d - r) / T
+        b1 = (dcs - d) / tau
+        if limited:
+            b1 = min(max(b1, -rate), rate)
+        p2, r2, d2_ = psi + h2 * r, r + h2 * a1, d + h2 * b1
+        a2 = (K * d2_ - r2) / T
+        b2 = (dcs - d2_) / tau
+        if limited:
+            b2 = min(max(b2, -rate), rate)
+        p3, r3, d3_ = psi + h2 * r2, r + h2 * a2, d + h2 * b2
+        a3 = (K * d3_ - r3) / T
+        b3 = (dcs - d3_) / tau
+        if limited:
+            b3 = min(max(b3, -rate), rate)
+        p4, r4, d4_ = psi + dt * r3, r + dt * a3, d + dt * b3
+        a4 = (K * d4_ - r4) / T
+        b4 = (dcs - d4_) / tau
+        if limited:
+            b4 = min(max(b4, -rate), rate)
+        xn = x + h6 * ((U * cos(psi) + vx) + 2.0 * ((U * cos(p2) + vx) + (U * cos(p3) + vx)) + (U * cos(p4) + vx))
+        yn = y + h6 * ((U * sin(psi) + vy) + 2.0 * ((U * sin(p2) + vy) + (U * sin(p3) + vy)) + (U * sin(p4) + vy))
+        psi = psi + h6 * (r + 2.0 * (r2 + r3) + r4)
+        r = r + h6 * (a1 + 2.0 * (a2 + a3) + a4)
+        d = d + h6 * (b1 + 2.0 * (b2 + b3) + b4)
         # -- clearance of the chord (x, y) -> (xn, yn)
         if obstacles:
             cdx, cdy = xn - x, yn - y

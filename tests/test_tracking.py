@@ -363,3 +363,51 @@ def test_deterministic_and_batched_api_agrees():
     for x, y in zip(a, c, strict=True):
         for key in METRIC_KEYS:
             assert x[key] == pytest.approx(y[key], rel=1e-12, abs=1e-12)
+
+
+# -- report ----------------------------------------------------------------------------------------------------
+
+def test_scaled_scenario_is_similar():
+    from benchmark.tracking_report import flyable_factor, scaled_scenario
+    from scenarios import load_case
+
+    sc = load_case("paper-I")
+    f = flyable_factor(sc, TrackConfig())
+    assert sc.kappa_max / f == pytest.approx(0.8 * REMUS100.max_curvature)
+    s2 = scaled_scenario(sc, f)
+    assert np.allclose(s2.waypoints, sc.waypoints * f)
+    assert s2.obstacles[0].radius == pytest.approx(sc.obstacles[0].radius * f)
+    assert s2.obstacles[0].margin == pytest.approx(sc.obstacles[0].margin * f)
+    assert s2.kappa_max * f == pytest.approx(sc.kappa_max)
+    with pytest.raises(ValueError):
+        scaled_scenario(sc, 0.0)
+
+
+def test_report_section_table_and_figures(tmp_path):
+    import json
+
+    import pandas as pd
+
+    from benchmark.tracking import report_section
+    from methods import get_method
+    from scenarios import load_case
+
+    sc = load_case("paper-I")
+    res = get_method("g2cbs").plan(sc)
+    assert res.status == "ok"
+    m = track_metrics(res.path, sc)
+    rows = [dict(method="g2cbs", family="paper", scenario="paper-I", status="ok", params=json.dumps({}),
+                 **{f"track_{k}": v for k, v in m.items()}),
+            dict(method="g2cbs", family="random", scenario="r-1", status="infeasible", params="{}",
+                 **{f"track_{k}": math.nan for k in METRIC_KEYS})]
+    md = report_section(pd.DataFrame(rows), tmp_path)
+    assert "| g2cbs | 1 | 1 | 1/1 |" in md
+    assert f"{m['max_cte']:.2f}" in md
+    assert "tracking-paper-I.png" in md
+    assert (tmp_path / "tracking-paper-I.png").stat().st_size > 10_000
+    assert (tmp_path / "tracking-paper-I-flyable.png").exists()
+    assert "curvature the vehicle can fly" in md and "| paper-I |" in md
+    # without tracking columns the section says so instead of inventing numbers
+    md2 = report_section(pd.DataFrame([dict(method="g2cbs", family="paper", scenario="paper-I", status="ok")]),
+                         tmp_path, flyable=False)
+    assert "tracking was off" in md2
