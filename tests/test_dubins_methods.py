@@ -71,6 +71,16 @@ def check_ok_geometry(result, scenario, step=0.005):
     for o in scenario.obstacles:
         assert dense_clearance(path, o, step) >= -1e-9
         assert path.min_distance(o.center) - o.safety_radius >= -1e-9
+    # the curvature sequence is what the construction says it is
+    r = 1.0 / k
+    if "words" in result.info:  # Dubins: the words' controls, zero-length segments left out
+        expected = [t / r for w, seg in zip(result.info["words"], result.info["segments"], strict=True)
+                    for t, s in zip([{"L": 1, "S": 0, "R": -1}[c] for c in w], seg, strict=True) if s > 1e-10 * r]
+        assert np.allclose(curv, expected, atol=1e-12)
+    if "deflections" in result.info:  # fillet: one arc per corner, turning its way, lines in between
+        arcs = [c for c in curv if c != 0.0]
+        assert arcs == [math.copysign(k, g) for g in result.info["deflections"]]
+        assert all(a != 0.0 or b != 0.0 for a, b in zip(curv, curv[1:], strict=False))  # no line-line joint
     return curv
 
 
@@ -92,13 +102,9 @@ def test_ok_paths_have_bang_bang_curvature_and_G1_joints(name, scenario):
 @pytest.mark.parametrize("scenario", ROUTE_CASES, ids=lambda s: s.name)
 def test_dubins_passes_every_waypoint_on_the_bisector_and_jumps_where_words_say(scenario):
     res = get_method("dubins", waypoints="route").plan(scenario)
-    curv = check_ok_geometry(res, scenario)
+    check_ok_geometry(res, scenario)
     W = scenario.waypoints
     r = 1.0 / scenario.kappa_max
-    # the curvature sequence is the words' controls, zero-length segments left out
-    expected = [t / r for w, seg in zip(res.info["words"], res.info["segments"], strict=True)
-                for t, s in zip([{"L": 1, "S": 0, "R": -1}[c] for c in w], seg, strict=True) if s > 1e-10 * r]
-    assert np.allclose(curv, expected, atol=1e-12)
     # each connection is the shortest Dubins path between the bisector poses (no obstacle in the way here
     # except for DETOUR, whose route keeps clear)
     s_at = np.concatenate([[0.0], np.cumsum([sum(seg) for seg in res.info["segments"]])])
