@@ -1,0 +1,152 @@
+"""``uuvbench``: list methods, run a benchmark, report on a run, draw a paper case.
+
+    uuvbench list
+    uuvbench run [--config FILE] [--methods M ...] [--family F ...] [-n N] [--seed S] [-j J]
+                 [--backend loky|dask|serial] [--scheduler ADDRESS] [--out DIR] [--resume] [--retry-failed]
+                 [--track/--no-track] [--time-limit S] [--import MODULE ...]
+    uuvbench report RUN_DIR
+    uuvbench case NAME --plot FILE [--method M ...]
+
+Exit codes: 0 all fine, 2 some jobs ended in error or timeout, 1 the harness itself failed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import traceback
+
+__all__ = ["main", "build_parser", "config_from_args"]
+
+RANDOM = ("single", "lawnmower", "multi")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="uuvbench", description="Benchmark of curvature-bounded UUV avoidance")
+    sub = p.add_subparsers(dest="verb", required=True)
+    sub.add_parser("list", help="registered methods and their parameters; scenario families")
+    r = sub.add_parser("run", help="run methods over scenario families")
+    r.add_argument("--config", help="TOML config (keys mirror these flags)")
+    r.add_argument("--methods", nargs="+", help="registry names ('*' = all available)")
+    r.add_argument("--family", nargs="+", help="only these families (random ones get -n or their config n)")
+    r.add_argument("-n", type=int, help="scenarios per random family")
+    r.add_argument("--seed", type=int, help="base seed")
+    r.add_argument("-j", "--jobs", type=int, help="worker processes")
+    r.add_argument("--backend", choices=["loky", "dask", "serial"])
+    r.add_argument("--scheduler", help="dask scheduler address (default: a local cluster)")
+    r.add_argument("--out", default="results/run", help="run directory (default results/run)")
+    r.add_argument("--resume", action="store_true", help="skip jobs that already have a row in --out")
+    r.add_argument("--retry-failed", action="store_true", help="with --resume: run error/timeout jobs again")
+    r.add_argument("--track", action=argparse.BooleanOptionalAction, default=None,
+                   help="tracking metrics on the tracking subset")
+    r.add_argument("--time-limit", type=float, help="seconds per plan call")
+    r.add_argument("--import", dest="imports", nargs="+", help="modules to import (test-only methods)")
+    r.add_argument("--no-progress", action="store_true")
+    rep = sub.add_parser("report", help="summary.md, CSV tables and figures of a run")
+    rep.add_argument("run_dir")
+    rep.add_argument("--no-figures", action="store_true")
+    c = sub.add_parser("case", help="draw a paper case with the methods' paths")
+    c.add_argument("name")
+    c.add_argument("--plot", required=True, help="output image file")
+    c.add_argument("--method", nargs="+", dest="methods", help="methods to draw (default: all available)")
+    return p
+
+
+def config_from_args(args: argparse.Namespace) -> dict:
+    """The run config: the file (or defaults) with the flags applied on top."""
+    from .config import load_config, normalise
+
+    cfg = load_config(args.config)
+    if args.methods:
+        cfg["methods"] = list(args.methods)
+        cfg["variants"] = [v for v in cfg["variants"] if v["method"] in args.methods]
+    if args.family:
+        fams = {}
+        for f in args.family:
+            fams[f] = dict(cfg["families"].get(f, {}))
+            if f in RANDOM and "n" not in fams[f]:
+                fams[f]["n"] = args.n if args.n is not None else 20
+        cfg["families"] = fams
+    if args.n is not None:
+        for f in cfg["families"]:
+            if f in RANDOM:
+                cfg["families"][f]["n"] = args.n
+    for key in ("seed", "jobs", "backend", "scheduler", "track", "time_limit"):
+        v = getattr(args, key)
+        if v is not None:
+            cfg[key] = v
+    if args.imports:
+        cfg["imports"] = list(cfg["imports"]) + list(args.imports)
+    return normalise(cfg)
+
+
+def _list() -> int:
+    import methods
+    from scenarios.generators import DEFAULTS, FAMILIES, family_size
+
+    print("methods:")
+    for name in methods.available():
+        try:
+            cls = methods.get_method_class(name)
+        except Exception as e:  # noqa: BLE001
+            print(f"  {name}  (unavailable: {type(e).__name__}: {e})")
+            continue
+        multi = "" if cls.handles_multiple_obstacles else "  [one obstacle only: skips family multi]"
+        print(f"  {name}  ({cls.__module__}.{cls.__name__}){multi}")
+        for pname, prm in cls.parameters.items():
+            rng = f" choices={list(prm.choices)}" if prm.choices else ""
+            if prm.low is not None or prm.high is not None:
+                rng += f" range=[{prm.low}, {prm.high}]"
+            print(f"      {pname} = {prm.default!r}{rng}  {prm.doc}")
+    print("families:")
+    for f in FAMILIES:
+        size = family_size(f)
+        print(f"  {f}: " + (f"{size} fixed scenarios" if size is not None
+                             else "random; parameters " + ", ".join(f"{k}={v}" for k, v in DEFAULTS[f].items())))
+    return 0
+
+
+def _run(args) -> int:
+    from .runner import run
+
+    cfg = config_from_args(args)
+    retry = ("error", "timeout") if args.retry_failed else ()
+    s = run(cfg, args.out, resume=args.resume, retry=retry, progress=not args.no_progress, argv=sys.argv)
+    counts = ", ".join(f"{k}: {v}" for k, v in sorted(s.counts.items()))
+    print(f"uuvbench: {s.n_run} of {s.n_jobs} jobs run in {s.wall_time:.1f} s -> {s.out_dir} ({counts})")
+    if s.exit_code == 2:
+        print("uuvbench: some jobs ended in error or timeout (exit 2); see the message column", file=sys.stderr)
+    return s.exit_code
+
+
+def _report(args) -> int:
+    from .report import write_report
+
+    path = write_report(args.run_dir, figures=not args.no_figures)
+    print(f"uuvbench: report written to {path}")
+    return 0
+
+
+def _case(args) -> int:
+    from .casefig import plot_case  # written by the lead; imported only for this verb
+
+    plot_case(args.name, args.plot, methods=args.methods)
+    print(f"uuvbench: {args.name} drawn to {args.plot}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return {"list": _list, "run": _run, "report": _report, "case": _case}[args.verb](args)
+    except KeyboardInterrupt:
+        print("uuvbench: interrupted; rerun with --resume to continue", file=sys.stderr)
+        return 1
+    except Exception as e:  # noqa: BLE001 - exit code 1: the harness itself failed
+        traceback.print_exc()
+        print(f"uuvbench: harness failure: {type(e).__name__}: {e}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,137 @@
+"""Jobs: small picklable records naming a method (with parameters) and a scenario (family, seed, index).
+
+A job's ``job_id`` is a hash of its identity, so the same job in a resumed or repeated run has the same id.
+Workers rebuild the scenario from (family, seed, index, overrides) and the method from the registry,
+importing ``module`` first (which lets a worker find a method registered by a module it has not seen).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import json
+import sys
+import warnings
+from dataclasses import dataclass
+from typing import Any
+
+import methods
+from scenarios.generators import family_size
+
+__all__ = ["Job", "MethodSpec", "resolve_methods", "build_jobs", "job_id"]
+
+
+def _json(obj: Any) -> str:
+    return json.dumps(obj, sort_keys=True, separators=(",", ":"), default=str)
+
+
+def job_id(method: str, params_json: str, family: str, seed: int, index: int, overrides_json: str,
+           replicate: int) -> str:
+    key = _json([method, params_json, family, int(seed), int(index), overrides_json, int(replicate)])
+    return hashlib.sha1(key.encode()).hexdigest()[:16]
+
+
+@dataclass(frozen=True)
+class Job:
+    """One (method, scenario, replicate). ``params_json``: the method's full parameter dict as JSON;
+    ``overrides_json``: the family's generator overrides; ``module``: imported by the worker first;
+    ``track``: run the tracking metrics; ``keep_path``: store a sampled path in the row."""
+
+    job_id: str
+    method: str
+    label: str
+    params_json: str
+    family: str
+    seed: int
+    index: int
+    replicate: int = 0
+    overrides_json: str = "{}"
+    module: str | None = None
+    track: bool = False
+    keep_path: bool = False
+
+
+@dataclass(frozen=True)
+class MethodSpec:
+    """A method to run: registry name, parameters, label; ``error`` when its module does not import."""
+
+    name: str
+    params: dict
+    label: str
+    module: str | None
+    handles_multiple_obstacles: bool = True
+    error: str = ""
+
+
+def import_modules(names: list[str], paths: list[str] = ()) -> None:
+    for p in paths:
+        if p not in sys.path:
+            sys.path.insert(0, p)
+    for m in names:
+        importlib.import_module(m)
+
+
+def resolve_methods(cfg: dict) -> list[MethodSpec]:
+    """The methods of a config (``"*"`` = every available name, plus ``variants``), each resolved once:
+    a name whose module fails to import becomes a spec with ``error`` set (its jobs become error rows)."""
+    names: list[str] = []
+    for m in cfg["methods"]:
+        names.extend(methods.available() if m == "*" else [m])
+    wanted = [(n, {}) for n in dict.fromkeys(names)] + [(v["method"], dict(v.get("params", {})))
+                                                        for v in cfg["variants"]]
+    specs, seen = [], set()
+    for name, params in wanted:
+        try:
+            cls = methods.get_method_class(name)
+            inst = cls(**params)
+            spec = MethodSpec(name, dict(inst.params), inst.label, cls.__module__,
+                              bool(cls.handles_multiple_obstacles))
+        except Exception as e:  # noqa: BLE001 - any import/parameter failure becomes error rows
+            msg = f"{type(e).__name__}: {e}"
+            warnings.warn(f"method {name!r} is unavailable ({msg}); its jobs are recorded as errors",
+                          stacklevel=2)
+            label = name if not params else f"{name}[{','.join(f'{k}={v}' for k, v in sorted(params.items()))}]"
+            spec = MethodSpec(name, dict(params), label, None, True, msg[:300])
+        if spec.label in seen:
+            continue
+        seen.add(spec.label)
+        specs.append(spec)
+    return specs
+
+
+def _family_indices(cfg: dict, family: str) -> list[int]:
+    spec = cfg["families"][family]
+    size = family_size(family)
+    n = spec.get("n", size) if size is not None else spec["n"]
+    n = size if n is None else (min(int(n), size) if size is not None else int(n))
+    return list(range(n))
+
+
+def build_jobs(cfg: dict, specs: list[MethodSpec]) -> tuple[list[Job], list[dict]]:
+    """Every job of the config; and the skipped (method, family) pairs with the reason.
+
+    A method with ``handles_multiple_obstacles = False`` gets no job in the ``multi`` family (no row:
+    the pair is listed in the manifest and the summary instead, so success rates are not diluted)."""
+    jobs: list[Job] = []
+    skipped: list[dict] = []
+    seed = int(cfg["seed"])
+    track_first = int(cfg["tracking"]["first"])
+    track_fams = set(cfg["tracking"]["families"])
+    keep_first = int(cfg["paths"]["first"])
+    for family in cfg["families"]:
+        overrides = _json(cfg["families"][family].get("params", {}))
+        indices = _family_indices(cfg, family)
+        for spec in specs:
+            if family == "multi" and not spec.handles_multiple_obstacles:
+                skipped.append({"method": spec.label, "family": family,
+                                "reason": "handles_multiple_obstacles = False"})
+                continue
+            pj = _json(spec.params)
+            for i in indices:
+                tracked = bool(cfg["track"]) and family in track_fams and (family == "paper" or i < track_first)
+                keep = family == "paper" or i < keep_first
+                for r in range(int(cfg["replicates"])):
+                    jid = job_id(spec.name, pj, family, seed, i, overrides, r)
+                    jobs.append(Job(jid, spec.name, spec.label, pj, family, seed, i, r, overrides, spec.module,
+                                    tracked, keep))
+    return jobs, skipped

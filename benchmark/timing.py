@@ -1,0 +1,182 @@
+"""Timing of ``plan`` and per-call time limits inside a worker.
+
+* ``pin_threads()``: one BLAS/OpenMP thread per worker (environment variables for libraries loaded later,
+  threadpoolctl for those already loaded) — the harness parallelises over jobs, not inside numpy.
+* ``call_with_limit(fn, seconds)``: runs ``fn()``; raises ``JobTimeout`` when it runs past the limit. On a
+  process's main thread (loky workers, serial runs) a SIGALRM interrupts the call (sleeping or looping in
+  Python); elsewhere (dask worker threads) the call runs on a helper thread that is abandoned on time-out.
+* ``Watchdog``: the backstop for a call stuck in C code that never returns to the interpreter, so the
+  alarm cannot fire: past the limit plus a grace period it writes the job's time-out row to a file and
+  ends the worker process with ``os._exit``; the runner picks the row up and restarts the pool.
+* ``time_plan``: warm-up calls, then timed calls (``time.perf_counter``) until ``repeats`` or the time
+  ``budget`` (s) is spent (at least ``min_repeats``); median and min recorded. The worker decides the
+  warm-up count (see ``benchmark.worker``): ``warmup`` calls on a method's first job in a process, and on
+  later jobs only while the method's last call took less than ``budget`` (a slow method's own caches are
+  warm by then and a second call would double the run time for nothing).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import statistics
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path as FsPath
+from typing import Any
+
+__all__ = ["JobTimeout", "TimingSettings", "pin_threads", "call_with_limit", "Watchdog", "time_plan"]
+
+_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "BLIS_NUM_THREADS",
+                "VECLIB_MAXIMUM_THREADS", "NUMEXPR_NUM_THREADS")
+_pinned = False
+
+
+class JobTimeout(BaseException):
+    """A call ran past its time limit. A BaseException (like KeyboardInterrupt), so that a method's own
+    ``except Exception`` cannot swallow it."""
+
+
+@dataclass(frozen=True)
+class TimingSettings:
+    """warmup: untimed plan calls per job; repeats: at most this many timed calls; min_repeats: at least
+    this many; budget (s): no further timed call once the timed calls add up to this; time_limit (s): the
+    limit of each single call (plan, or the metrics), None for none; grace (s): extra time the watchdog
+    gives a call stuck in C code before it ends the worker."""
+
+    warmup: int = 1
+    repeats: int = 5
+    min_repeats: int = 1
+    budget: float = 0.05
+    time_limit: float | None = 30.0
+    grace: float = 5.0
+
+
+def pin_threads() -> None:
+    """Limit BLAS/OpenMP pools to one thread in this process (idempotent)."""
+    global _pinned
+    if _pinned:
+        return
+    for var in _THREAD_VARS:
+        os.environ[var] = "1"
+    try:
+        from threadpoolctl import threadpool_limits
+        threadpool_limits(limits=1)
+    except Exception:  # pragma: no cover - threadpoolctl is a dependency; never fail a run over it
+        pass
+    _pinned = True
+
+
+# -- per-call time limit ---------------------------------------------------------------------------------------
+def _alarm_handler(signum, frame):
+    raise JobTimeout()
+
+
+def call_with_limit(fn: Callable[[], Any], seconds: float | None) -> Any:
+    """``fn()``, or ``JobTimeout`` when it has not returned after ``seconds`` (None or <= 0: no limit)."""
+    if seconds is None or seconds <= 0 or not math.isfinite(seconds):
+        return fn()
+    if threading.current_thread() is threading.main_thread() and hasattr(signal, "setitimer"):
+        old = signal.signal(signal.SIGALRM, _alarm_handler)
+        signal.setitimer(signal.ITIMER_REAL, seconds)
+        try:
+            return fn()
+        finally:
+            signal.setitimer(signal.ITIMER_REAL, 0.0)
+            signal.signal(signal.SIGALRM, old)
+    box: dict[str, Any] = {}
+
+    def target():
+        try:
+            box["value"] = fn()
+        except BaseException as e:  # noqa: BLE001 - handed back to the caller
+            box["error"] = e
+
+    t = threading.Thread(target=target, daemon=True, name="uuvbench-plan")
+    t.start()
+    t.join(seconds)
+    if t.is_alive():
+        raise JobTimeout()
+    if "error" in box:
+        raise box["error"]
+    return box["value"]
+
+
+class Watchdog:
+    """One daemon thread per worker process: ``arm(deadline, row, orphan_dir)`` before a call, ``disarm()``
+    after. If the call is still running ``grace`` s past the deadline, ``row`` (the job's time-out row) is
+    written to ``orphan_dir/<job_id>.json`` and the process exits (status 70)."""
+
+    _instance: Watchdog | None = None
+
+    def __init__(self, poll: float = 0.05):
+        self._lock = threading.Lock()
+        self._armed: tuple[float, dict, str] | None = None
+        self._poll = poll
+        threading.Thread(target=self._loop, daemon=True, name="uuvbench-watchdog").start()
+
+    @classmethod
+    def get(cls) -> Watchdog:
+        if cls._instance is None:
+            cls._instance = Watchdog()
+        return cls._instance
+
+    def arm(self, deadline: float, row: dict, orphan_dir: str) -> None:
+        with self._lock:
+            self._armed = (deadline, row, orphan_dir)
+
+    def disarm(self) -> None:
+        with self._lock:
+            self._armed = None
+
+    def _loop(self) -> None:
+        while True:
+            time.sleep(self._poll)
+            with self._lock:
+                armed = self._armed
+            if armed is not None and time.monotonic() > armed[0]:
+                _, row, orphan_dir = armed
+                d = FsPath(orphan_dir)
+                d.mkdir(parents=True, exist_ok=True)
+                tmp = d / f".{row['job_id']}.tmp"
+                tmp.write_text(json.dumps(row, default=str))
+                os.replace(tmp, d / f"{row['job_id']}.json")
+                os._exit(70)
+
+
+# -- timing ------------------------------------------------------------------------------------------------------
+def time_plan(plan: Callable[[], Any], settings: TimingSettings,
+              guard: Callable[[float], None] | None = None,
+              warmup: int | None = None) -> tuple[Any, dict[str, float | int]]:
+    """Run ``plan`` ``warmup`` (default ``settings.warmup``) times untimed, then time it; returns (first
+    timed result, timings).
+
+    ``guard(limit)`` (optional) is called before each call with the call's limit, for the watchdog.
+    timings: plan_time (median, s), plan_time_min (s), plan_time_warmup (s, first warm-up call, NaN when
+    none), n_warmup, n_timed. Each call is subject to ``settings.time_limit`` (``JobTimeout``).
+    """
+    warmup = settings.warmup if warmup is None else warmup
+    limit = settings.time_limit
+
+    def one() -> tuple[Any, float]:
+        if guard is not None:
+            guard(limit)
+        t0 = time.perf_counter()
+        r = call_with_limit(plan, limit)
+        return r, time.perf_counter() - t0
+
+    t_warm = math.nan
+    for k in range(max(warmup, 0)):
+        _, dt = one()
+        if k == 0:
+            t_warm = dt
+    result, dt = one()
+    times = [dt]
+    while len(times) < settings.repeats and (len(times) < settings.min_repeats or sum(times) < settings.budget):
+        times.append(one()[1])
+    return result, {"plan_time": statistics.median(times), "plan_time_min": min(times),
+                    "plan_time_warmup": t_warm, "n_warmup": max(warmup, 0), "n_timed": len(times)}

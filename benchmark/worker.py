@@ -1,0 +1,235 @@
+"""What a worker does with a job: rebuild the scenario and the method, time ``plan``, grade the path.
+
+One method instance per (method, parameters) per worker process: ``setup()`` runs once there and its time
+is the row's ``setup_time`` (the same value on every row that worker produced for the method). Warm-up:
+``timing.warmup`` untimed calls on the method's first job in the process; on later jobs only when the
+method's previous call took less than ``timing.budget`` (column ``n_warmup`` says what was done). Nothing a
+method reports is graded: the metrics come from ``benchmark.metrics`` on the returned ``Path``.
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import math
+import os
+import socket
+import sys
+import time
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
+from typing import Any
+
+import numpy as np
+
+import methods
+from methods.base import PlanResult
+from scenarios import Scenario
+from scenarios.generators import make_scenario
+
+from .jobs import Job
+from .metrics import empty_metrics, path_metrics
+from .timing import JobTimeout, TimingSettings, Watchdog, call_with_limit, pin_threads, time_plan
+
+__all__ = ["WorkerSettings", "run_job", "run_batch", "scenario_columns", "error_row"]
+
+_MAX_MESSAGE = 200
+
+
+@dataclass(frozen=True)
+class WorkerSettings:
+    timing: TimingSettings = field(default_factory=TimingSettings)
+    metrics: dict = field(default_factory=lambda: {"step": 0.25, "kappa_rtol": 1e-6, "clearance_tol": 1e-6})
+    max_path_points: int = 400
+    orphan_dir: str | None = None     # where the watchdog writes the row of a job it kills the worker for
+    hard_kill: bool = False           # arm the watchdog (only in worker processes the runner can replace)
+    python_path: tuple[str, ...] = ()
+    imports: tuple[str, ...] = ()
+    backend: str = ""
+
+
+#: per worker process: (method, params_json) -> (instance | None, setup_time, error message)
+_METHODS: dict[tuple[str, str], tuple[Any, float, str]] = {}
+_IMPORTED: set[str] = set()
+#: per worker process: (method, params_json) -> duration (s) of its last timed plan call
+_LAST: dict[tuple[str, str], float] = {}
+
+
+def _short(e: BaseException | str) -> str:
+    msg = e if isinstance(e, str) else f"{type(e).__name__}: {e}"
+    msg = " ".join(str(msg).split())
+    return msg if len(msg) <= _MAX_MESSAGE else msg[: _MAX_MESSAGE - 3] + "..."
+
+
+def _prepare(settings: WorkerSettings) -> None:
+    pin_threads()
+    for p in settings.python_path:
+        if p not in sys.path:
+            sys.path.insert(0, p)
+    for m in settings.imports:
+        if m not in _IMPORTED:
+            importlib.import_module(m)
+            _IMPORTED.add(m)
+
+
+def _method(job: Job, settings: WorkerSettings):
+    key = (job.method, job.params_json)
+    if key not in _METHODS:
+        try:
+            if job.module and job.module not in _IMPORTED:
+                importlib.import_module(job.module)
+                _IMPORTED.add(job.module)
+            inst = methods.get_method(job.method, **json.loads(job.params_json))
+            t0 = time.perf_counter()
+            call_with_limit(inst._ensure_setup, settings.timing.time_limit)
+            _METHODS[key] = (inst, time.perf_counter() - t0, "")
+        except JobTimeout:
+            _METHODS[key] = (None, math.nan, f"setup exceeded the {settings.timing.time_limit} s limit")
+        except Exception as e:  # noqa: BLE001
+            _METHODS[key] = (None, math.nan, "setup/import failed: " + _short(e))
+    return _METHODS[key]
+
+
+def scenario_columns(sc: Scenario) -> dict[str, Any]:
+    """The scenario's parameters and strata labels (``meta_*``) as row columns."""
+    out: dict[str, Any] = {
+        "scenario": sc.name, "kappa_max": sc.kappa_max, "n_waypoints": len(sc.waypoints),
+        "n_obstacles": len(sc.obstacles), "route_length": sc.route_length, "speed": sc.speed,
+        "safety_radius": min((o.safety_radius for o in sc.obstacles), default=math.nan),
+    }
+    for k, v in sc.meta.items():
+        if k in ("family", "index", "base_seed"):
+            continue
+        if isinstance(v, (bool, int, float, str, np.integer, np.floating)):
+            out[f"meta_{k}"] = v.item() if isinstance(v, np.generic) else v
+    out["scenario_seed"] = int(sc.meta.get("scenario_seed", -1))
+    out["kappa_rs"] = sc.kappa_max * out["safety_radius"] if sc.obstacles else math.nan
+    return out
+
+
+def _identity(job: Job, settings: WorkerSettings) -> dict[str, Any]:
+    return {"job_id": job.job_id, "method": job.method, "method_label": job.label,
+            "method_params": job.params_json, "family": job.family, "index": job.index, "seed": job.seed,
+            "replicate": job.replicate, "overrides": job.overrides_json, "tracked": job.track}
+
+
+def _provenance(settings: WorkerSettings) -> dict[str, Any]:
+    return {"host": socket.gethostname(), "pid": os.getpid(), "backend": settings.backend,
+            "finished_at": datetime.now(UTC).isoformat(timespec="milliseconds")}
+
+
+_TIMING_NAN = {"setup_time": math.nan, "plan_time": math.nan, "plan_time_min": math.nan,
+               "plan_time_warmup": math.nan, "n_warmup": 0, "n_timed": 0, "metrics_time": math.nan}
+
+
+def error_row(job: Job, status: str, message: str, settings: WorkerSettings,
+              scenario: Scenario | None = None) -> dict[str, Any]:
+    """A row without a path (status error/timeout set by the harness)."""
+    row = _identity(job, settings)
+    if scenario is not None:
+        row.update(scenario_columns(scenario))
+    else:
+        row["scenario"] = f"{job.family}-{job.index:05d}"
+    row.update(status=status, message=_short(message), **_TIMING_NAN, **empty_metrics())
+    row.update(_provenance(settings))
+    return row
+
+
+def _keep_path(path, n_max: int) -> dict[str, list[float]]:
+    s = np.linspace(0.0, path.length, max(min(n_max, int(path.length / 0.05) + 2), 2))
+    xy = path.point_at(s)
+    k = path.curvature_at(s)
+    return {"path_s": s.tolist(), "path_x": xy[:, 0].tolist(), "path_y": xy[:, 1].tolist(),
+            "path_kappa": np.nan_to_num(k, nan=0.0, posinf=1e9, neginf=-1e9).tolist()}
+
+
+def _track(path, sc: Scenario) -> dict[str, Any]:
+    try:
+        tracking = importlib.import_module("benchmark.tracking")
+        fn = tracking.track_metrics
+    except (ImportError, AttributeError) as e:
+        return {"track_error": f"benchmark.tracking unavailable: {_short(e)}"}
+    t0 = time.perf_counter()
+    try:
+        vals = fn(path, sc)
+        out = {f"track_{k}": float(v) for k, v in vals.items()}
+        out["track_error"] = ""
+    except Exception as e:  # noqa: BLE001
+        out = {"track_error": _short(e)}
+    out["track_time"] = time.perf_counter() - t0
+    return out
+
+
+def run_job(job: Job, settings: WorkerSettings) -> dict[str, Any]:
+    """The row of one job. Never raises for a method's failure: exceptions become ``error`` rows, calls past
+    the time limit ``timeout`` rows."""
+    _prepare(settings)
+    try:
+        sc = make_scenario(job.family, job.seed, job.index, **json.loads(job.overrides_json))
+    except Exception as e:  # noqa: BLE001 - a generator bug must not stop the run either
+        return error_row(job, "error", "scenario could not be built: " + _short(e), settings)
+    inst, setup_time, err = _method(job, settings)
+    if inst is None:
+        return error_row(job, "timeout" if "exceeded" in err else "error", err, settings, sc)
+    limit = settings.timing.time_limit
+    guard = None
+    if settings.hard_kill and settings.orphan_dir and limit:
+        dog = Watchdog.get()
+        dead = error_row(job, "timeout", f"plan exceeded the {limit} s limit (stuck; worker replaced)",
+                         settings, sc)
+
+        def guard(lim):
+            dog.arm(time.monotonic() + lim + settings.timing.grace, dead, settings.orphan_dir)
+    row = _identity(job, settings)
+    row.update(scenario_columns(sc))
+    try:
+        try:
+            key = (job.method, job.params_json)
+            last = _LAST.get(key)
+            warm = settings.timing.warmup if last is None or last < settings.timing.budget else 0
+            result, timing = time_plan(lambda: inst.plan(sc), settings.timing, guard, warmup=warm)
+            _LAST[key] = timing["plan_time_min"]
+        except JobTimeout:
+            r = error_row(job, "timeout", f"plan exceeded the {limit} s limit", settings, sc)
+            r["setup_time"] = setup_time
+            return r
+        except Exception as e:  # noqa: BLE001
+            r = error_row(job, "error", _short(e), settings, sc)
+            r["setup_time"] = setup_time
+            return r
+        row.update(setup_time=setup_time, **timing)
+        if not isinstance(result, PlanResult):
+            row.update(status="error", message=f"plan returned {type(result).__name__}, not a PlanResult",
+                       metrics_time=math.nan, **empty_metrics())
+        elif result.status == "ok":
+            t0 = time.perf_counter()
+            try:
+                if guard is not None:
+                    guard(limit)
+                m = call_with_limit(lambda: path_metrics(result.path, sc, **settings.metrics), limit)
+                row.update(status="ok", message=_short(result.message), **m)
+            except JobTimeout:
+                row.update(status="error", message=f"harness: metrics exceeded the {limit} s limit",
+                           **empty_metrics())
+            except Exception as e:  # noqa: BLE001 - e.g. a path with NaN pieces
+                row.update(status="error", message="harness: metrics failed on the path: " + _short(e),
+                           **empty_metrics())
+            row["metrics_time"] = time.perf_counter() - t0
+            if row["status"] == "ok":
+                if job.keep_path:
+                    row.update(_keep_path(result.path, settings.max_path_points))
+                if job.track:
+                    row.update(_track(result.path, sc))
+        else:
+            row.update(status=result.status, message=_short(result.message), metrics_time=math.nan,
+                       **empty_metrics())
+    finally:
+        if guard is not None:
+            Watchdog.get().disarm()
+    row.update(_provenance(settings))
+    return row
+
+
+def run_batch(jobs: list[Job], settings: WorkerSettings) -> list[dict[str, Any]]:
+    """The rows of several jobs, run one after the other in this process."""
+    return [run_job(j, settings) for j in jobs]

@@ -1,0 +1,80 @@
+"""Test-only methods, in an importable module so that fresh worker processes (loky, dask) find them: a job
+carries this module's name and the worker imports it, which registers the methods.
+
+``register_all()`` / ``unregister_all()`` are idempotent; importing the module registers them.
+"""
+
+from __future__ import annotations
+
+import signal
+import time
+
+import methods
+from methods import Method, Param, PlanResult
+from methods.geometry import Path
+
+__all__ = ["POLYLINE", "RAISES", "HANGS", "STUCK", "NAMES", "register_all", "unregister_all"]
+
+POLYLINE, RAISES, HANGS, STUCK, SLOW_SETUP = "test-polyline", "test-raises", "test-hangs", "test-stuck", "test-slow"
+
+
+class Polyline(Method):
+    """Straight lines through the waypoints (ignores obstacles and kappa_max)."""
+
+    name = POLYLINE
+    parameters = {"scale": Param(1.0, "unused number, to test parameter columns", low=0.0, high=10.0)}
+    handles_multiple_obstacles = False
+
+    def _plan(self, scenario):
+        return PlanResult("ok", Path.from_polyline(scenario.waypoints), "straight lines")
+
+
+class Raises(Method):
+    """Raises on every scenario with an obstacle, plans straight lines otherwise."""
+
+    name = RAISES
+
+    def _plan(self, scenario):
+        if scenario.obstacles:
+            raise RuntimeError("boom: test-only failure")
+        return PlanResult("ok", Path.from_polyline(scenario.waypoints))
+
+
+class Hangs(Method):
+    """Sleeps (interruptibly) for a very long time on every scenario with an obstacle."""
+
+    name = HANGS
+
+    def _plan(self, scenario):
+        if scenario.obstacles:
+            time.sleep(1e6)
+        return PlanResult("ok", Path.from_polyline(scenario.waypoints))
+
+
+class Stuck(Method):
+    """Like a call stuck in C code: blocks SIGALRM (so the alarm cannot interrupt it), then sleeps."""
+
+    name = STUCK
+
+    def _plan(self, scenario):
+        if scenario.obstacles:
+            signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGALRM})
+            time.sleep(1e6)
+        return PlanResult("ok", Path.from_polyline(scenario.waypoints))
+
+
+NAMES = (POLYLINE, RAISES, HANGS, STUCK)
+_CLASSES = (Polyline, Raises, Hangs, Stuck)
+
+
+def register_all() -> None:
+    for c in _CLASSES:
+        methods.register(c)
+
+
+def unregister_all() -> None:
+    for n in NAMES:
+        methods.unregister(n)
+
+
+register_all()
