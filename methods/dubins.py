@@ -612,7 +612,25 @@ CLEARANCE_TOL = 1e-9
 
 
 class DubinsMethod(Method):
-    """Dubins paths of radius 1/κmax through the avoidance waypoints, headings along the leg bisectors."""
+    """Dubins paths of radius 1/κmax through the avoidance waypoints, headings along the leg bisectors.
+
+    Poses: the polyline's points, the first and last with the route's start/end headings, each interior one
+    with ``interior_headings`` (bisector of its legs). Connection i joins pose i to pose i+1 by the shortest
+    Dubins path; if it enters a safety circle (``connection_clearance`` < −``CLEARANCE_TOL``), the other
+    paths of ``all_paths`` are tried in order of length (``alternatives=True``). The path is G1, with
+    curvature 0 or ±κmax on every piece, jumping at the word's joints (and at a waypoint when the words on
+    either side end and start with different turns).
+
+    Statuses: ``ok``; ``infeasible`` when the shared strategy places no waypoints (its reason is quoted) or
+    when no Dubins path of some connection clears the safety circles (each rejected word and its depth in the
+    message); ``failed`` when ``methods.g2cbs_corrected`` is missing. Through fixed poses a Dubins path must
+    loop (≈ 2π/κmax) when two waypoints are closer than the turn their headings need: such paths are valid
+    and reported as they are.
+
+    ``info``: ``waypoints`` (N, 2), ``headings`` (rad), ``words``, ``segments`` (m) and
+    ``connection_clearance`` (m; a lower bound when ≥ 0) per connection, ``alternatives_used`` (connections
+    that did not take their shortest word), ``radius`` (m), and the strategy's facts prefixed ``waypoints_``.
+    """
 
     name = "dubins"
     parameters = {

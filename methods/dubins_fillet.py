@@ -120,7 +120,16 @@ def fillet_path(polyline, radius: float, corners: list[FilletCorner] | None = No
 
 
 class DubinsFillet(Method):
-    """The avoidance polyline with each corner filleted by an arc of radius 1/κmax tangent to both legs."""
+    """The avoidance polyline with each corner filleted by an arc of radius 1/κmax tangent to both legs.
+
+    Statuses: ``ok``; ``infeasible`` when the shared strategy places no waypoints, a corner is a U-turn, a leg
+    cannot hold its tangent lengths, the path enters a safety circle, or the polyline's end legs leave the
+    route headings (the reason in the message); ``failed`` when ``methods.g2cbs_corrected`` is missing.
+
+    ``info``: ``waypoints`` (N, 2), ``radius`` (m), ``corners`` (indices of the filleted points),
+    ``deflections`` (signed, rad), ``tangent_lengths`` (m), ``clearance`` (exact, m, per obstacle), and the
+    strategy's facts prefixed ``waypoints_``.
+    """
 
     name = "dubins-fillet"
     parameters = {
