@@ -50,13 +50,12 @@ def _angle_between(a: np.ndarray, b: np.ndarray) -> float:
 def crossed_leg(waypoints: np.ndarray, obstacle: Obstacle) -> int | None:
     """Index of the first route leg whose segment comes closer than the safety radius to the centre."""
     c, R = obstacle.center, obstacle.safety_radius
-    for j in range(len(waypoints) - 1):
-        a, b = waypoints[j], waypoints[j + 1]
-        ab = b - a
-        t = float(np.clip(np.dot(c - a, ab) / np.dot(ab, ab), 0.0, 1.0))
-        if math.hypot(*(a + t * ab - c)) < R:
-            return j
-    return None
+    a = waypoints[:-1]
+    ab = waypoints[1:] - a
+    t = np.clip(np.einsum("ij,ij->i", c - a, ab) / np.einsum("ij,ij->i", ab, ab), 0.0, 1.0)
+    near = a + t[:, None] * ab - c
+    hit = np.nonzero(np.einsum("ij,ij->i", near, near) < R * R)[0]
+    return int(hit[0]) if len(hit) else None
 
 
 @dataclass
