@@ -117,7 +117,7 @@ def _radius(radius: Any) -> float:
 class DubinsPath:
     """One Dubins path: ``word`` (e.g. "LSR"), ``segments`` (three lengths, m, ≥ 0), ``length`` (m),
     start pose ``q0``, goal pose ``q1`` and ``radius`` (m). ``path`` is the geometry ``Path`` of its pieces
-    of positive length (built on first access), or ``None`` when the length is 0 (start = goal)."""
+    longer than ``SNAP`` radii (built on first access), or ``None`` when there is none (start = goal)."""
 
     __slots__ = ("q0", "q1", "radius", "word", "segments", "length", "_path", "_pieces", "_states")
 
