@@ -40,9 +40,13 @@ Q_j..Q_{j+p-1}, and r'' one of S_j..S_{j+p-2} (B-spline bases are non-negative a
 
 Every constraint is tightened by ``tighten`` (relative) so that the solver's feasibility tolerance cannot
 break the certificate; after the solve the fixed control points are set exactly, the certificate's
-inequalities are re-checked on the final numbers, and then the exact path (``bspline_to_path``) is checked:
-exact ``max_curvature() <= kappa_max (1 + 1e-9)`` and exact clearance ``min_distance(c) - R >= -1e-9`` m, on
-the spline and on the assembled path. A violation is reported as "failed" (it would be a bug), never as ok.
+inequalities are re-checked on the final numbers, and then the assembled exact path (the spline's exact
+Bézier pieces from ``bspline_to_path`` plus the G2CBS prefix/suffix) is checked for curvature <= kappa_max
+(1 + 1e-9) and clearance >= -1e-9 m (``verify``: "bound" proves each Bézier piece by the same argument
+applied to its own control points and falls back to the exact ``max_abs_curvature`` / ``min_distance`` of
+the piece where that bound is not enough, e.g. the G2CBS spirals that reach kappa_max; "exact" computes
+``Path.max_curvature()`` and ``Path.min_distance`` of the whole path; both are rigorous, "bound" is ~5x
+cheaper). A violation is reported as "failed" (it would be a bug), never as ok.
 
 The program is built once per shape (n_ctrl, degree, number of obstacles) as a parametrised (DPP) CVXPY
 problem (normals, offsets, directions, speeds, curvature bounds and end controls are ``cp.Parameter``s) and
@@ -74,12 +78,13 @@ from scenarios import Scenario
 
 from .base import Method, Param, PlanResult
 from .g2cbs import SmoothingError, smooth
-from .geometry import Path, bspline_to_path, clamped_knots, derivative_control_points
+from .geometry import Bezier, Path, bspline_to_path, clamped_knots, derivative_control_points
 from .geometry.bspline import basis_matrix
 from .spline_window import Window, WindowError, assemble, choose_window, end_condition_controls
 
-__all__ = ["ConvexBSpline", "ConvexProgram", "SpanParameters", "WindowSolution", "certificate_bound",
-           "detour_reference", "solve_window", "span_parameters"]
+__all__ = ["ConvexBSpline", "ConvexProgram", "Guide", "SpanParameters", "WindowSolution", "bezier_curvature_bound",
+           "bezier_curvature_bounds", "certificate_bound", "detour_reference", "shape_for", "solve_window",
+           "span_parameters", "verify_path"]
 
 #: verification tolerances of the issue (relative curvature, absolute clearance in m)
 KAPPA_RTOL = 1e-9
@@ -111,12 +116,18 @@ class ConvexProgram:
         import cvxpy as cp
 
         self.n_ctrl, self.degree, self.n_obs = n_ctrl, degree, n_obs
-        self.knots, maps = _derivative_maps(n_ctrl, degree)
+        import scipy.sparse as sp
+
+        self.knots, dense = _derivative_maps(n_ctrl, degree)
+        # sparse: a dense numpy constant would carry its zeros into the conic matrices (and Clarabel's KKT
+        # factorisation), which made a 48-point solve 6x slower
+        maps = [sp.csr_matrix(M) for M in dense]
         D1, D2 = maps[0], maps[1]
         n, p = n_ctrl, degree
         ns = n - p
         self.n_spans = ns
-        X = cp.Variable((n, 2), name="P")
+        z = cp.Variable(2 * n, name="P")  # (x_0..x_{n-1}, y_0..y_{n-1}): a plain variable for quad_form
+        X = cp.reshape(z, (n, 2), order="F")
         self.head = cp.Parameter((3, 2), name="head")
         self.tail = cp.Parameter((3, 2), name="tail")
         self.normals = [cp.Parameter((ns, 2), name=f"a{o}") for o in range(n_obs)]
@@ -131,12 +142,15 @@ class ConvexProgram:
                 cons.append(cp.sum(cp.multiply(a, X[i:i + ns]), axis=1) >= b)
         for i in range(p):  # every r' control point of span j: Q . t_j >= v_j
             cons.append(cp.sum(cp.multiply(self.tdir, Q[i:i + ns]), axis=1) >= self.vmin)
-        cons.append(cp.norm(S, 2, axis=1) <= self.smax)  # ||S_k|| <= kappa_max v^2
-        obj = w_length * cp.sum_squares(Q) / Q.shape[0] + w_accel * cp.sum_squares(S) / S.shape[0]
+        cons.append(cp.SOC(self.smax, S, axis=1))  # ||S_k|| <= kappa_max v^2 (cone rows straight from D2 P)
+        # objective as one constant quadratic form per coordinate, H = sum_k w_k D_k^T D_k / rows_k (no
+        # auxiliary variables for Q, S, J in the conic form)
+        H = w_length * (D1.T @ D1) / D1.shape[0] + w_accel * (D2.T @ D2) / D2.shape[0]
         if len(maps) > 2 and w_jerk > 0:
-            J = maps[2] @ X
-            obj = obj + w_jerk * cp.sum_squares(J) / J.shape[0]
-        self.X = X
+            H = H + w_jerk * (maps[2].T @ maps[2]) / maps[2].shape[0]
+        H = sp.csc_matrix(0.5 * (H + H.T))
+        obj = cp.quad_form(z, sp.csc_matrix(sp.block_diag([H, H])), assume_PSD=True)
+        self.X, self.z = X, z
         self.problem = cp.Problem(cp.Minimize(obj), cons)
         assert self.problem.is_dcp(dpp=True)
         self._cp = cp
@@ -155,9 +169,9 @@ class ConvexProgram:
             return None, f"solver error: {e}", time.perf_counter() - t0
         dt = time.perf_counter() - t0
         status = self.problem.status
-        if status != cp.OPTIMAL or self.X.value is None:
+        if status != cp.OPTIMAL or self.z.value is None:
             return None, f"convex program {status}", dt
-        return np.array(self.X.value), str(status), dt
+        return np.array(self.z.value).reshape(2, -1).T.copy(), str(status), dt
 
 
 @dataclass
@@ -256,11 +270,55 @@ class WindowSolution:
     info: dict[str, Any] = field(default_factory=dict)
 
 
-def _guide_from_path(ref: Path, s0: float, s1: float, n_spans: int) -> tuple[np.ndarray, np.ndarray]:
-    s = np.linspace(s0, s1, n_spans * _PER_SPAN + 1)
-    pts = ref.point_at(s)
-    h = ref.heading_at(s)
-    return pts, np.stack([np.cos(h), np.sin(h)], axis=1)
+class Guide:
+    """A reference path as a dense polyline (points, unit tangents, cumulative chord length s in m), for
+    orienting the constraints cheaply: Bézier pieces are sampled in their own parameter (``per_piece``
+    points), arcs and lines in arc length. Its ``project`` and ``sample`` are approximations of the path's
+    exact ones to the sampling (the guide only chooses parameters; the certificate does not rely on it)."""
+
+    def __init__(self, path: Path, per_piece: int = 48):
+        pts, tan = [], []
+        for piece in path.pieces:
+            if isinstance(piece, Bezier):
+                t = np.linspace(0.0, 1.0, per_piece + 1)
+                pts.append(piece.point_t(t))
+                tan.append(_unit(piece.d1_t(t)))
+            else:
+                k = 1 if piece.max_abs_curvature() == 0.0 else per_piece
+                sl = np.linspace(0.0, piece.length, k + 1)
+                pts.append(piece.point_at(sl))
+                h = piece.heading_at(sl)
+                tan.append(np.stack([np.cos(h), np.sin(h)], axis=1))
+        P, T = np.concatenate(pts), np.concatenate(tan)
+        keep = np.concatenate([[True], np.hypot(*np.diff(P, axis=0).T) > 1e-12])
+        self.pts, self.tan = P[keep], T[keep]
+        self.s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(self.pts, axis=0).T))])
+
+    @property
+    def length(self) -> float:
+        return float(self.s[-1])
+
+    def project(self, q, s_min: float = 0.0) -> tuple[float, float]:
+        """(s, distance) of the polyline point nearest to q (m), among segments ending after s_min."""
+        A, B = self.pts[:-1], self.pts[1:]
+        D = B - A
+        L2 = np.einsum("ij,ij->i", D, D)
+        t = np.clip(np.einsum("ij,ij->i", np.asarray(q, float) - A, D) / L2, 0.0, 1.0)
+        d = np.hypot(*(A + t[:, None] * D - q).T)
+        d[self.s[1:] < s_min] = np.inf
+        k = int(np.argmin(d))
+        return float(self.s[k] + t[k] * math.sqrt(L2[k])), float(d[k])
+
+    def sample(self, s0: float, s1: float, count: int) -> tuple[np.ndarray, np.ndarray]:
+        """``count`` points and unit tangents evenly spaced in s on [s0, s1]."""
+        s = np.linspace(s0, s1, count)
+        pts = np.stack([np.interp(s, self.s, self.pts[:, 0]), np.interp(s, self.s, self.pts[:, 1])], axis=1)
+        tan = np.stack([np.interp(s, self.s, self.tan[:, 0]), np.interp(s, self.s, self.tan[:, 1])], axis=1)
+        return pts, _unit(tan)
+
+
+def _guide_from_path(ref: Guide, s0: float, s1: float, n_spans: int) -> tuple[np.ndarray, np.ndarray]:
+    return ref.sample(s0, s1, n_spans * _PER_SPAN + 1)
 
 
 def _guide_from_spline(ctrl: np.ndarray, degree: int, n_spans: int) -> tuple[np.ndarray, np.ndarray]:
@@ -393,6 +451,63 @@ def _verify(path: Path, obstacles, kappa_max: float) -> tuple[bool, float, float
     return (kmax <= kappa_max * (1 + KAPPA_RTOL) and clear >= -CLEARANCE_ATOL), kmax, clear
 
 
+def bezier_curvature_bounds(P: np.ndarray) -> np.ndarray:
+    """Upper bounds (1/m) on |curvature| over Bézier pieces from their own control points P (m, deg+1, 2):
+    with D1, D2 the control points of B' and B'' and t the unit mean of D1,
+    kappa <= max ||D2|| / (min D1 . t)^2 (the argument of the module docstring applied to the piece);
+    inf where some D1 . t <= 0."""
+    deg = P.shape[1] - 1
+    if deg < 2:
+        return np.zeros(len(P))
+    D1 = deg * np.diff(P, axis=1)
+    D2 = (deg - 1) * np.diff(D1, axis=1)
+    t = _unit(D1.mean(axis=1))
+    v = np.min(np.einsum("mkj,mj->mk", D1, t), axis=1)
+    a = np.max(np.hypot(D2[..., 0], D2[..., 1]), axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(v > 0, a / np.where(v > 0, v, 1.0) ** 2, np.inf)
+
+
+def bezier_curvature_bound(piece: Bezier) -> float:
+    """``bezier_curvature_bounds`` of one piece (1/m)."""
+    return float(bezier_curvature_bounds(piece.P[None])[0])
+
+
+def verify_path(path: Path, obstacles, kappa_max: float) -> tuple[bool, float, float]:
+    """Rigorous check of the exact path, piece by piece: curvature <= kappa_max (1 + 1e-9) and clearance >=
+    -1e-9 m. A Bézier piece passes on ``bezier_curvature_bounds`` when that bound holds, otherwise on its
+    exact maximum (``max_abs_curvature``); lines and arcs on their exact curvature. Clearance: a Bézier piece
+    passes when the disc holding its control points is outside the circle, otherwise on its exact distance
+    (``min_distance``); lines and arcs on their exact distance. Returns (ok, an upper bound on the max
+    curvature, a lower bound on the clearance); both are exact values where the exact computation was
+    needed."""
+    k_lim = kappa_max * (1 + KAPPA_RTOL)
+    kmax, clear = 0.0, math.inf
+    groups: dict[int, list] = {}
+    for piece in path.pieces:
+        if isinstance(piece, Bezier):
+            groups.setdefault(piece.degree, []).append(piece)
+        else:
+            kmax = max(kmax, piece.max_abs_curvature())
+            for ob in obstacles:
+                clear = min(clear, piece.min_distance(ob.center) - ob.safety_radius)
+    for pieces in groups.values():
+        P = np.stack([pc.P for pc in pieces])
+        kb = bezier_curvature_bounds(P)
+        for i in np.nonzero(kb > k_lim)[0]:
+            kb[i] = pieces[i].max_abs_curvature()
+        kmax = max(kmax, float(np.max(kb)))
+        cen = P.mean(axis=1)
+        rad = np.max(np.hypot(*(P - cen[:, None, :]).transpose(2, 0, 1)), axis=1)
+        for ob in obstacles:
+            R = ob.safety_radius
+            lb = np.hypot(*(cen - ob.center).T) - rad - R
+            for i in np.nonzero(lb < -CLEARANCE_ATOL)[0]:
+                lb[i] = pieces[i].min_distance(ob.center) - R
+            clear = min(clear, float(np.min(lb)))
+    return (kmax <= k_lim and clear >= -CLEARANCE_ATOL), kmax, clear
+
+
 def shape_for(length: float, kappa_max: float, degree: int, n_min: int, density: float, n_max: int) -> int:
     """Control points for a window whose reference stretch is ``length`` m: at least ``n_min``, and at least
     ``density`` spans per turning radius 1/kappa_max of the stretch, rounded up to a multiple of 4 (so few
@@ -401,18 +516,24 @@ def shape_for(length: float, kappa_max: float, degree: int, n_min: int, density:
     return int(min(max(n_max, n_min), 4 * math.ceil(n / 4)))
 
 
-def solve_window(window: Window, kappa_max: float, reference: Path, solver: _Solver, n_ctrl: int,
+def solve_window(window: Window, kappa_max: float, reference: Path | Guide, solver: _Solver, n_ctrl: int,
                  alpha: float, refine: int = 1, obstacles=None, density: float = 0.0,
-                 n_max: int = 96) -> WindowSolution:
+                 n_max: int = 96, stretch: tuple[float, float] | None = None) -> WindowSolution:
     """The certified spline for ``window`` following the retry schedule of the module docstring.
 
     ``reference`` orients the constraints over the stretch between the projections of entry and exit on it.
-    ``obstacles`` defaults to ``window.obstacles``.
+    ``obstacles`` defaults to ``window.obstacles``; ``stretch`` = (s0, s1), the reference's arc lengths (m) at
+    entry and exit when already known.
     """
     p = solver.degree
     obstacles = tuple(window.obstacles if obstacles is None else obstacles)
-    s0 = reference.project(window.entry)[0]
-    s1 = reference.project(window.exit)[0]
+    if not isinstance(reference, Guide):
+        reference = Guide(reference)
+    if stretch is None:
+        s0 = reference.project(window.entry)[0]
+        s1 = reference.project(window.exit, s_min=s0)[0]
+    else:
+        s0, s1 = stretch
     if not s1 > s0:
         return WindowSolution("failed", message="the reference does not run from the window's entry to its exit")
     speed = s1 - s0
@@ -512,8 +633,10 @@ class ConvexBSpline(Method):
                          low=0.0, high=1e-2),
         "lead_factor": Param(3.0, "window lead before/after the obstacles in turning radii (spline_window)",
                              low=0.0, high=50.0),
-        "verify": Param("exact", "'exact': exact max curvature and clearance of the path before ok; "
-                        "'certificate': only the certificate's inequalities", choices=("exact", "certificate")),
+        "verify": Param("bound", "check of the assembled path before ok: 'bound' = every piece proven by a "
+                        "control-point bound or else its exact maximum / distance (verify_path); 'exact' = exact "
+                        "max_curvature() and min_distance() of the whole path; 'certificate' = only the "
+                        "program's certificate inequalities", choices=("bound", "exact", "certificate")),
         "c2": Param("exact", "G2CBS constant c2 for prefix/suffix/reference", choices=("exact", "paper")),
     }
 
@@ -554,10 +677,16 @@ class ConvexBSpline(Method):
             return PlanResult("ok", path, "no obstacle touches the route", {"window": None})
         # the reference only orients the constraints: it must pass near entry and exit, not exactly
         tol = 1e-3 * max(window.chord, 1.0)
-        if ref is None or ref.project(window.entry)[1] > tol or ref.project(window.exit)[1] > tol:
-            ref, ref_kind = detour_reference(scenario, window), "detour"
+        stretch = None
+        if ref is not None:
+            ref = Guide(ref)
+            s0, d0 = ref.project(window.entry)
+            s1, d1 = ref.project(window.exit, s_min=s0)
+            stretch = (s0, s1) if max(d0, d1) <= tol else None
+        if stretch is None:
+            ref, ref_kind = Guide(detour_reference(scenario, window)), "detour"
         sol = solve_window(window, scenario.kappa_max, ref, self._solver, p["n_ctrl"], p["alpha"], p["refine"],
-                           density=p["ctrl_density"], n_max=p["n_ctrl_max"])
+                           density=p["ctrl_density"], n_max=p["n_ctrl_max"], stretch=stretch)
         info = dict(sol.info, reference=ref_kind, reference_time=t_ref, window=(window.entry_s, window.exit_s))
         if sol.status != "ok":
             return PlanResult(sol.status, None, sol.message, info)
@@ -565,12 +694,13 @@ class ConvexBSpline(Method):
             full = assemble(scenario, window, sol.path, p["c2"])
         except SmoothingError as e:
             return PlanResult("infeasible", None, f"prefix/suffix cannot be smoothed: {e}", info)
-        if p["verify"] == "exact":
-            ok, kmax, clear = _verify(full, scenario.obstacles, scenario.kappa_max)
-            info.update(exact_max_curvature=kmax, exact_clearance=clear)
-            if not ok:
-                return PlanResult("failed", None, f"exact verification failed: max curvature {kmax:.12g} 1/m "
-                                  f"(kappa_max {scenario.kappa_max}), clearance {clear:.3g} m", info)
+        if p["verify"] != "certificate":
+            check = verify_path if p["verify"] == "bound" else _verify
+            ok, kmax, clear = check(full, scenario.obstacles, scenario.kappa_max)
+            info.update(verified_max_curvature=kmax, verified_clearance=clear, verify=p["verify"])
+            if not ok:  # a bug if it ever happens: the certificate should have held
+                return PlanResult("failed", None, f"verification ({p['verify']}) failed: max curvature "
+                                  f"{kmax:.12g} 1/m (kappa_max {scenario.kappa_max}), clearance {clear:.3g} m", info)
         info["ctrl"] = sol.ctrl
         return PlanResult("ok", full, "", info)
 
