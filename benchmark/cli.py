@@ -80,7 +80,7 @@ def config_from_args(args: argparse.Namespace) -> dict:
     return normalise(cfg)
 
 
-def _list() -> int:
+def _list(args=None) -> int:
     import methods
     from scenarios.generators import DEFAULTS, FAMILIES, family_size
 
