@@ -12,9 +12,11 @@ Choice of the window (documented interpretation, kept simple):
   G2CBS-smoothed route (corner cuts). Each touching obstacle covers a station interval [s_in, s_out] of
   route arc length (where the polyline is inside its circle; for an obstacle met only by a corner cut, the
   closest station +- its safety radius).
-* There is one window, from before the first touching obstacle to after the last:
-  ``entry = s_lo - lead`` and ``exit = s_hi + lead`` with ``lead = lead_factor / kappa_max + R`` (R the
-  safety radius of the first / last obstacle), clamped to the route's ends.
+* There is one window, from before the first touching obstacle to after the last: entry is the first
+  station where the route enters any touching obstacle's circle inflated to radius
+  ``2 R + lead_factor / kappa_max``, exit the last station where it leaves one (for an obstacle centred on
+  the route: lead_factor turning radii plus R before and after its safety circle), clamped to the route's
+  ends.
 * With a ``reference`` path (e.g. the corrected G2CBS path), the window also covers the stretch where the
   reference leaves the route around the obstacles (the earlier entry and the later exit of the two rules).
 * Entry and exit must leave the route's remaining corners their G2CBS distance d (eq. 19,
@@ -255,11 +257,15 @@ def choose_window(scenario: Scenario, reference: Path | None = None,
         return None
     cum = route_stations(W)
     total = float(cum[-1])
-    first = min(touching, key=lambda t: t[1])
-    last = max(touching, key=lambda t: t[2])
-    s_lo, s_hi = first[1], last[2]
-    s_e = s_lo - (lead_factor / kappa + first[0].safety_radius)
-    s_x = s_hi + (lead_factor / kappa + last[0].safety_radius)
+    s_lo = min(t[1] for t in touching)
+    s_hi = max(t[2] for t in touching)
+    # lead: entry/exit outside every touching circle inflated to 2 R + lead_factor / kappa_max (for an
+    # obstacle centred on the route: lead_factor turning radii + R before the circle along the route)
+    s_e, s_x = s_lo, s_hi
+    for ob, _, _ in touching:
+        iv = obstacle_interval(W, ob.center, 2.0 * ob.safety_radius + lead_factor / kappa)
+        if iv is not None:
+            s_e, s_x = min(s_e, iv[0]), max(s_x, iv[1])
     if reference is not None:
         r_lo, r_hi = _reference_span(scenario, reference, s_lo, s_hi)
         s_e, s_x = min(s_e, r_lo), max(s_x, r_hi)
