@@ -42,6 +42,17 @@ class LegFrame:
         u = dxy / L
         return cls(A, u, np.array((-u[1], u[0])), L)
 
+    def local_xy(self, p) -> tuple[float, float]:
+        """(x, y) in the leg frame of one world point p (m), as floats (fast path)."""
+        qx, qy = float(p[0]) - float(self.A[0]), float(p[1]) - float(self.A[1])
+        ux, uy = float(self.u[0]), float(self.u[1])
+        return qx * ux + qy * uy, -qx * uy + qy * ux
+
+    def world_xy(self, x: float, y: float) -> np.ndarray:
+        """World point (2,) of leg-frame coordinates (x, y) (m) (fast path)."""
+        ux, uy = float(self.u[0]), float(self.u[1])
+        return np.array((float(self.A[0]) + x * ux - y * uy, float(self.A[1]) + x * uy + y * ux))
+
     def to_local(self, p) -> np.ndarray:
         """(x, y) in the leg frame of world point(s) p (m); works on (2,) or (n, 2)."""
         q = np.asarray(p, dtype=float) - self.A
@@ -164,7 +175,7 @@ def spiral_length_ratio(gamma: float, c2: C2Choice = "exact") -> float:
 
 
 @lru_cache(maxsize=4)
-def chain_table(c2: C2Choice = "exact", n: int = 72, theta_min_deg: float = 1.0) -> ChainTable:
+def chain_table(c2: C2Choice = "exact", n: int = 48, theta_min_deg: float = 1.0) -> ChainTable:
     """The chain table on ``n`` climb angles, geometrically spaced from ``theta_min_deg`` to 90 degrees."""
     c4 = _const(c2)[3]
     theta = np.deg2rad(np.geomspace(theta_min_deg, 90.0, n))

@@ -47,6 +47,7 @@ from .g2cbs import (
     UTURN_MARGIN,
     LegTooShortError,
     SmoothingError,
+    UTurnError,
     _const,
     corner_distances,
     path_from_corners,
@@ -106,7 +107,10 @@ def _wrap(a):
 
 def _route_d(W: np.ndarray, kappa: float, c2: str) -> tuple[np.ndarray, np.ndarray]:
     """Deflection and minimum d at every waypoint (0 at the two ends)."""
-    gam, d = corner_distances(W, kappa, c2, "min")
+    try:
+        gam, d = corner_distances(W, kappa, c2, "min")
+    except UTurnError as e:
+        raise AvoidanceInfeasible(f"the route cannot be smoothed: {e}") from None
     return np.concatenate([[0.0], gam, [0.0]]), np.concatenate([[0.0], d, [0.0]])
 
 
@@ -401,7 +405,7 @@ def _plan_route(W: np.ndarray, obstacles, kappa: float, side_mode: str, d_policy
             corner_conflicts.append((wp, k))
     if corner_conflicts:
         return _cut_corner_and_replan(W, obstacles, kappa, side_mode, d_policy, c2, depth, corner_conflicts,
-                                      "obstacle crosses two legs")
+                                      "the safety circle crosses two legs")
     groups = _make_groups(W, frames, circles, per_leg, d_r, tab, kappa)
     for _ in range(len(obstacles) + 2):
         for g in groups:
@@ -418,16 +422,18 @@ def _plan_route(W: np.ndarray, obstacles, kappa: float, side_mode: str, d_policy
                 _windows(groups, frames, circles, d_r)
                 continue
             n_ = len(W)
-            ends = [i for i in (g.leg, g.leg + 1) if 0 < i < n_ - 1]
+            gaps = {i: min(math.hypot(W[i][0] - circles[k][0], W[i][1] - circles[k][1]) - circles[k][2]
+                           for k in g.members) for i in (g.leg, g.leg + 1)}
+            near = min(gaps, key=gaps.get)
+            reason = (f"no certified detour fits on leg {g.leg} around obstacle(s) {g.members} at kappa_max = "
+                      f"{kappa:g} 1/m: the safety circle comes within {gaps[near]:.3g} m of "
+                      f"{'the route start' if near == 0 else 'the route end' if near == n_ - 1 else 'waypoint'}"
+                      f"{'' if near in (0, n_ - 1) else ' ' + str(near)}, too close for the detour's corners")
+            ends = sorted((i for i in (g.leg, g.leg + 1) if 0 < i < n_ - 1), key=lambda i: gaps[i])
             if not ends:
-                raise AvoidanceInfeasible(
-                    f"no certified detour fits on leg {g.leg} around obstacle(s) {g.members} at kappa_max = "
-                    f"{kappa:g} 1/m: the leg is too short for the detour's corners") from None
-            f = frames[g.leg]
-            xc = float(np.mean([f.to_local(circles[k][:2])[0] for k in g.members]))
-            ends.sort(key=lambda i: abs((0.0 if i == g.leg else f.L) - xc))
+                raise AvoidanceInfeasible(reason) from None
             return _cut_corner_and_replan(W, obstacles, kappa, side_mode, d_policy, c2, depth,
-                                          [(ends[0], g.members[0])], "no detour fits on the leg")
+                                          [(ends[0], g.members[0])], reason)
         except _RouteHit as e:
             if e.waypoint is None or e.waypoint in (0, n - 1):
                 raise AvoidanceInfeasible(f"obstacle {e.obstacle} is hit by the smoothed route near its end "
@@ -462,11 +468,11 @@ def _make_groups(W, frames, circles, per_leg, d_r, tab, kappa) -> list[_Group]:
     d45 = float(np.interp(math.pi / 4, tab.theta, tab.dk)) / kappa
     for j in sorted(per_leg):
         f = frames[j]
-        ks = sorted(per_leg[j], key=lambda k: float(f.to_local(circles[k][:2])[0]))
+        ks = sorted(per_leg[j], key=lambda k: f.local_xy(circles[k])[0])
         cur: list[int] = []
         cur_hi = -math.inf
         for k in ks:
-            x = float(f.to_local(circles[k][:2])[0])
+            x = f.local_xy(circles[k])[0]
             R = circles[k][2]
             if cur and x - R > cur_hi + 4.0 * d45 + 2.0 * R:
                 groups.append(_Group(j, cur))
@@ -517,7 +523,7 @@ def _init_group(g: _Group, W, frames, circles, d_r, gam_r, tab, kappa, c2, side_
 def _group_designs(g: _Group, s: int, W, frames, circles, d_r, gam_r, tab, kappa, c2) -> list[Design]:
     f = frames[g.leg]
     n = len(W)
-    loc = np.array([f.to_local(circles[k][:2]) for k in g.members])
+    loc = np.array([f.local_xy(circles[k]) for k in g.members])
     arr = np.column_stack([loc[:, 0], s * loc[:, 1], [circles[k][2] for k in g.members]])
     # circles wholly on the far side of the leg need no detour from this side
     keep = arr[:, 1] + arr[:, 2] > 0.0
@@ -585,7 +591,7 @@ def _assemble(W, frames, groups) -> tuple[np.ndarray, list]:
             if tail_merged:
                 local = local[:-1]
             for xy in local:
-                pts.append(f.to_world(np.array(xy)))
+                pts.append(f.world_xy(*xy))
                 owners.append(gi)
             if tail_merged:
                 pts.append(W[j + 1])
@@ -631,7 +637,7 @@ def _info(W, Wp, groups, frames, circles, sm, worst, owners) -> dict:
     for k, g in enumerate(groups):
         dsg = g.design
         f = frames[g.leg]
-        pts = [f.to_world(np.array(xy)) for xy in ((dsg.x[0], 0.0), (dsg.x[1], g.side * dsg.h),
+        pts = [f.world_xy(*xy) for xy in ((dsg.x[0], 0.0), (dsg.x[1], g.side * dsg.h),
                                                    (dsg.x[2], g.side * dsg.h), (dsg.x[3], 0.0))]
         gi.append({"leg": g.leg, "obstacles": list(g.members), "side": "left" if g.side > 0 else "right",
                    "h": dsg.h, "theta1": dsg.theta1, "theta2": dsg.theta2,
@@ -714,7 +720,7 @@ def _windows(groups, frames, circles, d_r) -> None:
         f = frames[j]
         ext = []
         for g in gs:
-            xs = [float(f.to_local(circles[k][:2])[0]) for k in g.members]
+            xs = [f.local_xy(circles[k])[0] for k in g.members]
             Rs = [circles[k][2] for k in g.members]
             ext.append((min(x - r for x, r in zip(xs, Rs, strict=True)),
                         max(x + r for x, r in zip(xs, Rs, strict=True))))
@@ -732,8 +738,8 @@ def _cut_corner_and_replan(W, obstacles, kappa, side_mode, d_policy, c2, depth, 
     from it, for a few s, and plan again on the new route (depth-limited)."""
     if depth >= MAX_DEPTH:
         i, k = conflicts[0]
-        raise AvoidanceInfeasible(f"obstacle {k} near route waypoint {i}: {why}, and no cut of that corner "
-                                  f"gives a certified detour at kappa_max = {kappa:g} 1/m")
+        raise AvoidanceInfeasible(f"{why} (obstacle {k}, route waypoint {i}); no cut of that corner gives a "
+                                  f"certified detour at kappa_max = {kappa:g} 1/m")
     i, k = conflicts[0]
     n = len(W)
     if i <= 0 or i >= n - 1:
@@ -767,8 +773,8 @@ def _cut_corner_and_replan(W, obstacles, kappa, side_mode, d_policy, c2, depth, 
         if best is None or L < _poly_estimate(best):
             best = av
     if best is None:
-        raise AvoidanceInfeasible(f"obstacle {k} near route waypoint {i}: {why}; no cut of that corner gives a "
-                                  f"certified detour at kappa_max = {kappa:g} 1/m (last: {last})")
+        raise AvoidanceInfeasible(f"{why} (obstacle {k}, route waypoint {i}); cutting that corner gives no "
+                                  f"certified detour either (last try: {last})")
     return best
 
 
