@@ -145,11 +145,14 @@ def route_deviation(points: np.ndarray, waypoints: np.ndarray) -> float:
 
 
 def polyline_self_intersects(pts: np.ndarray, tol: float = 1e-9) -> bool:
-    """Whether two non-adjacent segments of the polyline cross or overlap (collinear retrace).
+    """Whether two non-adjacent segments of the polyline cross or touch (a loop closing on itself, a
+    collinear retrace). Consecutive repeated points are dropped first.
 
     Segments are hashed into a grid of cells twice the longest segment, so only segments sharing or
     neighbouring a cell are compared (O(N) for a path that does not pile up in one place)."""
     P = np.asarray(pts, dtype=float)
+    if len(P) > 1:
+        P = P[np.concatenate([[True], np.any(P[1:] != P[:-1], axis=1)])]
     n = len(P) - 1
     if n < 3:
         return False
@@ -195,19 +198,15 @@ def polyline_self_intersects(pts: np.ndarray, tol: float = 1e-9) -> bool:
              (((d3 > eps) & (d4 < -eps)) | ((d3 < -eps) & (d4 > eps)))
     if np.any(proper):
         return True
-    # collinear overlap of positive length (a retrace along a straight stretch)
-    col = (np.abs(d1) <= eps) & (np.abs(d2) <= eps) & np.any(p2 != p1, axis=1)
-    if np.any(col):
-        u = p2[col] - p1[col]
-        L = np.hypot(*u.T)
-        u = u / L[:, None]
-        s3 = np.einsum("ij,ij->i", p3[col] - p1[col], u)
-        s4 = np.einsum("ij,ij->i", p4[col] - p1[col], u)
-        lo, hi = np.minimum(s3, s4), np.maximum(s3, s4)
-        overlap = np.minimum(hi, L) - np.maximum(lo, 0.0)
-        if np.any(overlap > 1e-9 * scale):
-            return True
-    return False
+    # touching: an end point of one segment on the other (a loop closing on itself, a collinear retrace)
+    pad = 1e-9 * scale
+
+    def on(p, q, r, d):  # r on segment p-q, given orient(p, q, r) = d
+        lo, hi = np.minimum(p, q) - pad, np.maximum(p, q) + pad
+        return (np.abs(d) <= eps) & np.all((r >= lo) & (r <= hi), axis=1)
+
+    touch = on(p3, p4, p1, d1) | on(p3, p4, p2, d2) | on(p1, p2, p3, d3) | on(p1, p2, p4, d4)
+    return bool(np.any(touch))
 
 
 def fold_reason(path: Path, pts: np.ndarray, max_turn: float = 0.5 * math.pi, joints: list | None = None) -> str:

@@ -13,9 +13,9 @@ import methods
 from methods import Method, Param, PlanResult
 from methods.geometry import Path
 
-__all__ = ["POLYLINE", "RAISES", "HANGS", "STUCK", "NAMES", "register_all", "unregister_all"]
+__all__ = ["POLYLINE", "RAISES", "HANGS", "STUCK", "SLOW", "NAMES", "register_all", "unregister_all"]
 
-POLYLINE, RAISES, HANGS, STUCK, SLOW_SETUP = "test-polyline", "test-raises", "test-hangs", "test-stuck", "test-slow"
+POLYLINE, RAISES, HANGS, STUCK, SLOW = "test-polyline", "test-raises", "test-hangs", "test-stuck", "test-slow"
 
 
 class Polyline(Method):
@@ -63,8 +63,20 @@ class Stuck(Method):
         return PlanResult("ok", Path.from_polyline(scenario.waypoints))
 
 
-NAMES = (POLYLINE, RAISES, HANGS, STUCK)
-_CLASSES = (Polyline, Raises, Hangs, Stuck)
+class Slow(Polyline):
+    """Straight lines after sleeping ``delay`` s (a method with a known plan time)."""
+
+    name = SLOW
+    parameters = {"delay": Param(0.02, "sleep before planning (s)", low=0.0, high=10.0)}
+    handles_multiple_obstacles = True
+
+    def _plan(self, scenario):
+        time.sleep(self.params["delay"])
+        return PlanResult("ok", Path.from_polyline(scenario.waypoints))
+
+
+NAMES = (POLYLINE, RAISES, HANGS, STUCK, SLOW)
+_CLASSES = (Polyline, Raises, Hangs, Stuck, Slow)
 
 
 def register_all() -> None:
