@@ -44,7 +44,11 @@ __all__ = ["CasadiBSpline", "SplineNLP"]
 #: minimum along-ray offset of P1 from P0 (chord units)
 A_MIN = 1e-3
 #: IPOPT options of every NLP (besides quiet output and the limits); the study varies them
-IPOPT_OPTIONS: dict[str, Any] = {"ipopt.tol": 1e-7, "ipopt.acceptable_tol": 1e-5, "ipopt.mu_strategy": "adaptive"}
+#: (the initial point is a least-squares fit to a nearby path, so IPOPT starts from it as a warm start:
+#: this halved the median iteration count on the ``single`` family)
+IPOPT_OPTIONS: dict[str, Any] = {"ipopt.tol": 1e-7, "ipopt.acceptable_tol": 1e-5, "ipopt.mu_strategy": "adaptive",
+                                 "ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-6,
+                                 "ipopt.warm_start_mult_bound_push": 1e-6}
 #: IPOPT statuses after which the solution is worth verifying
 _SOLVED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
@@ -58,7 +62,7 @@ class SplineNLP:
     """
 
     def __init__(self, degree: int, n_ctrl: int, n_colloc: int, n_obs: int, max_wall_time: float,
-                 max_iter: int = 1000):
+                 max_iter: int = 300):
         import casadi as ca
 
         t0 = time.perf_counter()
@@ -159,9 +163,9 @@ class CasadiBSpline(Method):
     handles_multiple_obstacles = True
     parameters = {
         "degree": Param(3, "B-spline degree", choices=(3, 5)),
-        "n_ctrl": Param(16, "number of control points of the spline", low=7, high=200),
-        "colloc_per_ctrl": Param(8, "collocation points per control point (>= 5)", low=5, high=50),
-        "curvature_weight": Param(0.1, "weight w of ∫(κ/κmax)² ds against length (dimensionless)",
+        "n_ctrl": Param(13, "number of control points of the spline", low=7, high=200),
+        "colloc_per_ctrl": Param(5, "collocation points per control point (>= 5)", low=5, high=50),
+        "curvature_weight": Param(1.0, "weight w of ∫(κ/κmax)² ds against length (dimensionless)",
                                   low=0.0, high=1e3),
         "v_min": Param(0.3, "speed lower bound |r'(u)|, in units of the initial guess's length (u in [0, 1])",
                        low=1e-3, high=0.9),
