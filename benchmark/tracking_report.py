@@ -41,8 +41,17 @@ def flyable_factor(scenario: Scenario, config: TrackConfig) -> float:
     return max(1.0, scenario.kappa_max / (FLYABLE_SHARE * config.vehicle.max_curvature))
 
 
+def _label_column(df) -> str:
+    """The column naming a method variant: ``method_label`` (name[k=v,...]) when present, else ``method``."""
+    return "method_label" if "method_label" in df.columns else "method"
+
+
 def _params_of(row) -> dict:
-    value = row.get("params") if hasattr(row, "get") else None
+    value = None
+    for col in ("method_params", "params"):
+        if col in row and isinstance(row[col], (str, dict)):
+            value = row[col]
+            break
     if isinstance(value, dict):
         return value
     if isinstance(value, str) and value.strip():
@@ -55,8 +64,8 @@ def _params_of(row) -> dict:
 
 
 def replan(method: str, params: dict, scenario: Scenario):
-    """``(status, path, message)`` of ``method`` (registry name; a ``name[k=v]`` label is cut at '[') with
-    ``params`` on ``scenario``; exceptions become status "error"."""
+    """``(status, path, message)`` of ``method`` (registry name; a ``name[k=v]`` label is cut at '[', the
+    parameters come from ``params``) on ``scenario``; exceptions become status "error"."""
     from methods import get_method
 
     name = method.split("[", 1)[0]
@@ -97,7 +106,7 @@ def _method_table(df) -> list[str]:
              "| RMS y_e median (m) | IAE median (m·s) | rudder saturated (mean share) | min clearance to safety "
              "circle (m) | min clearance to obstacle (m) | time to finish median (s) |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    for method, g in df.groupby("method", sort=True):
+    for method, g in df.groupby(_label_column(df), sort=True):
         with_path = g[g["status"] == "ok"] if "status" in g.columns else g
         t = with_path[with_path["track_max_cte"].notna()]
         n = len(t)
@@ -113,6 +122,48 @@ def _method_table(df) -> list[str]:
             f"{_fmt(float(t['track_min_clearance'].min()))} | {_fmt(float(t['track_min_clearance_obstacle'].min()))} | "
             f"{_fmt(float(t['track_time_to_finish'].median()), 1)} |")
     return lines
+
+
+def _tracked(df):
+    return df[df["track_max_cte"].notna()] if "track_max_cte" in df.columns else df.iloc[:0]
+
+
+def _flyability_note(df, cfg: TrackConfig) -> list[str]:
+    t = _tracked(df)
+    if not len(t) or "kappa_max" not in t.columns:
+        return []
+    kv = cfg.vehicle.max_curvature
+    above = int((t["kappa_max"] > kv).sum())
+    return [f"{above} of the {len(t)} tracked rows have a curvature bound κmax above the {kv:.4f} 1/m this vehicle "
+            f"can fly (steady turn at full rudder): on those, any path that uses its curvature budget makes the "
+            f"rudder saturate and the track cut the turn, so these numbers rank how far beyond the vehicle each "
+            f"method's paths are more than how well curvature continuity helps; see the scaled cases below for the "
+            f"latter.", ""]
+
+
+def _paired_table(df) -> list[str]:
+    """Medians over the scenarios that every method variant tracked (a paired comparison)."""
+    t = _tracked(df)
+    if not len(t) or "scenario" not in t.columns:
+        return []
+    lab = _label_column(t)
+    key = ["family", "scenario"] if "family" in t.columns else ["scenario"]
+    labels = sorted(t[lab].unique().tolist())
+    if len(labels) < 2:
+        return []
+    counts = t.drop_duplicates([*key, lab]).groupby(key)[lab].nunique()
+    common = counts[counts == len(labels)].index
+    sub = t.set_index(key).loc[common].reset_index() if len(common) else t.iloc[:0]
+    out = [f"Paired: the {len(common)} scenarios tracked for all {len(labels)} method variants."]
+    if not len(common):
+        return [*out, ""]
+    out += ["", "| method | max \\|y_e\\| median (m) | RMS y_e median (m) | rudder saturated (mean share) | "
+            "track collisions |", "|---|---|---|---|---|"]
+    for label, g in sub.groupby(lab, sort=True):
+        out.append(f"| {label} | {_fmt(float(g['track_max_cte'].median()))} | "
+                   f"{_fmt(float(g['track_rms_cte'].median()))} | {_fmt(float(g['track_rudder_saturation'].mean()))} "
+                   f"| {int(g['track_collision'].sum())}/{len(g)} |")
+    return [*out, ""]
 
 
 def _figure(scenario: Scenario, runs: list[tuple[str, object, object]], path_out: FsPath, title: str) -> None:
@@ -151,10 +202,10 @@ def _figure(scenario: Scenario, runs: list[tuple[str, object, object]], path_out
     fig.savefig(path_out, dpi=110)
 
 
-def _case_runs(scenario: Scenario, methods: list[tuple[str, dict]], cfg: TrackConfig):
+def _case_runs(scenario: Scenario, methods: list[tuple[str, str, dict]], cfg: TrackConfig):
     runs, notes, rows = [], [], []
-    for label, params in methods:
-        status, path, message = replan(label, params, scenario)
+    for label, name, params in methods:
+        status, path, message = replan(name, params, scenario)
         if status != "ok" or path is None:
             notes.append(f"{label}: {status}" + (f" ({message[:100]})" if message else ""))
             rows.append((label, status, None))
@@ -169,7 +220,8 @@ def _case_runs(scenario: Scenario, methods: list[tuple[str, dict]], cfg: TrackCo
 
 def report_section(df, out_dir, track_params: dict | None = None, flyable: bool = True) -> str:
     """Markdown of the tracking results in ``df`` (harness rows with ``method``, ``family``, ``scenario``,
-    ``status``, ``params`` and ``track_*`` columns) and one PNG per paper case in ``out_dir``
+    ``status``, ``track_*`` columns and, when present, ``method_label`` (variants are grouped by it) and
+    ``method_params`` or ``params`` (JSON; the figures re-plan with them)) and one PNG per paper case in ``out_dir``
     (``tracking-<case>.png``; with ``flyable`` also ``tracking-<case>-flyable.png`` for the case scaled to a
     curvature the vehicle can fly). ``track_params`` as for ``track_metrics`` (default: the defaults)."""
     from scenarios import load_case
@@ -184,6 +236,8 @@ def report_section(df, out_dir, track_params: dict | None = None, flyable: bool 
                  "no tracking numbers are the difference. Negative clearances mean the vehicle's track entered "
                  "the circle.")
     lines.append("")
+    lines += _flyability_note(df, cfg)
+    lines += _paired_table(df)
 
     if "family" not in df.columns or "scenario" not in df.columns:
         return "\n".join(lines)
@@ -201,11 +255,12 @@ def report_section(df, out_dir, track_params: dict | None = None, flyable: bool 
     flyable_rows = []
     for case in cases:
         rows = paper[paper["scenario"] == case]
+        lab = _label_column(rows)
         methods = []
-        for _, row in rows.drop_duplicates("method").sort_values("method").iterrows():
-            methods.append((str(row["method"]), _params_of(row)))
+        for _, row in rows.drop_duplicates(lab).sort_values(lab).iterrows():
+            methods.append((str(row[lab]), str(row["method"]), _params_of(row)))
         solved = [m for m in methods
-                  if "status" not in rows.columns or (rows[rows["method"] == m[0]]["status"] == "ok").any()]
+                  if "status" not in rows.columns or (rows[rows[lab] == m[0]]["status"] == "ok").any()]
         try:
             sc = load_case(case)
         except Exception as exc:  # noqa: BLE001

@@ -202,17 +202,18 @@ def test_cross_current_offset_and_ilos():
     assert abs(ri.history["ye"][-1]) < 0.05 * y_exp
 
 
-def test_time_limit_is_never_exceeded():
+@pytest.mark.parametrize("engine", ["scalar", "vector"])
+def test_time_limit_is_never_exceeded(engine):
     path = Path([Line([0.0, 0.0], [100.0, 0.0])])
     c = cfg(current=(-2.0, 0.0))  # a head current faster than the vehicle: it can never finish
-    r = simulate(path, c, record=True)
+    r = simulate(path, c, record=True, engine=engine)
     assert r.time_limit == pytest.approx(3 * 100.0 / U + 60.0)
     assert r.metrics["finished"] == 0.0 and math.isnan(r.metrics["time_to_finish"])
     assert r.simulated_time <= r.time_limit
     assert r.history["t"][-1] + c.dt <= r.time_limit + 1e-9
     assert r.simulated_time > r.time_limit - c.dt
     # a finishing track stops at the end, long before its limit
-    rf = simulate(path, cfg())
+    rf = simulate(path, cfg(), engine=engine)
     assert rf.metrics["time_to_finish"] == pytest.approx(100.0 / U, abs=0.01)
     assert rf.simulated_time < rf.metrics["time_to_finish"] + 2 * c.dt
 
