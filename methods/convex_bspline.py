@@ -56,13 +56,21 @@ Retry schedule when the program is infeasible (each step a re-solve of a cached 
 feasible and verified wins.
   1. alpha = ``alpha``, n control points (``shape_for``: at least ``n_ctrl`` and ``ctrl_density`` spans per
      turning radius of the reference stretch), half-planes and directions from the reference;
-  2. alpha = 0.65 alpha (a slower parametrisation is easier to keep above v, at a smaller curvature budget);
-  3. alpha = min(1, 1.15 alpha) (a larger curvature budget);
+  2. alpha = min(1, 1.35 alpha) (a larger curvature budget kappa_max v^2, for tight turns);
+  3. alpha = 0.6 alpha (a lower speed bound: lets the spline be shorter or slower than the guide);
   4. 1.5 n control points (finer spans: less conservative half-planes), alphas of steps 1-3;
   5. the reference mirrored across the entry-exit chord (the other side of the obstacles), steps 1-4.
 Then "infeasible" with the reason. After a feasible solve, ``refine`` sequential re-solves re-centre each
 span's directions and half-planes on the solution itself (kept only where the previous solution stays
-feasible, so the objective cannot increase), which removes most of the conservatism of the first guess.
+feasible, so the objective cannot increase); measured gain on ``single``: about 0.05% of path length, so
+the default is 0.
+
+Guides (``guides``): the schedule runs with the corrected G2CBS path as guide (default "g2cbs"; the detour
+guide, the windowed route with every point inside a safety circle pushed radially out to 1.05 R, when G2CBS
+has no path), or ("both") also with the detour guide, keeping the shorter certified spline. Both use the
+same window (chosen with the G2CBS path, as ``casadi-bspline`` does). On ``single`` "both" shortened paths
+by 0.005% on average for twice the solves, so it is not the default. The certificate holds for any guide;
+only the length and the feasibility depend on it.
 """
 
 from __future__ import annotations
@@ -541,7 +549,7 @@ def solve_window(window: Window, kappa_max: float, reference: Path | Guide, solv
     sides = ("reference", "mirrored")
     n0 = shape_for(speed, kappa_max, p, n_ctrl, density, n_max)
     shapes = (n0, shape_for(speed, kappa_max, p, int(math.ceil(1.5 * n0)), 0.0, n_max))
-    alphas = (alpha, 0.65 * alpha, min(1.0, 1.15 * alpha))
+    alphas = (alpha, min(1.0, 1.35 * alpha), 0.6 * alpha)
     last = "no attempt"
     for side in sides:
         for n in shapes:
@@ -622,13 +630,17 @@ class ConvexBSpline(Method):
                               low=0.0, high=10.0),
         "n_ctrl_max": Param(96, "most control points (also of the 1.5x retry shape)", low=7, high=400),
         "degree": Param(3, "B-spline degree p", choices=(3, 4, 5)),
-        "alpha": Param(0.85, "v_min as a fraction of the reference stretch's length (m per unit u)",
+        "alpha": Param(0.6, "v_min as a fraction of the reference stretch's length (m per unit u); 0.5-0.6 "
+                       "gave the shortest paths on 'single' (0.85: +0.2% mean length, 0.4: more infeasible)",
                        low=0.05, high=1.0),
         "w_length": Param(1.0, "weight of the length proxy mean ||r' control points||^2 (dimensionless)",
                           low=0.0),
         "w_accel": Param(1e-3, "weight of mean ||r'' control points||^2 (dimensionless, scaled frame)", low=0.0),
         "w_jerk": Param(1e-6, "weight of mean ||r''' control points||^2 (dimensionless, scaled frame)", low=0.0),
-        "refine": Param(1, "sequential re-solves re-centring constraints on the solution", low=0, high=10),
+        "refine": Param(0, "sequential re-solves re-centring constraints on the solution", low=0, high=10),
+        "guides": Param("g2cbs", "constraint orientation: 'g2cbs' = from the corrected G2CBS path (the detour "
+                        "guide only when G2CBS has none); 'both' = also from the detour guide (the route pushed "
+                        "out of the safety circles), keeping the shorter certified spline", choices=("g2cbs", "both")),
         "tighten": Param(1e-6, "relative tightening of every constraint against solver tolerance",
                          low=0.0, high=1e-2),
         "lead_factor": Param(3.0, "window lead before/after the obstacles in turning radii (spline_window)",
@@ -677,19 +689,29 @@ class ConvexBSpline(Method):
             return PlanResult("ok", path, "no obstacle touches the route", {"window": None})
         # the reference only orients the constraints: it must pass near entry and exit, not exactly
         tol = 1e-3 * max(window.chord, 1.0)
-        stretch = None
+        guides = []
         if ref is not None:
-            ref = Guide(ref)
-            s0, d0 = ref.project(window.entry)
-            s1, d1 = ref.project(window.exit, s_min=s0)
-            stretch = (s0, s1) if max(d0, d1) <= tol else None
-        if stretch is None:
-            ref, ref_kind = Guide(detour_reference(scenario, window)), "detour"
-        sol = solve_window(window, scenario.kappa_max, ref, self._solver, p["n_ctrl"], p["alpha"], p["refine"],
-                           density=p["ctrl_density"], n_max=p["n_ctrl_max"], stretch=stretch)
-        info = dict(sol.info, reference=ref_kind, reference_time=t_ref, window=(window.entry_s, window.exit_s))
+            g = Guide(ref)
+            s0, d0 = g.project(window.entry)
+            s1, d1 = g.project(window.exit, s_min=s0)
+            if max(d0, d1) <= tol:
+                guides.append(("g2cbs", g, (s0, s1)))
+        if not guides or p["guides"] == "both":
+            guides.append(("detour", Guide(detour_reference(scenario, window)), None))
+        sols = []
+        for kind, g, stretch in guides:
+            sol = solve_window(window, scenario.kappa_max, g, self._solver, p["n_ctrl"], p["alpha"], p["refine"],
+                               density=p["ctrl_density"], n_max=p["n_ctrl_max"], stretch=stretch)
+            sol.info["reference"] = kind
+            sols.append(sol)
+        oks = [s for s in sols if s.status == "ok"]
+        sol = min(oks, key=lambda s: s.path.length) if oks else sols[-1]
+        info = dict(sol.info, reference_time=t_ref, window=(window.entry_s, window.exit_s),
+                    solve_times=[t for s in sols for t in s.info.get("solve_times", [])],
+                    guides={s.info["reference"]: (s.status, s.path.length if s.path else None) for s in sols})
         if sol.status != "ok":
-            return PlanResult(sol.status, None, sol.message, info)
+            return PlanResult(sol.status, None, "; ".join(f"{s.info['reference']} guide: {s.message}"
+                                                          for s in sols), info)
         try:
             full = assemble(scenario, window, sol.path, p["c2"])
         except SmoothingError as e:

@@ -17,10 +17,13 @@ from methods.convex_bspline import (
     KAPPA_RTOL,
     ConvexBSpline,
     _Solver,
+    _verify,
+    bezier_curvature_bound,
     certificate_bound,
     solve_window,
+    verify_path,
 )
-from methods.geometry import Path, clamped_knots
+from methods.geometry import CubicBezier, Line, Path, clamped_knots
 from methods.spline_window import Window
 from scenarios import Obstacle, Scenario
 
@@ -67,6 +70,10 @@ def check_ok_result(res, sc: Scenario) -> None:
     assert np.allclose(path.end, sc.waypoints[-1], atol=1e-6)
     for j in path.joints():
         assert j.position_gap < 1e-6 and abs(j.heading_jump) < 1e-6
+        assert abs(j.curvature_jump) < 1e-6 * max(k, 1.0)  # G2 everywhere (zero-curvature spline ends)
+    # the fast rigorous check used inside plan agrees with the exact one
+    ok, kb, cl = verify_path(path, sc.obstacles, k)
+    assert ok and kb >= path.max_curvature() * (1 - 1e-12)
 
 
 # -- the certificate itself, on arbitrary control points -----------------------------------------------------
@@ -105,6 +112,31 @@ def test_certificate_of_a_straight_spline_is_zero():
     tdir = np.tile([1.0, 0.0], (6, 1))
     assert np.max(certificate_bound(ctrl, 3, tdir)) < 1e-13
     assert np.max(dense_curvature(ctrl)) == 0.0
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.tuples(st.floats(-10, 10), st.floats(-10, 10)), min_size=4, max_size=4))
+def test_bezier_bound_is_an_upper_bound_of_the_exact_curvature(pts):
+    P = np.array(pts)
+    assume(np.min(np.hypot(*np.diff(P, axis=0).T)) > 1e-3)
+    b = bezier_curvature_bound(CubicBezier(P))
+    if math.isfinite(b):
+        assert CubicBezier(P).max_abs_curvature() <= b * (1 + 1e-9)
+
+
+def test_verify_path_rejects_what_the_exact_check_rejects():
+    """A Bézier turning tighter than kappa_max, and one crossing a circle: both checks say no."""
+    tight = CubicBezier([[0, 0], [2, 0], [2, 2], [0, 2]])  # max curvature ~ 1.3 1/m
+    path = Path([Line([-5, 0], [0, 0]), tight])
+    kmax = path.max_curvature()
+    for check in (verify_path, _verify):
+        assert not check(path, (), 0.5 * kmax)[0]
+        assert check(path, (), 1.01 * kmax)[0]
+    ob = Obstacle([1.0, 1.0], 0.5, 0.4)  # the curve passes ~0.5 m from (1, 1): inside 0.9
+    exact = path.min_distance(ob.center) - 0.9
+    assert exact < 0
+    ok, _, clear = verify_path(path, (ob,), 10.0)
+    assert not ok and clear == pytest.approx(exact, abs=1e-12)
 
 
 # -- the optimiser on hand-made windows ----------------------------------------------------------------------
