@@ -38,7 +38,6 @@ from .avoidance import (
     LegFrame,
     bezier_distance_lb,
     chain_table,
-    lateral_distances,
     segment_distance,
     spiral_length_ratio,
 )
@@ -272,6 +271,13 @@ def _smooth_polyline(W: np.ndarray, kappa: float, c2: str, policy: str, gam: np.
     return _Smoothed(W, gam, d, corners, policy)
 
 
+def _d_of(corners, n: int) -> np.ndarray:
+    d = np.zeros(n)
+    for c in corners:
+        d[c.index] = c.d
+    return d
+
+
 def _vertex_angles(W: np.ndarray) -> np.ndarray:
     a = W[1:-1] - W[:-2]
     b = W[2:] - W[1:-1]
@@ -491,8 +497,10 @@ def _group_sides(g: _Group, frames, circles, W, side_mode: str) -> list[int]:
     if side_mode == "right":
         return [-1]
     f = frames[g.leg]
-    dl = max(lateral_distances(f.A, f.A + f.u, circles[k][:2], circles[k][2])[0] for k in g.members)
-    dr = max(lateral_distances(f.A, f.A + f.u, circles[k][:2], circles[k][2])[1] for k in g.members)
+    # d_p of each side (methods.avoidance.lateral_distances): max(0, yc + R) left, max(0, R - yc) right
+    ys = [(f.local_xy(circles[k])[1], circles[k][2]) for k in g.members]
+    dl = max(max(0.0, y + r) for y, r in ys)
+    dr = max(max(0.0, r - y) for y, r in ys)
     if abs(dl - dr) <= 1e-9 * max(dl, dr, 1e-300):
         # tie (centred on the leg): towards the inside of the route's next turn, else of the previous
         # turn, else left; mirror-symmetric except on a straight route
@@ -666,21 +674,19 @@ def _solve_groups(W, groups, frames, circles, d_r, gam_r, tab, kappa, c2, side_m
             if not _advance(groups[bad]):
                 raise _GroupUnfit(groups[bad])
             continue
-        _, dpol = corner_distances(Wp, kappa, c2, "min")
-        dmin = np.concatenate([[0.0], dpol, [0.0]])
-        legs = np.hypot(*np.diff(Wp, axis=0).T)
-        short = np.nonzero(dmin[:-1] + dmin[1:] > legs * (1.0 + 1e-9))[0]
-        if len(short):
-            j = int(short[0])
+        try:
+            corners = smooth_corners(Wp, kappa, c2, "min")
+        except LegTooShortError as e:  # a detour's leg cannot hold its corners: blame its group
+            j = e.leg
             bad = _owner_of(owners, j)
             if bad is None:
                 bad = _owner_of(owners, j + 1)
             if bad is None:  # pragma: no cover - route legs were checked
-                raise AvoidanceInfeasible(f"leg {j} cannot hold its corners")
+                raise AvoidanceInfeasible(f"leg {j} cannot hold its corners") from None
             if not _advance(groups[bad]):
-                raise _GroupUnfit(groups[bad])
+                raise _GroupUnfit(groups[bad]) from None
             continue
-        sm = _smooth_polyline(Wp, kappa, c2, "min", gam)
+        sm = _Smoothed(Wp, gam, _d_of(corners, len(Wp)), corners, "min")
         cert = _certify(sm, circles)
         fails = [(k, m, where) for k, m, where in cert if m < -CLEAR_TOL]
         if not fails:
