@@ -1,0 +1,204 @@
+"""The runner: one row per job, errors and hangs recorded, resume after a kill, dask = loky, seeded reruns."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path as FsPath
+
+import helpers_methods as hm
+import numpy as np
+import pandas as pd
+import pytest
+
+import methods
+from benchmark.config import normalise
+from benchmark.jobs import build_jobs, resolve_methods
+from benchmark.report import write_report
+from benchmark.runner import run
+from scenarios.generators import degenerate_names
+
+TESTS = str(FsPath(__file__).resolve().parent)
+ROOT = FsPath(TESTS).parent
+#: columns that depend on the clock, the process or the dispatch, not on the computation
+CLOCK = {"setup_time", "plan_time", "plan_time_min", "plan_time_warmup", "n_warmup", "n_timed", "metrics_time",
+         "track_time", "host", "pid", "finished_at", "backend"}
+
+
+@pytest.fixture(autouse=True)
+def _registered():
+    hm.register_all()
+    yield
+    hm.unregister_all()
+
+
+def _cfg(**kw):
+    base = {"imports": ["helpers_methods"], "python_path": [TESTS], "jobs": 2, "backend": "serial",
+            "time_limit": 5.0, "timing": {"warmup": 1, "repeats": 2, "budget": 0.0}}
+    base.update(kw)
+    return base
+
+
+def _expected_ids(cfg):
+    cfg = normalise(cfg)
+    jobs, _ = build_jobs(cfg, resolve_methods(cfg))
+    return {j.job_id for j in jobs}
+
+
+def _comparable(df):
+    cols = sorted(c for c in df.columns if c not in CLOCK)
+    return df.sort_values("job_id").reset_index(drop=True)[cols]
+
+
+def test_one_row_per_job_identity_metrics_and_multi_skip(tmp_path):
+    cfg = _cfg(methods=[hm.POLYLINE, "g2cbs-paper"], families={"degenerate": {}, "single": {"n": 4}, "multi": {"n": 2}},
+               variants=[{"method": hm.POLYLINE, "params": {"scale": 2.0}}])
+    s = run(cfg, tmp_path, progress=False)
+    df = pd.read_parquet(tmp_path / "runs.parquet")
+    assert df["job_id"].is_unique and set(df["job_id"]) == _expected_ids(cfg)
+    nd = len(degenerate_names())
+    # two polyline labels and g2cbs-paper on degenerate + single; nobody on multi (both single-obstacle)
+    assert len(df) == 3 * (nd + 4) == s.n_jobs
+    assert set(df["method_label"]) == {hm.POLYLINE, f"{hm.POLYLINE}[scale=2.0]", "g2cbs-paper"}
+    assert "multi" not in set(df["family"])
+    man = json.loads((tmp_path / "manifest.json").read_text())
+    assert {(x["method"], x["family"]) for x in man["skipped"]} == {
+        (hm.POLYLINE, "multi"), (f"{hm.POLYLINE}[scale=2.0]", "multi"), ("g2cbs-paper", "multi")}
+    assert man["status"] == "complete" and man["provenance"]["packages"]["numpy"]
+    assert json.loads(df.loc[df["method_label"] == f"{hm.POLYLINE}[scale=2.0]", "method_params"].iloc[0]) == \
+        {"scale": 2.0}
+    ok = df[df["status"] == "ok"]
+    assert ok["max_kappa"].notna().all() and ok["plan_time"].gt(0).all() and ok["n_timed"].ge(1).all()
+    poly = df[df["method"] == hm.POLYLINE]
+    assert (poly["status"] == "ok").all()
+    # straight lines through the waypoints: length ratio 1, no deviation, start/end exact
+    assert np.allclose(poly["length_ratio"], 1.0) and np.allclose(poly["max_route_deviation"], 0.0, atol=1e-9)
+    # the polyline runs through the obstacle of "centred-on-route": a collision the harness sees
+    row = poly[(poly["scenario"] == "centred-on-route")].iloc[0]
+    assert row["collision"] and row["clearance_obstacle"] == pytest.approx(-5.0)
+    # u-turn: straight lines retrace the route, the harness flags the fold
+    assert poly.loc[poly["scenario"] == "u-turn", "folds"].all()
+    assert df.loc[df["family"] == "single", "meta_offset_ratio"].between(0, 1).all()
+    assert s.exit_code == 0
+
+
+def test_raising_hanging_and_stuck_methods_recorded_and_run_completes(tmp_path):
+    cfg = _cfg(methods=[hm.RAISES, hm.HANGS, hm.STUCK, hm.POLYLINE], families={"single": {"n": 2}},
+               backend="loky", time_limit=0.5, timing={"warmup": 1, "repeats": 2, "budget": 0.0, "grace": 0.5})
+    t0 = time.perf_counter()
+    s = run(cfg, tmp_path, progress=False)
+    assert time.perf_counter() - t0 < 60
+    df = pd.read_parquet(tmp_path / "runs.parquet").set_index("method")
+    assert s.exit_code == 2 and len(df) == 8
+    assert (df.loc[hm.RAISES, "status"] == "error").all()
+    assert df.loc[hm.RAISES, "message"].str.contains("boom").all()
+    assert (df.loc[hm.HANGS, "status"] == "timeout").all()
+    assert df.loc[hm.HANGS, "message"].str.contains("0.5 s").all()
+    # SIGALRM blocked: the watchdog ends the worker, the runner records the row and carries on
+    assert (df.loc[hm.STUCK, "status"] == "timeout").all()
+    assert df.loc[hm.STUCK, "message"].str.contains("worker replaced").all()
+    assert (df.loc[hm.POLYLINE, "status"] == "ok").all()
+    assert not list((tmp_path / "orphans").glob("*.json"))
+
+
+def test_resume_after_a_killed_run_has_exactly_one_row_per_job(tmp_path):
+    out = tmp_path / "run"
+    args = ["--methods", hm.SLOW, "--import", "helpers_methods", "--family", "single", "-n", "120", "-j", "2",
+            "--seed", "3", "--out", str(out), "--no-progress"]
+    env = dict(os.environ, PYTHONPATH=TESTS + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    proc = subprocess.Popen([sys.executable, "-m", "benchmark.cli", "run", *args], cwd=ROOT, env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 60
+        while not list((out / "shards").glob("shard-*.parquet")) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert proc.poll() is None, "the run finished before it could be killed"
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)  # the run and its workers, mid-run
+        proc.wait()
+    before = pd.concat([pd.read_parquet(f) for f in (out / "shards").glob("shard-*.parquet")])
+    assert 0 < len(before) < 120 and not (out / "runs.parquet").exists()
+    from benchmark.cli import build_parser, config_from_args
+    cfg = config_from_args(build_parser().parse_args(["run", *args]))
+    s = run(cfg, out, resume=True, progress=False)
+    assert s.n_run == 120 - before["job_id"].nunique()
+    df = pd.read_parquet(out / "runs.parquet")
+    assert len(df) == 120 and df["job_id"].is_unique and set(df["job_id"]) == _expected_ids(cfg)
+    # the rows written before the kill were kept, not recomputed
+    kept = df.set_index("job_id").loc[before["job_id"], "finished_at"]
+    assert list(kept) == list(before["finished_at"])
+    assert (df["status"] == "ok").all()
+
+
+def test_dask_local_cluster_gives_the_same_values_as_loky(tmp_path):
+    cfg = _cfg(methods=[hm.POLYLINE, "g2cbs-paper"], families={"paper": {}, "single": {"n": 6}}, track=True)
+    run(dict(cfg, backend="loky"), tmp_path / "loky", progress=False)
+    run(dict(cfg, backend="dask"), tmp_path / "dask", progress=False)
+    a = pd.read_parquet(tmp_path / "loky" / "runs.parquet")
+    b = pd.read_parquet(tmp_path / "dask" / "runs.parquet")
+    assert set(a["backend"]) == {"loky"} and set(b["backend"]) == {"dask"}
+    assert (a["status"] == "ok").sum() > 5
+    pd.testing.assert_frame_equal(_comparable(a), _comparable(b))
+
+
+def test_seed_rerun_reproduces_every_non_timing_column(tmp_path):
+    from benchmark.cli import main
+    common = ["run", "--methods", hm.POLYLINE, "g2cbs-paper", "--import", "helpers_methods", "--family", "single",
+              "degenerate", "-n", "8", "--backend", "serial", "--no-progress", "--track"]
+    assert main([*common, "--seed", "5", "--out", str(tmp_path / "a")]) == 0
+    assert main([*common, "--seed", "5", "--out", str(tmp_path / "b")]) == 0
+    assert main([*common, "--seed", "6", "--out", str(tmp_path / "c")]) == 0
+    a, b, c = (pd.read_parquet(tmp_path / d / "runs.parquet") for d in "abc")
+    pd.testing.assert_frame_equal(_comparable(a), _comparable(b))
+    sa = a[a["family"] == "single"].sort_values(["method_label", "index"])
+    sc = c[c["family"] == "single"].sort_values(["method_label", "index"])
+    assert not np.allclose(sa["route_length"].to_numpy(), sc["route_length"].to_numpy())
+    # tracking ran on the tracking subset only, outside the plan timing
+    tracked = a[a["tracked"] & (a["status"] == "ok")]
+    assert len(tracked) and tracked["track_max_cte"].notna().all() and tracked["track_time"].gt(0).all()
+    assert a.loc[~a["tracked"], "track_max_cte"].isna().all()
+
+
+def test_unavailable_method_gives_error_rows_not_a_crash(tmp_path, capsys):
+    methods._REGISTRY["test-broken"] = "no_such_module_for_uuvbench:Nope"
+    try:
+        cfg = _cfg(methods=["test-broken", hm.POLYLINE], families={"single": {"n": 3}})
+        s = run(cfg, tmp_path, progress=False)
+        assert "warning: method 'test-broken' is unavailable" in capsys.readouterr().err
+        df = pd.read_parquet(tmp_path / "runs.parquet")
+        bad = df[df["method"] == "test-broken"]
+        assert len(bad) == 3 and (bad["status"] == "error").all()
+        assert bad["message"].str.contains("ModuleNotFoundError").all()
+        assert s.exit_code == 2
+    finally:
+        methods.unregister("test-broken")
+
+
+def test_report_writes_tables_figures_and_degenerate_outcomes(tmp_path):
+    cfg = _cfg(methods=[hm.POLYLINE, "g2cbs-paper", hm.RAISES],
+               families={"paper": {}, "degenerate": {}, "single": {"n": 5}})
+    run(cfg, tmp_path, progress=False)
+    p = write_report(tmp_path)
+    text = p.read_text()
+    for section in ("Methods by family", "Paired comparisons", "Degenerate scenarios", "Tracking"):
+        assert section in text
+    for f in ("table_methods.csv", "table_paired.csv", "table_degenerate.csv", "plan_time_box.png",
+              "paths_overlay.png", "curvature_profiles.png", "length_ratio.png", "clearance.png"):
+        assert (tmp_path / f).stat().st_size > 0
+    deg = pd.read_csv(tmp_path / "table_degenerate.csv")
+    assert list(deg["scenario"]) == degenerate_names()
+    from scenarios.generators import generate
+    has_obstacle = [bool(sc.obstacles) for sc in generate("degenerate")]
+    assert list(deg[hm.RAISES].str.startswith("error: RuntimeError: boom")) == has_obstacle
+    assert deg.loc[~np.array(has_obstacle), hm.RAISES].str.startswith("ok").all()
+    mt = pd.read_csv(tmp_path / "table_methods.csv")
+    raises = mt[(mt["method"] == hm.RAISES) & (mt["family"] == "single")]
+    assert (raises["error_pct"] == 100).all() and (raises["length_ratio_median_missing"] == raises["n"]).all()
+    pt = pd.read_csv(tmp_path / "table_paired.csv")
+    both = pt[(pt["family"] == "single") & (pt["A"] == "g2cbs-paper") & (pt["B"] == hm.POLYLINE)]
+    assert len(both) == 1
+    assert both["n_both_ok"].iloc[0] + both["n_missing"].iloc[0] == 5
