@@ -10,6 +10,7 @@ errors on the paper's own cases measure that mismatch more than the paths' curva
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from pathlib import Path as FsPath
@@ -202,7 +203,10 @@ def _figure(scenario: Scenario, runs: list[tuple[str, object, object]], path_out
     fig.savefig(path_out, dpi=110)
 
 
-def _case_runs(scenario: Scenario, methods: list[tuple[str, str, dict]], cfg: TrackConfig):
+def _case_runs(scenario: Scenario, methods: list[tuple[str, str, dict]], cfg: TrackConfig,
+               alt_cfg: TrackConfig | None = None):
+    """Re-plan and track ``scenario`` with each method; with ``alt_cfg`` also track without recording under
+    that second configuration (its max |y_e| goes in the row as ``alt_max_cte``)."""
     runs, notes, rows = [], [], []
     for label, name, params in methods:
         status, path, message = replan(name, params, scenario)
@@ -214,7 +218,13 @@ def _case_runs(scenario: Scenario, methods: list[tuple[str, str, dict]], cfg: Tr
         runs.append((label, path, res))
         planned = min((path.min_distance(o.center) - o.safety_radius for o in scenario.obstacles),
                       default=math.inf)
-        rows.append((label, status, dict(res.metrics, planned_clearance=planned)))
+        extra = {"planned_clearance": planned,
+                 "kappa_jump": max((abs(j.curvature_jump) for j in path.joints()), default=0.0),
+                 "kappa_rate": path.max_curvature_rate()}
+        if alt_cfg is not None:
+            alt = simulate(path, alt_cfg, speed=scenario.speed, obstacles=scenario.obstacles)
+            extra["alt_max_cte"] = alt.metrics["max_cte"]
+        rows.append((label, status, dict(res.metrics, **extra)))
     return runs, notes, rows
 
 
@@ -278,26 +288,36 @@ def report_section(df, out_dir, track_params: dict | None = None, flyable: bool 
         if flyable:
             f = flyable_factor(sc, cfg)
             scs = scaled_scenario(sc, f)
-            fruns, fnotes, frows = _case_runs(scs, methods, cfg)
+            alt = dataclasses.replace(cfg, guidance=dataclasses.replace(cfg.guidance,
+                                                                        feedforward=not cfg.guidance.feedforward))
+            fruns, fnotes, frows = _case_runs(scs, methods, cfg, alt)
             flyable_rows.append((case, f, scs.kappa_max, frows))
             if fruns:
                 fname = f"tracking-{case}-flyable.png"
                 _figure(scs, fruns, out_dir / fname, f"{case} scaled ×{f:.2f} (κmax = {scs.kappa_max:.4f} 1/m)")
     if flyable and flyable_rows:
+        ff_now = "on" if cfg.guidance.feedforward else "off"
+        ff_alt = "feed-forward off" if cfg.guidance.feedforward else "feed-forward on"
         lines += ["### The same cases at a curvature the vehicle can fly", "",
                   f"Each paper case scaled up (every length × f) until κmax = {FLYABLE_SHARE:g} × K δmax / U = "
-                  f"{FLYABLE_SHARE * v.max_curvature:.4f} 1/m, re-planned by every method of the run and tracked. "
+                  f"{FLYABLE_SHARE * v.max_curvature:.4f} 1/m, re-planned by every method of the run and tracked "
+                  f"(curvature feed-forward {ff_now}; the column “{ff_alt}” repeats the track with it "
+                  f"{ff_alt.split()[-1]}). The path columns give the cause: the largest curvature jump at a joint "
+                  f"and the largest curvature rate inside a piece (a G2 path has no jump but may ramp its "
+                  f"curvature faster than yaw dynamics with T = {v.T:g} s follow). "
                   f"Figures: `tracking-<case>-flyable.png`.", "",
-                  "| case | scale f | method | status | max \\|y_e\\| (m) | RMS y_e (m) | rudder saturated | "
+                  f"| case | scale f | method | status | max κ jump (1/m) | max dκ/ds (1/m²) | max \\|y_e\\| (m) | "
+                  f"{ff_alt}: max \\|y_e\\| (m) | RMS y_e (m) | rudder saturated | "
                   "planned path's clearance to safety circle (m) | track's clearance to safety circle (m) | "
                   "track collision |",
-                  "|---|---|---|---|---|---|---|---|---|---|"]
+                  "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for case, f, _k, frows in flyable_rows:
             for label, status, m in frows:
                 if m is None:
-                    lines.append(f"| {case} | {f:.2f} | {label} | {status} | – | – | – | – | – | – |")
+                    lines.append(f"| {case} | {f:.2f} | {label} | {status} | – | – | – | – | – | – | – | – | – |")
                 else:
-                    lines.append(f"| {case} | {f:.2f} | {label} | {status} | {_fmt(m['max_cte'])} | "
+                    lines.append(f"| {case} | {f:.2f} | {label} | {status} | {_fmt(m['kappa_jump'], 4)} | "
+                                 f"{_fmt(m['kappa_rate'], 4)} | {_fmt(m['max_cte'])} | {_fmt(m['alt_max_cte'])} | "
                                  f"{_fmt(m['rms_cte'])} | {_fmt(m['rudder_saturation'])} | "
                                  f"{_fmt(m['planned_clearance'])} | {_fmt(m['min_clearance'])} | "
                                  f"{'yes' if m['collision'] else 'no'} |")
