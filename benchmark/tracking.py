@@ -48,7 +48,7 @@ _VEHICLE_KEYS = ("U", "K", "T", "delta_max", "rudder_tau", "rudder_rate")
 _GUIDANCE_KEYS = ("lookahead", "ilos_gain", "feedforward", "omega_n", "zeta", "sample_step", "window_back",
                   "window_ahead")
 _SIM_KEYS = ("dt", "current", "time_limit_factor", "time_limit_extra", "vehicle")
-_SCALAR_BELOW = 8  # "auto" engine: fewer tracks than this run one by one in plain floats
+_SCALAR_BELOW = 48  # "auto" engine: fewer tracks than this run one by one in plain floats (measured crossover)
 _FAR = 1e12  # padding centre for tracks with fewer obstacles than the batch's widest
 
 
@@ -151,13 +151,19 @@ def _chord_distance(ax, ay, bx, by, cx, cy):
 def simulate_many(paths: Sequence[Path], config: TrackConfig | None = None, *, speeds: Sequence[float] | None = None,
                   obstacles: Sequence[Sequence[Obstacle]] | None = None, starts: np.ndarray | None = None,
                   record: bool = False, engine: str = "auto") -> list[TrackResult]:
-    """Simulate one vehicle per path, all in one vectorised loop.
+    """Simulate one vehicle per path.
 
     speeds: surge speed U (m/s) per path (default: the vehicle's U). obstacles: per path, the circles the
     clearance is measured to. starts: optional (n, 3) initial poses (x, y, psi) in m, m, rad (default: the
     path's start and start heading); the vehicle then starts trimmed (yaw rate U kappa(0), within the rudder
     limit). record: keep the per-sample history (memory ~ 9 floats per sample per track).
+    engine: "vector" (one numpy loop over all tracks at once), "scalar" (``benchmark.tracking_scalar``, one
+    track at a time in plain floats, ~20 ms CPU per 300 m track) or "auto" (scalar for fewer than 48
+    tracks, the measured crossover; the vectorised loop reaches ~15 ms per track at 64). Both run the same
+    algorithm and agree to rounding (tested).
     """
+    if engine not in ("auto", "vector", "scalar"):
+        raise GuidanceError(f"engine must be 'auto', 'vector' or 'scalar', got {engine!r}")
     cfg = config or TrackConfig()
     v, gd, dt = cfg.vehicle, cfg.guidance, cfg.dt
     gains = cfg.gains

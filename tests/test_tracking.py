@@ -76,6 +76,8 @@ def test_bad_tracking_parameters_raise():
         TrackConfig.from_params({"vehicle": "remus600"})
     with pytest.raises(GuidanceError):
         track_metrics("not a path", Scenario([[0, 0], [1, 0]]))
+    with pytest.raises(GuidanceError, match="engine"):
+        simulate(Path([Line([0, 0], [10, 0])]), engine="gpu")
 
 
 def test_gains_from_nomoto_place_the_poles():
