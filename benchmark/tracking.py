@@ -3,7 +3,8 @@
 The paper's argument is that a path without continuous curvature makes the vehicle deviate; this module
 measures it. Vehicle model in ``benchmark.vehicle``, guidance and autopilot in ``benchmark.guidance``.
 
-Simulation (deterministic, vectorised over many tracks)
+Simulation (deterministic; a numpy engine vectorised over many tracks and a plain-float engine for one
+track at a time, ``benchmark.tracking_scalar``, which the tests check agree)
     The autopilot is a digital controller sampled every ``dt`` s (default 0.05 s): at each sample it projects
     the vehicle on the path, computes the LOS course and the rudder command, and holds that command while
     the plant (kinematics, Nomoto yaw, rudder lag) is integrated over the step by classical RK4. The
@@ -13,6 +14,12 @@ Simulation (deterministic, vectorised over many tracks)
     interpolated within the step), or at its declared time limit
         t_limit = time_limit_factor * L / U + time_limit_extra    (defaults 3 and 60 s),
     never later: the last step taken ends at or before t_limit.
+
+Defaults: the identified REMUS-100 set, LOS lookahead 10 m, no integral term, curvature feed-forward ON.
+    Without feed-forward every turn of curvature kappa leaves a steady offset of about
+    Delta U kappa 2 zeta / omega_n (1.2 m at kappa = 0.053 1/m; derivation in ``benchmark.guidance``) that
+    is the same for any path shape and would hide the effect of curvature continuity, which is what this
+    check is for; pass ``{"feedforward": False}`` for the textbook LOS loop (the report shows both).
 
 Metrics (per track, over the simulated time up to finish or the limit)
     max_cte (m), rms_cte (m), iae_cte (m s): max, RMS and integral of |y_e| (rectangle rule at the samples);
