@@ -32,6 +32,9 @@ class LegFrame:
     v: np.ndarray
     L: float
 
+    def __post_init__(self):
+        object.__setattr__(self, "_f", (float(self.A[0]), float(self.A[1]), float(self.u[0]), float(self.u[1])))
+
     @classmethod
     def of(cls, A, B) -> LegFrame:
         A = np.asarray(A, dtype=float)
@@ -44,14 +47,14 @@ class LegFrame:
 
     def local_xy(self, p) -> tuple[float, float]:
         """(x, y) in the leg frame of one world point p (m), as floats (fast path)."""
-        qx, qy = float(p[0]) - float(self.A[0]), float(p[1]) - float(self.A[1])
-        ux, uy = float(self.u[0]), float(self.u[1])
+        ax, ay, ux, uy = self._f
+        qx, qy = float(p[0]) - ax, float(p[1]) - ay
         return qx * ux + qy * uy, -qx * uy + qy * ux
 
     def world_xy(self, x: float, y: float) -> np.ndarray:
         """World point (2,) of leg-frame coordinates (x, y) (m) (fast path)."""
-        ux, uy = float(self.u[0]), float(self.u[1])
-        return np.array((float(self.A[0]) + x * ux - y * uy, float(self.A[1]) + x * uy + y * ux))
+        ax, ay, ux, uy = self._f
+        return np.array((ax + x * ux - y * uy, ay + x * uy + y * ux))
 
     def to_local(self, p) -> np.ndarray:
         """(x, y) in the leg frame of world point(s) p (m); works on (2,) or (n, 2)."""
@@ -163,6 +166,8 @@ class ChainTable:
     inv_den: np.ndarray  # (N, ne) its inverse where positive, else 0
     cot_sum: np.ndarray  # (N, N) cot(theta_i) + cot(theta_j)
     ht_sum: np.ndarray  # (N, N) tan(theta_i / 2) + tan(theta_j / 2)
+    cot_sum32: np.ndarray  # float32 copies (for ranking)
+    ht_sum32: np.ndarray
 
 
 def spiral_length_ratio(gamma: float, c2: C2Choice = "exact") -> float:
@@ -201,6 +206,7 @@ def chain_table(c2: C2Choice = "exact", n: int = 48, theta_min_deg: float = 1.0)
     pos = den > 1e-12
     arr += [cot, np.sin(theta), np.cos(theta), cb, 1.0 / np.sin(beta), den, pos,
             np.where(pos, 1.0 / np.where(pos, den, 1.0), 0.0), cot[:, None] + cot[None, :], ht[:, None] + ht[None, :]]
+    arr += [arr[-2].astype(np.float32), arr[-1].astype(np.float32)]
     for a in arr:
         a.flags.writeable = False
     return ChainTable(*arr)
@@ -262,7 +268,14 @@ def bezier_distance_lb(P, px: float, py: float, target: float, depth: int = 4) -
     bound is below ``target``, at most ``depth`` times; returns a value >= target as soon as that is proved,
     else the best bound found (which the caller may settle with an exact distance).
     """
-    stack = [([(float(a), float(b)) for a, b in P], 0)]
+    Q0 = [(float(a), float(b)) for a, b in P]
+    lb = _hull_lb(Q0, px, py)
+    if lb >= target or depth <= 0:
+        return lb
+    # straight to the quarters (the level the corner chains are designed on), skipping the halves' bounds
+    stack = []
+    for half in _split_half(Q0):
+        stack += [(q, 2) for q in _split_half(half)] if depth >= 2 else [(half, 1)]
     worst = math.inf
     while stack:
         Q, k = stack.pop()

@@ -151,20 +151,34 @@ def _design_candidates(tab, kappa: float, c2: str, circles: np.ndarray, xlo: flo
     d = tab.dk / kappa
     ds = d * tab.save
     h_top = max(float(np.max(yc + R)), 1e-9)
-    # variants: (mirrored?, pinned?, base (N,), leg_need (N,), extra (N,))
-    var = [(False, False, xlo + d, 2.0 * d, -ds), (True, False, -xhi + d, 2.0 * d, -ds)]
-    for mirrored, merge in ((False, left_merge), (True, right_merge)):
-        if merge is None:
-            continue
-        gam = np.abs(_wrap(th - merge["phi"]))
-        dA = _dk(gam, c2) / kappa
-        ok = (gam < math.pi - 1e-6) & (merge["d_far"] + dA <= merge["length"] * (1.0 - 1e-9))
-        extra = np.where(ok, -dA * _save(gam, c2) + merge["d_old"] * merge["s_old"], np.inf)
-        var.append((mirrored, True, np.full(N, -L if mirrored else 0.0), dA + d, extra))
-    V = len(var)
-    sgn = np.array([-1.0 if v[0] else 1.0 for v in var])
+    # variants (rows): 0 = W0/W1 side, 1 = W2/W3 side (mirrored), then the merged W0 / W3 variants.
+    # base: W0 must stay right of it (x1 >= base + h cot theta); need: least climb-leg length; extra: the
+    # length estimate's change from the side's end corner (W0's saving, or the merged waypoint's change)
+    merges = [(mir, mg) for mir, mg in ((False, left_merge), (True, right_merge)) if mg is not None]
+    V = 2 + len(merges)
+    base = np.empty((V, N))
+    need = np.empty((V, N))
+    extra = np.empty((V, N))
+    base[0] = xlo + d
+    base[1] = d - xhi
+    need[:2] = 2.0 * d
+    extra[:2] = -ds
+    mirrored = [False, True] + [mir for mir, _ in merges]
+    pinned = [False, False] + [True] * len(merges)
+    if merges:
+        phi = np.array([mg["phi"] for _, mg in merges])[:, None]
+        gam = np.abs((th[None, :] - phi + math.pi) % (2.0 * math.pi) - math.pi)
+        half = 0.5 * np.minimum(gam, math.pi - 1e-6)
+        dA = (_const(c2)[3] / kappa) * np.tan(half) / np.cos(half)  # eq. (19) at the merged waypoint
+        lim = np.array([mg["length"] * (1.0 - 1e-9) - mg["d_far"] for _, mg in merges])[:, None]
+        ok = (gam < math.pi - 1e-6) & (dA <= lim)
+        sv = _save(gam.ravel(), c2).reshape(gam.shape)
+        keep = np.array([mg["d_old"] * mg["s_old"] for _, mg in merges])[:, None]
+        extra[2:] = np.where(ok, keep - dA * sv, np.inf)
+        base[2:] = np.array([-L if mir else 0.0 for mir, _ in merges])[:, None]
+        need[2:] = dA + d[None, :]
+    sgn = np.where(mirrored, -1.0, 1.0)
     xcs = sgn[:, None] * xc[None, :]  # (V, nc)
-    base = np.array([v[2] for v in var])  # (V, N)
     # chords of the W1 chain: x1 <= cot(beta) h + icpt, icpt = xc + Q
     Q = (d[:, None, None] * tab.off[:, :, None] - R[None, None, :]) * tab.inv_sin_beta[:, :, None] \
         - tab.cot_beta[:, :, None] * yc[None, None, :]
@@ -181,28 +195,28 @@ def _design_candidates(tab, kappa: float, c2: str, circles: np.ndarray, xlo: flo
     hreq = np.where(tab.pos_den[None, :, :, None], num * tab.inv_den[None, :, :, None],
                     np.where(num <= 1e-12, -np.inf, np.inf))
     hmin = np.max(hreq.reshape(V, N, -1), axis=2)
-    hmin = np.maximum(hmin, np.array([v[3] for v in var]) * tab.sin[None, :])
+    hmin = np.maximum(hmin, need * tab.sin[None, :])
     hmin[climb_bad] = np.inf
-    extra = np.array([v[4] for v in var]) - ds[None, :]
-    li = [k for k in range(V) if not var[k][0]]
-    ri = [k for k in range(V) if var[k][0]]
-    Hl, Hr = hmin[li], hmin[ri]
-    H = np.maximum(np.maximum(Hl[:, None, :, None], Hr[None, :, None, :]), h_top)  # (nl, nr, N, N)
-    slack = ((-base[ri] - d)[None, :, None, :] - (base[li] + d)[:, None, :, None]) - H * tab.cot_sum
-    J = H * tab.ht_sum + extra[li][:, None, :, None] + extra[ri][None, :, None, :]
+    extra -= ds[None, :]
+    li = [k for k in range(V) if not mirrored[k]]
+    ri = [k for k in range(V) if mirrored[k]]
+    # the (theta1, theta2) grid of every left x right variant pair, in float32: it only ranks the pairs
+    # (the chosen pair's h and W positions are recomputed in float64 by place())
+    f32 = np.float32
+    Hl, Hr = hmin[li].astype(f32), hmin[ri].astype(f32)
+    H = np.maximum(np.maximum(Hl[:, None, :, None], Hr[None, :, None, :]), f32(h_top))  # (nl, nr, N, N)
+    slack = ((-base[ri] - d).astype(f32)[None, :, None, :] - (base[li] + d).astype(f32)[:, None, :, None]) \
+        - H * tab.cot_sum32
+    J = H * tab.ht_sum32 + extra[li].astype(f32)[:, None, :, None] + extra[ri].astype(f32)[None, :, None, :]
     J[~(slack >= 0.0)] = np.inf
     flat = J.ravel()
-    k = min(MAX_CANDIDATES, flat.size - 1)
-    top = np.argpartition(flat, k)[: k + 1]
-    top = top[np.isfinite(flat[top])]
-    top = top[np.argsort(flat[top])][:MAX_CANDIDATES]
     cot = tab.cot
 
     def place(f) -> Design:
         a_, b_, i, j = np.unravel_index(int(f), J.shape)
         vl, vr = li[a_], ri[b_]
-        h = float(H[a_, b_, i, j])
-        pin_l, pin_r = var[vl][1], var[vr][1]
+        h = max(float(hmin[vl, i]), float(hmin[vr, j]), h_top)
+        pin_l, pin_r = pinned[vl], pinned[vr]
         a1 = base[vl, i] + h * cot[i]
         b1 = min(float(np.min(ic_climb[vl, i])) + h * cot[i],
                  float(np.min(tab.cot_beta[i][:, None] * h + icpt[vl, i])))
@@ -228,19 +242,32 @@ def _design_candidates(tab, kappa: float, c2: str, circles: np.ndarray, xlo: flo
         return Design(float(th[i]), float(th[j]), h, (float(x0), float(x1), float(x2), float(x3)),
                       (pin_l, pin_r), float(flat[f]))
 
-    return _LazyList([int(f) for f in top], place)
+    def next_key():
+        f = int(np.argmin(flat))
+        if not np.isfinite(flat[f]):
+            return None
+        flat[f] = np.inf
+        return f
+
+    return _LazyList(next_key, place)
 
 
 class _LazyList:
-    """A list whose items are built on first access (the placement of a candidate design)."""
+    """Up to MAX_CANDIDATES designs, best estimate first, each found and placed on first access; an
+    item is None once the feasible pairs are exhausted."""
 
-    def __init__(self, keys, make):
-        self._keys, self._make, self._done = keys, make, {}
+    def __init__(self, next_key, make):
+        self._next, self._make, self._keys, self._done = next_key, make, [], {}
 
     def __len__(self) -> int:
-        return len(self._keys)
+        return MAX_CANDIDATES
 
     def __getitem__(self, k):
+        while len(self._keys) <= k:
+            key = self._next() if (not self._keys or self._keys[-1] is not None) else None
+            self._keys.append(key)
+        if self._keys[k] is None:
+            return None
         if k not in self._done:
             self._done[k] = self._make(self._keys[k])
         return self._done[k]
@@ -563,8 +590,13 @@ def _advance(g: _Group) -> bool:
         lazy = g.make(s)
         g.cands += [(s, lazy, k) for k in range(len(lazy))]
     s, lazy, k = g.cands[g.pick]
-    g.side, g.design = s, lazy[k]
     g.pick += 1
+    dsg = lazy[k]
+    if dsg is None:  # this side's feasible pairs are exhausted: skip to the other side's
+        g.cands = [c for c in g.cands[: g.pick - 1]] + [c for c in g.cands[g.pick:] if c[1] is not lazy]
+        g.pick -= 1
+        return _advance(g)
+    g.side, g.design = s, dsg
     return True
 
 
