@@ -348,7 +348,7 @@ def _certify(sm: _Smoothed, circles: list[tuple[float, float, float]]) -> list[t
                 continue
             if lb < target:
                 lb = math.inf
-                for P in (c.B, c.E):
+                for P in _world_controls(c):
                     m = bezier_distance_lb(P, cx, cy, target, depth=4)
                     if m < target:
                         m = CubicBezier(P).min_distance((cx, cy))
@@ -357,6 +357,18 @@ def _certify(sm: _Smoothed, circles: list[tuple[float, float, float]]) -> list[t
                 worst, where = lb - R, c.index
         res.append((k, worst, where))
     return res
+
+
+def _world_controls(c) -> tuple[list, list]:
+    """World control points of a g2cbs.Corner's two spirals, as lists of (x, y) (pure Python)."""
+    if not hasattr(c, "B_local"):  # pragma: no cover - an older Corner layout
+        return c.B.tolist(), c.E.tolist()
+    wx, wy = float(c.W[0]), float(c.W[1])
+    out = []
+    for loc, phi in ((c.B_local, c.phi1), (c.E_local, c.phi2)):
+        co, si = math.cos(phi), math.sin(phi)
+        out.append([(wx + co * x - si * y, wy + si * x + co * y) for x, y in loc.tolist()])
+    return out[0], out[1]
 
 
 def _check_curvature(sm: _Smoothed, kappa: float, c2: str) -> None:
@@ -401,8 +413,16 @@ class Avoidance:
         return _to_path(self.smoothed)
 
 
-def _segment_dist_pt(a, b, c) -> float:
-    return segment_distance(a[0], a[1], b[0], b[1], c[0], c[1])
+class _Frames:
+    """Leg frames of a route, built on first use (most legs carry no detour)."""
+
+    def __init__(self, W: np.ndarray):
+        self._W, self._f = W, {}
+
+    def __getitem__(self, j: int) -> LegFrame:
+        if j not in self._f:
+            self._f[j] = LegFrame.of(self._W[j], self._W[j + 1])
+        return self._f[j]
 
 
 def _plan_route(W: np.ndarray, obstacles, kappa: float, side_mode: str, d_policy: str, c2: str,
@@ -417,24 +437,26 @@ def _plan_route(W: np.ndarray, obstacles, kappa: float, side_mode: str, d_policy
         raise AvoidanceInfeasible(f"route leg {j} ({legs[j]:.4g} m) cannot hold its corners' spirals "
                                   f"({need[j]:.4g} m) at kappa_max = {kappa:g} 1/m")
     circles = [(float(o.center[0]), float(o.center[1]), float(o.safety_radius)) for o in obstacles]
+    Wl = W.tolist()
     for k, (cx, cy, R) in enumerate(circles):
         for end in (0, n - 1):
-            if math.hypot(W[end][0] - cx, W[end][1] - cy) < R:
+            if math.hypot(Wl[end][0] - cx, Wl[end][1] - cy) < R:
                 raise AvoidanceInfeasible(f"route {'start' if end == 0 else 'end'} waypoint lies inside the "
                                           f"safety circle of obstacle {k}")
-    frames = [LegFrame.of(W[j], W[j + 1]) for j in range(n - 1)]
+    frames = _Frames(W)
     # obstacle -> crossed legs
     per_leg: dict[int, list[int]] = {}
     corner_conflicts: list[tuple[int, int]] = []  # (waypoint index, obstacle)
     for k, (cx, cy, R) in enumerate(circles):
-        crossed = [j for j in range(n - 1) if _segment_dist_pt(W[j], W[j + 1], (cx, cy)) < R - CLEAR_TOL]
+        crossed = [j for j in range(n - 1) if segment_distance(Wl[j][0], Wl[j][1], Wl[j + 1][0], Wl[j + 1][1],
+                                                               cx, cy) < R - CLEAR_TOL]
         if len(crossed) == 1:
             per_leg.setdefault(crossed[0], []).append(k)
         elif len(crossed) > 1:
             # the corner nearest to the centre among the crossed legs' shared waypoints
             js = [j for j in crossed if j + 1 in crossed]
             cand = [j + 1 for j in js] or [crossed[0] + 1 if crossed[0] + 1 < n - 1 else crossed[0]]
-            wp = min(cand, key=lambda i: math.hypot(W[i][0] - cx, W[i][1] - cy))
+            wp = min(cand, key=lambda i: math.hypot(Wl[i][0] - cx, Wl[i][1] - cy))
             corner_conflicts.append((wp, k))
     if corner_conflicts:
         return _cut_corner_and_replan(W, obstacles, kappa, side_mode, d_policy, c2, depth, corner_conflicts,
