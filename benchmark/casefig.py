@@ -5,8 +5,8 @@ with the +/- kappa_max limits."""
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path as FsPath
-from typing import Sequence
 
 import matplotlib
 
