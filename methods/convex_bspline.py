@@ -13,10 +13,14 @@ Q_k (n-1 of them, m per unit u) and S_k (n-2, m per unit u^2), each a fixed line
 non-empty knot span j (j = 0..n-p-1) the curve is a convex combination of P_j..P_{j+p}, r' one of
 Q_j..Q_{j+p-1}, and r'' one of S_j..S_{j+p-2} (B-spline bases are non-negative and sum to one).
 
-* End conditions: P_0, P_1, P_2 and P_{n-3}, P_{n-2}, P_{n-1} fixed (``end_condition_controls``, spacing
-  |P1 - P0| = V h / p, |P2 - P1| = 2 |P1 - P0| with h the knot spacing and V the reference stretch's length),
-  i.e. entry/exit position and heading, zero curvature, and also Q_0 = Q_1 (r''(0) = 0, likewise at the
-  end), so the ends are consistent with the curvature constraint below.
+* End conditions (those of ``casadi-bspline``): P_0 = entry, P_1 = entry + a_0 t_e, P_2 = entry + (a_0 + a_1)
+  t_e with a_0, a_1 >= 0 variables (t_e the entry leg's direction), likewise P_{n-1}, P_{n-2}, P_{n-3} on
+  the exit ray: position, heading and zero curvature at both ends (G2 joins to the legs). r'(0) = Q_0 and
+  Q_1 are both along t_e, so r''(0) = S_0 is along t_e too: the curvature constraint below bounds it, i.e.
+  the spline may accelerate along the leg only within kappa_max v^2. (``ends="fixed"``: the spacing is
+  fixed instead, ``end_condition_controls`` with |P1 - P0| = V h / p and |P2 - P1| = 2 |P1 - P0|, which
+  makes Q_0 = Q_1 and r''(0) = 0; it is a stricter variant kept for comparison.) After the solve the six
+  points are recomputed from the a's exactly on the rays.
 * Clearance: for each span j and obstacle o (centre c, safety radius R) one half-plane
   a_jo . x >= a_jo . c + R (unit normal a_jo, tangent to the safety circle) holding all of P_j..P_{j+p}.
   Their convex hull, which contains the span, then lies in the half-plane, which is outside the circle:
@@ -58,7 +62,8 @@ feasible and verified wins.
      turning radius of the reference stretch), half-planes and directions from the reference;
   2. alpha = min(1, 1.35 alpha) (a larger curvature budget kappa_max v^2, for tight turns);
   3. alpha = 0.6 alpha (a lower speed bound: lets the spline be shorter or slower than the guide);
-  4. 1.5 n control points (finer spans: less conservative half-planes), alphas of steps 1-3;
+  4. 1.5 n, then 2.25 n control points (at most ``n_ctrl_max``; finer spans: less conservative
+     half-planes, tighter turns near the ends), alphas of steps 1-3;
   5. the reference mirrored across the entry-exit chord (the other side of the obstacles), steps 1-4.
 Then "infeasible" with the reason. After a feasible solve, ``refine`` sequential re-solves re-centre each
 span's directions and half-planes on the solution itself (kept only where the previous solution stays
@@ -120,11 +125,12 @@ class ConvexProgram:
     ``solve`` takes the parameter values (scaled) and returns the control points (scaled) or None.
     """
 
-    def __init__(self, n_ctrl: int, degree: int, n_obs: int, w_length: float, w_accel: float, w_jerk: float):
+    def __init__(self, n_ctrl: int, degree: int, n_obs: int, w_length: float, w_accel: float, w_jerk: float,
+                 ends: str = "free"):
         import cvxpy as cp
-
-        self.n_ctrl, self.degree, self.n_obs = n_ctrl, degree, n_obs
         import scipy.sparse as sp
+
+        self.n_ctrl, self.degree, self.n_obs, self.ends = n_ctrl, degree, n_obs, ends
 
         self.knots, dense = _derivative_maps(n_ctrl, degree)
         # sparse: a dense numpy constant would carry its zeros into the conic matrices (and Clarabel's KKT
@@ -136,15 +142,25 @@ class ConvexProgram:
         self.n_spans = ns
         z = cp.Variable(2 * n, name="P")  # (x_0..x_{n-1}, y_0..y_{n-1}): a plain variable for quad_form
         X = cp.reshape(z, (n, 2), order="F")
-        self.head = cp.Parameter((3, 2), name="head")
-        self.tail = cp.Parameter((3, 2), name="tail")
+        if ends == "fixed":  # P0..P2 and P_{n-3}..P_{n-1} given
+            self.head = cp.Parameter((3, 2), name="head")
+            self.tail = cp.Parameter((3, 2), name="tail")
+            end_cons = [X[:3] == self.head, X[-3:] == self.tail]
+        else:  # P0 = e, P1 = e + a0 t, P2 = e + (a0 + a1) t (likewise at the exit), a >= 0 free
+            self.e0, self.t0 = cp.Parameter(2, name="e0"), cp.Parameter(2, name="t0")
+            self.e1, self.t1 = cp.Parameter(2, name="e1"), cp.Parameter(2, name="t1")
+            self.a = cp.Variable(4, nonneg=True, name="a")
+            a = self.a
+            end_cons = [X[0] == self.e0, X[1] == self.e0 + a[0] * self.t0,
+                        X[2] == self.e0 + (a[0] + a[1]) * self.t0, X[n - 1] == self.e1,
+                        X[n - 2] == self.e1 - a[2] * self.t1, X[n - 3] == self.e1 - (a[2] + a[3]) * self.t1]
         self.normals = [cp.Parameter((ns, 2), name=f"a{o}") for o in range(n_obs)]
         self.offsets = [cp.Parameter(ns, name=f"b{o}") for o in range(n_obs)]
         self.tdir = cp.Parameter((ns, 2), name="t")
         self.vmin = cp.Parameter(ns, name="v")
         self.smax = cp.Parameter(n - 2, nonneg=True, name="s")
         Q, S = D1 @ X, D2 @ X
-        cons = [X[:3] == self.head, X[-3:] == self.tail]
+        cons = list(end_cons)
         for a, b in zip(self.normals, self.offsets, strict=True):
             for i in range(p + 1):  # every control point of span j in its half-plane
                 cons.append(cp.sum(cp.multiply(a, X[i:i + ns]), axis=1) >= b)
@@ -163,10 +179,14 @@ class ConvexProgram:
         assert self.problem.is_dcp(dpp=True)
         self._cp = cp
 
-    def solve(self, head, tail, normals, offsets, tdir, vmin, smax) -> tuple[np.ndarray | None, str, float]:
-        """(control points or None, solver status, solve wall time in s)."""
+    def solve(self, ends, normals, offsets, tdir, vmin, smax) -> tuple[np.ndarray | None, str, float]:
+        """(control points or None, solver status, solve wall time in s). ``ends`` = (head, tail) for fixed
+        ends, (e0, t0, e1, t1) for free ones; then ``self.a.value`` holds the ray offsets."""
         cp = self._cp
-        self.head.value, self.tail.value = head, tail
+        if self.ends == "fixed":
+            self.head.value, self.tail.value = ends
+        else:
+            self.e0.value, self.t0.value, self.e1.value, self.t1.value = ends
         for o in range(self.n_obs):
             self.normals[o].value, self.offsets[o].value = normals[o], offsets[o]
         self.tdir.value, self.vmin.value, self.smax.value = tdir, vmin, smax
@@ -348,14 +368,14 @@ def _mirror(points: np.ndarray, tangents: np.ndarray, a: np.ndarray, b: np.ndarr
 class _Solver:
     """The per-shape program cache of one ConvexBSpline instance."""
 
-    def __init__(self, degree: int, weights: tuple[float, float, float], tighten: float):
-        self.degree, self.weights, self.tighten = degree, weights, tighten
+    def __init__(self, degree: int, weights: tuple[float, float, float], tighten: float, ends: str = "free"):
+        self.degree, self.weights, self.tighten, self.ends = degree, weights, tighten, ends
         self.programs: dict[tuple[int, int], ConvexProgram] = {}
 
     def program(self, n_ctrl: int, n_obs: int) -> ConvexProgram:
         key = (n_ctrl, n_obs)
         if key not in self.programs:
-            self.programs[key] = ConvexProgram(n_ctrl, self.degree, n_obs, *self.weights)
+            self.programs[key] = ConvexProgram(n_ctrl, self.degree, n_obs, *self.weights, ends=self.ends)
         return self.programs[key]
 
     def attempt(self, window: Window, kappa_max: float, n_ctrl: int, params: SpanParameters,
@@ -364,23 +384,34 @@ class _Solver:
         ``_fit_ends``): (control points in m or None, status, solve time s)."""
         p = self.degree
         prog = self.program(n_ctrl, len(params.normals))
-        h = 1.0 / (n_ctrl - p)
-        head, tail = end_condition_controls(window, n_ctrl, p, step=speed * h / p, ratio=2.0)
+        o, V = window.entry, speed  # scaled frame: x' = (x - o) / V
+        te, tx = window.entry_tangent, window.exit_tangent
+        if self.ends == "fixed":
+            h = 1.0 / (n_ctrl - p)
+            head, tail = end_condition_controls(window, n_ctrl, p, step=speed * h / p, ratio=2.0)
+            ends = ((head - o) / V, (tail - o) / V)
+        else:
+            head, tail = np.array([window.entry]), np.array([window.exit])
+            ends = (np.zeros(2), te, (window.exit - o) / V, tx)
         reason = _fit_ends(params, head, tail, p, window, obstacles, speed)
         if reason:
             return None, reason, 0.0
-        o, V = window.entry, speed  # scaled frame: x' = (x - o) / V
         eps = self.tighten
         normals = params.normals
         offsets = [((params.offsets[k] - normals[k] @ o) / V) * (1 + eps) + eps for k in range(len(normals))]
         vmin = params.vmin / V
         smax = _s_bounds(vmin, n_ctrl, p, kappa_max * V) * (1 - eps)
-        X, status, dt = prog.solve((head - o) / V, (tail - o) / V, list(normals), offsets, params.tdir,
-                                   vmin * (1 + eps), smax)
+        X, status, dt = prog.solve(ends, list(normals), offsets, params.tdir, vmin * (1 + eps), smax)
         if X is None:
             return None, status, dt
         ctrl = o + V * X
-        ctrl[:3], ctrl[-3:] = head, tail  # the end conditions exactly
+        if self.ends == "fixed":
+            ctrl[:3], ctrl[-3:] = head, tail  # the end conditions exactly
+        else:  # exactly on the entry/exit rays
+            a = np.maximum(np.asarray(prog.a.value, dtype=float), 0.0) * V
+            ctrl[0], ctrl[1], ctrl[2] = window.entry, window.entry + a[0] * te, window.entry + (a[0] + a[1]) * te
+            ctrl[-1], ctrl[-2] = window.exit, window.exit - a[2] * tx
+            ctrl[-3] = window.exit - (a[2] + a[3]) * tx
         return ctrl, status, dt
 
 
@@ -394,12 +425,16 @@ def _fit_ends(params: SpanParameters, head: np.ndarray, tail: np.ndarray, degree
     all. Returns "" or the reason no choice works (a fixed point inside a safety circle)."""
     ns = len(params.tdir)
     n = ns + degree
-    fixed = {0: head[0], 1: head[1], 2: head[2], n - 3: tail[0], n - 2: tail[1], n - 1: tail[2]}
+    if len(head) == 3:  # fixed ends: Q_0 = Q_1 = V t
+        fixed = {0: head[0], 1: head[1], 2: head[2], n - 3: tail[0], n - 2: tail[1], n - 1: tail[2]}
+    else:  # free ends: only P_0 and P_{n-1} fixed; Q_0, Q_1 along t with free length
+        fixed = {0: head[0], n - 1: tail[-1]}
     for j in range(ns):
-        for k in (0, 1, n - 3, n - 2):  # fixed r' control points (indices of Q)
+        for k in (0, 1, n - 3, n - 2):  # r' control points along the end tangents (indices of Q)
             if j <= k <= j + degree - 1:
                 t_end = window.entry_tangent if k < 2 else window.exit_tangent
-                if speed * float(np.dot(t_end, params.tdir[j])) < params.vmin[j] * (1 + 1e-5):
+                c = float(np.dot(t_end, params.tdir[j]))
+                if (len(head) == 3 and speed * c < params.vmin[j] * (1 + 1e-5)) or (len(head) == 1 and c < 0.7):
                     params.tdir[j] = t_end
     for o, ob in enumerate(obstacles):
         c, R = np.asarray(ob.center, dtype=float), ob.safety_radius
@@ -548,7 +583,8 @@ def solve_window(window: Window, kappa_max: float, reference: Path | Guide, solv
     info: dict[str, Any] = {"attempts": [], "solve_time": 0.0, "solve_times": [], "reference_length": speed}
     sides = ("reference", "mirrored")
     n0 = shape_for(speed, kappa_max, p, n_ctrl, density, n_max)
-    shapes = (n0, shape_for(speed, kappa_max, p, int(math.ceil(1.5 * n0)), 0.0, n_max))
+    cap = max(n_max, n0)
+    shapes = tuple(dict.fromkeys(min(cap, 4 * math.ceil(f * n0 / 4)) for f in (1.0, 1.5, 2.25)))
     alphas = (alpha, min(1.0, 1.35 * alpha), 0.6 * alpha)
     last = "no attempt"
     for side in sides:
@@ -641,6 +677,9 @@ class ConvexBSpline(Method):
         "guides": Param("g2cbs", "constraint orientation: 'g2cbs' = from the corrected G2CBS path (the detour "
                         "guide only when G2CBS has none); 'both' = also from the detour guide (the route pushed "
                         "out of the safety circles), keeping the shorter certified spline", choices=("g2cbs", "both")),
+        "ends": Param("free", "end conditions: 'free' = P1, P2 on the entry ray (P_{n-2}, P_{n-3} on the exit ray) "
+                      "at optimised offsets, as casadi-bspline; 'fixed' = end_condition_controls with spacing "
+                      "V h / p and ratio 2 (r'' = 0 at the ends)", choices=("free", "fixed")),
         "tighten": Param(1e-6, "relative tightening of every constraint against solver tolerance",
                          low=0.0, high=1e-2),
         "lead_factor": Param(3.0, "window lead before/after the obstacles in turning radii (spline_window)",
@@ -654,7 +693,7 @@ class ConvexBSpline(Method):
 
     def setup(self) -> None:
         p = self.params
-        self._solver = _Solver(p["degree"], (p["w_length"], p["w_accel"], p["w_jerk"]), p["tighten"])
+        self._solver = _Solver(p["degree"], (p["w_length"], p["w_accel"], p["w_jerk"]), p["tighten"], p["ends"])
         t0 = time.perf_counter()
         self._solver.program(p["n_ctrl"], 1)
         self.setup_time = time.perf_counter() - t0

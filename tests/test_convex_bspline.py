@@ -291,3 +291,33 @@ def test_degree_four_is_certified_too():
     assert res.path.max_curvature() <= 0.5 * (1 + KAPPA_RTOL)
     assert np.max(dense_curvature(res.info["ctrl"], degree=4)) <= 0.5 * (1 + KAPPA_RTOL)
     assert res.path.min_distance(sc.obstacles[0].center) >= 5 - 1e-9
+
+
+def test_fixed_end_spacing_variant_is_certified_and_ends_on_the_rays():
+    m = get_method("convex-bspline", ends="fixed")
+    sc = Scenario([[0, 0], [100, 0], [130, 50]], [Obstacle([50, 2.0], 5, 1)], kappa_max=0.5)
+    res = m.plan(sc)
+    assert res.status == "ok", res.message
+    check_ok_result(res, sc)
+    ctrl = res.info["ctrl"]
+    # P0, P1, P2 on the entry ray with |P2 - P1| = 2 |P1 - P0| (end_condition_controls, ratio 2)
+    d1, d2 = ctrl[1] - ctrl[0], ctrl[2] - ctrl[1]
+    assert abs(d1[1]) < 1e-12 and abs(d2[1]) < 1e-12 and d1[0] > 0
+    assert np.hypot(*d2) == pytest.approx(2 * np.hypot(*d1), rel=1e-12)
+
+
+def test_free_ends_lie_on_the_entry_and_exit_rays(method):
+    sc = Scenario([[0, 0], [100, 0], [130, 50]], [Obstacle([50, 2.0], 5, 1)], kappa_max=0.5)
+    res = method.plan(sc)
+    assert res.status == "ok"
+    ctrl = res.info["ctrl"]
+    # entry on leg 0 (the x axis), P0..P2 in order along it
+    assert np.all(np.abs(ctrl[:3, 1]) < 1e-12) and np.all(np.diff(ctrl[:3, 0]) >= 0)
+    # exit: P_{n-3}, P_{n-2}, P_{n-1} collinear along one of the legs, in order
+    legs = np.diff(sc.waypoints, axis=0)
+    legs = legs / np.hypot(*legs.T)[:, None]
+    d = ctrl[-1] - ctrl[-3]
+    d = d / np.hypot(*d)
+    assert min(abs(d[0] * u[1] - d[1] * u[0]) for u in legs) < 1e-9
+    e = ctrl[-2] - ctrl[-3]
+    assert abs(e[0] * d[1] - e[1] * d[0]) < 1e-9 and e @ d >= 0
