@@ -450,14 +450,20 @@ def _plan_route(W: np.ndarray, obstacles, kappa: float, side_mode: str, d_policy
     for k, (cx, cy, R) in enumerate(circles):
         crossed = [j for j in range(n - 1) if segment_distance(Wl[j][0], Wl[j][1], Wl[j + 1][0], Wl[j + 1][1],
                                                                cx, cy) < R - CLEAR_TOL]
-        if len(crossed) == 1:
-            per_leg.setdefault(crossed[0], []).append(k)
-        elif len(crossed) > 1:
-            # the corner nearest to the centre among the crossed legs' shared waypoints
-            js = [j for j in crossed if j + 1 in crossed]
-            cand = [j + 1 for j in js] or [crossed[0] + 1 if crossed[0] + 1 < n - 1 else crossed[0]]
-            wp = min(cand, key=lambda i: math.hypot(Wl[i][0] - cx, Wl[i][1] - cy))
-            corner_conflicts.append((wp, k))
+        # runs of consecutive crossed legs: a lone leg gets a detour (a route that comes back past the same
+        # circle gets one detour per pass); a run of two or more legs crosses the circle at a corner
+        runs: list[list[int]] = []
+        for j in crossed:
+            if runs and runs[-1][-1] == j - 1:
+                runs[-1].append(j)
+            else:
+                runs.append([j])
+        for run in runs:
+            if len(run) == 1:
+                per_leg.setdefault(run[0], []).append(k)
+            else:
+                wp = min((j + 1 for j in run[:-1]), key=lambda i: math.hypot(Wl[i][0] - cx, Wl[i][1] - cy))
+                corner_conflicts.append((wp, k))
     if corner_conflicts:
         return _cut_corner_and_replan(W, obstacles, kappa, side_mode, d_policy, c2, depth, corner_conflicts,
                                       "the safety circle crosses two legs")
