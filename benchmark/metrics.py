@@ -146,13 +146,16 @@ def route_deviation(points: np.ndarray, waypoints: np.ndarray) -> float:
 
 def polyline_self_intersects(pts: np.ndarray, tol: float = 1e-9) -> bool:
     """Whether two non-adjacent segments of the polyline cross or touch (a loop closing on itself, a
-    collinear retrace). Consecutive repeated points are dropped first.
+    collinear retrace). Consecutive points closer than 1e-9 x the coordinates' scale are merged first.
 
     Segments are hashed into a grid of cells twice the longest segment, so only segments sharing or
     neighbouring a cell are compared (O(N) for a path that does not pile up in one place)."""
     P = np.asarray(pts, dtype=float)
     if len(P) > 1:
-        P = P[np.concatenate([[True], np.any(P[1:] != P[:-1], axis=1)])]
+        # merge points closer than round-off (piece ends that meet to ~1e-14 m): a sliver segment would make
+        # its two neighbours "non-adjacent" and touching
+        merge = 1e-9 * max(float(np.max(np.abs(P))), 1.0)
+        P = P[np.concatenate([[True], np.hypot(*np.diff(P, axis=0).T) > merge])]
     n = len(P) - 1
     if n < 3:
         return False

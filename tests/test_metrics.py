@@ -140,6 +140,10 @@ def test_folds_flagged_for_retrace_and_loop_not_for_a_smooth_detour():
     cross = Path([Line((0.0, 0.0), (50.0, 0.0)), arc, Line(arc.end, arc.end + np.array([0.0, -10.0]))])
     m = path_metrics(cross, sc)
     assert m["folds"] and "crosses" in m["fold_reason"]
+    # pieces meeting to round-off (a 1e-14 m sliver) are not a fold
+    sliver = Path.from_polyline([[0.0, 0.0], [10.0, 0.0], [10.0 + 1e-14, 1e-14], [20.0, 10.0]])
+    m = path_metrics(sliver, Scenario([[0.0, 0.0], [10.0, 0.0], [20.0, 10.0]], [], 0.5))
+    assert not m["folds"], m["fold_reason"]
     smooth = _line_arc_line(5.0, 0.5)
     m = path_metrics(smooth, Scenario([[0.0, 0.0], smooth.end.tolist()], [], 0.5))
     assert not m["folds"] and m["fold_reason"] == ""
