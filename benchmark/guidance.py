@@ -1,16 +1,21 @@
 """Line-of-sight guidance on a continuous path, and the heading autopilot that turns it into a rudder command.
 
 Frames and units: planning frame, metres, radians CCW from +x, curvature 1/m positive to the left. The
-cross-track error ``y_e`` (m) is positive when the vehicle is to the LEFT of the path.
+cross-track error ``y_e`` (m) is the offset from the closest point along the path normal there, positive
+when the vehicle is to the LEFT of the path; on a smooth stretch it equals the distance to the path, at a
+corner or cusp of the path it is smaller (the metrics use the distance).
 
 Closest point (cannot jump across a loop)
-    Each path is sampled once, densely (``step`` m, default 0.05 m), with points, headings and curvatures
-    taken from the exact geometry (``methods.geometry.Path``). The closest point is searched among the
-    samples in a window of arc length around the previous one, ``[s_prev - back, s_prev + ahead]``, then
-    refined on the two polyline segments at the nearest sample (exact foot of the perpendicular, heading and
-    curvature interpolated linearly in s). The window moves with the vehicle, so a path that comes back near
-    itself (a loop, a hairpin) is never projected onto its later or earlier part. Chord error on an arc of
-    radius R is step^2 / (8 R): 1.6e-4 m at R = 2 m, the tightest the paper's cases use.
+    Each path is sampled once, densely (``step`` m, default 0.05 m, plus every joint between pieces), with
+    points, headings and curvatures taken from the exact geometry (``methods.geometry.Path``). The closest
+    point is searched among the samples in a window of arc length, ``[s_far - back, s_prev + ahead]``, where
+    s_prev is the previous closest point and s_far the furthest one reached so far (defaults back = 0.5 m,
+    ahead = 2 m per control step), then refined on the two polyline segments at the nearest sample (exact
+    foot of the perpendicular, heading and curvature interpolated linearly in s). s* therefore never moves
+    back by more than ``back`` from its furthest value, and moves forward continuously, so a path that comes
+    back near itself (a loop, a hairpin, a leg retraced after a cusp) is never projected onto its earlier or
+    later part. Chord error on an arc of radius R is step^2 / (8 R): 1.6e-4 m at R = 2 m, the tightest the
+    paper's cases use.
 
 LOS (Fossen; integral variant of Borhaug, Pavlov and Pettersen)
     chi_d = pi_h(s*) - atan((y_e + sigma y_int) / Delta)
@@ -114,7 +119,8 @@ class HeadingGains:
 @dataclass
 class Projection:
     """Closest points for n vehicles: vertex index (local to each path), arc length s* (m), signed
-    cross-track error y_e (m, + left), path heading (rad, unwrapped) and curvature (1/m) at s*,
+    cross-track error y_e (m, + left, in the path frame at s*: what LOS uses), distance to the closest
+    point ``dist`` (m: what the metrics use), path heading (rad, unwrapped) and curvature (1/m) at s*,
     ``beyond_end`` (m): signed distance of the vehicle past the plane through the path's end normal to its
     end heading, and ``on_last``: whether the closest point is on the path's last segment. The vehicle has
     passed the end when both ``on_last`` and ``beyond_end >= 0``."""
@@ -122,6 +128,7 @@ class Projection:
     index: np.ndarray
     s: np.ndarray
     ye: np.ndarray
+    dist: np.ndarray
     heading: np.ndarray
     kappa: np.ndarray
     beyond_end: np.ndarray
@@ -140,6 +147,10 @@ class SampledPaths:
             if not isinstance(p, Path):
                 raise GuidanceError(f"expected a methods.geometry.Path, got {type(p).__name__}")
             st = p.stations(step)
+            joints = p.offsets[1:-1]
+            if joints.size:  # sample every joint exactly, so a corner or cusp is not cut by a chord
+                st = np.union1d(st, joints)
+                st = st[np.concatenate([[True], np.diff(st) > 1e-9 * max(p.length, 1.0)])]
             pts = p.point_at(st)
             if not np.all(np.isfinite(pts)):
                 raise GuidanceError("path evaluates to non-finite points; cannot track it")
@@ -181,14 +192,18 @@ class SampledPaths:
         self.small = np.arange(-self.w, self.w + 1, dtype=np.int64)
         self.max_iter = (self.n_back + self.n_ahead) // self.w + 2
 
-    def project(self, px: np.ndarray, py: np.ndarray, index_prev: np.ndarray, track: np.ndarray) -> Projection:
+    def project(self, px: np.ndarray, py: np.ndarray, index_prev: np.ndarray, track: np.ndarray,
+                index_far: np.ndarray | None = None) -> Projection:
         """Closest points of vehicles at (px, py) (m) on the paths ``track`` (indices into the paths),
-        searched around their previous vertex indices ``index_prev`` (local to each path).
+        searched around their previous vertex indices ``index_prev`` (local to each path); ``index_far``
+        (default ``index_prev``) is the furthest vertex reached so far.
 
         The nearest sample is found by a local search: among the samples within ``w`` of the current one;
-        while the nearest is at the edge of that small window the window moves on, at most ``back`` m
-        backwards and ``ahead`` m forwards from ``index_prev`` in total. It then refines on the two
+        while the nearest is at the edge of that small window the window moves on, down to ``back`` m
+        before ``index_far`` and up to ``ahead`` m after ``index_prev``. It then refines on the two
         segments at that sample."""
+        if index_far is None:
+            index_far = index_prev
         base = self.base[track]
         last = self.count[track] - 1
         v = index_prev.copy()
@@ -201,7 +216,7 @@ class SampledPaths:
             dy = self.y[g] - py[todo, None]
             j = np.argmin(dx * dx + dy * dy, axis=1)
             nv = cand[np.arange(len(j)), j]
-            lo = index_prev[todo] - self.n_back
+            lo = index_far[todo] - self.n_back
             hi = index_prev[todo] + self.n_ahead
             nv = np.clip(nv, lo, hi)
             moved = ((j == 0) | (j == 2 * w)) & (nv != v[todo]) & (nv > lo) & (nv < hi)
@@ -218,18 +233,24 @@ class SampledPaths:
         u = np.minimum(np.maximum(qx * tx + qy * ty, 0.0), L)
         ex = qx - u * tx
         ey = qy - u * ty
-        pick = np.argmin(ex * ex + ey * ey, axis=0)
+        d2 = ex * ex + ey * ey
+        pick = np.argmin(d2, axis=0)
         cols = np.arange(len(v))
         seg, u, L = seg[pick, cols], u[pick, cols], L[pick, cols]
-        ye = (tx * qy - ty * qx)[pick, cols]  # signed lateral offset, + to the left
+        ex, ey, d2 = ex[pick, cols], ey[pick, cols], d2[pick, cols]
         w_ = u / np.where(L > 0, L, 1.0)
         gi = seg + base
         s = self.s[gi] + w_ * (self.s[gi + 1] - self.s[gi])
         heading = self.heading[gi] + w_ * (self.heading[gi + 1] - self.heading[gi])
+        # LOS cross-track error in the path frame at s* (Fossen: y_e = -(x - x_p) sin pi_h + (y - y_p) cos pi_h)
+        # and the distance to the closest point; they agree on a smooth stretch, and differ where the foot
+        # is clamped at a sample (a corner, a cusp): there the distance also counts the overshoot
+        ye = ey * np.cos(heading) - ex * np.sin(heading)
+        dist = np.sqrt(d2)
         kappa = self.kappa[gi] + w_ * (self.kappa[gi + 1] - self.kappa[gi])
         ge = base + last
         beyond = (px - self.x[ge]) * self.tx[ge] + (py - self.y[ge]) * self.ty[ge]
-        return Projection(v, s, ye, heading, kappa, beyond, seg == last - 1)
+        return Projection(v, s, ye, dist, heading, kappa, beyond, seg == last - 1)
 
 
 def los_course(path_heading, ye, yint, lookahead: float, sigma: float):

@@ -22,7 +22,9 @@ Defaults: the identified REMUS-100 set, LOS lookahead 10 m, no integral term, cu
     check is for; pass ``{"feedforward": False}`` for the textbook LOS loop (the report shows both).
 
 Metrics (per track, over the simulated time up to finish or the limit)
-    max_cte (m), rms_cte (m), iae_cte (m s): max, RMS and integral of |y_e| (rectangle rule at the samples);
+    max_cte (m), rms_cte (m), iae_cte (m s): max, RMS and integral of the distance from the vehicle to the
+    closest point of the path (rectangle rule at the control samples; equal to |y_e| except where the
+    closest point is a corner or cusp of the path);
     rudder_saturation: share of control samples whose command exceeds the rudder limit;
     min_clearance (m): least distance from the track (the vehicle's reference point, each RK4 step taken as a
     straight chord) to any safety circle, minus its radius (+inf without obstacles; < 0 inside);
@@ -120,7 +122,8 @@ class TrackConfig:
 class TrackResult:
     """One simulated track: ``metrics`` (see ``METRIC_KEYS``), the declared ``time_limit`` and the
     ``simulated_time`` (s), and with ``record=True`` a ``history`` of arrays over the control samples:
-    t, x, y, psi, r, delta (rad), delta_c (unsaturated command, rad), s (m), ye (m)."""
+    t, x, y, psi, r, delta (rad), delta_c (unsaturated command, rad), s (m), ye (m: the LOS cross-track
+    error in the path frame at s*) and cte (m: the distance to the closest point, signed like ye)."""
 
     metrics: dict[str, float]
     time_limit: float
@@ -212,6 +215,7 @@ def simulate_many(paths: Sequence[Path], config: TrackConfig | None = None, *, s
     clear_s = np.full((n, ocx.shape[1]), np.inf)
     ids = np.arange(n)
     idx = np.zeros(n, dtype=np.int64)
+    idx_far = np.zeros(n, dtype=np.int64)  # furthest sample reached: s* never goes back more than window_back
     yint = np.zeros(n)
     prev_beyond = np.full(n, -np.inf)  # beyond_end at the previous sample
     U, lim = U_all.copy(), limit.copy()
@@ -219,7 +223,8 @@ def simulate_many(paths: Sequence[Path], config: TrackConfig | None = None, *, s
     hist = None
     if record:
         kmax = int(math.floor(limit.max() / dt + 1e-9)) + 2
-        hist = {k: np.full((kmax, n), np.nan) for k in ("t", "x", "y", "psi", "r", "delta", "delta_c", "s", "ye")}
+        hist = {k: np.full((kmax, n), np.nan) for k in ("t", "x", "y", "psi", "r", "delta", "delta_c", "s", "ye",
+                                                         "cte")}
 
     if engine == "scalar" or (engine == "auto" and n < _SCALAR_BELOW):
         for i in range(n):
@@ -239,7 +244,7 @@ def simulate_many(paths: Sequence[Path], config: TrackConfig | None = None, *, s
     k = 0
     while ids.size:
         t = k * dt
-        pr = sp.project(X[0], X[1], idx, ids)
+        pr = sp.project(X[0], X[1], idx, ids, idx_far)
         # finished: passed the end plane this step (the first sample cannot finish)
         done = (pr.on_last & (pr.beyond_end >= 0.0)) if k > 0 else np.zeros(ids.size, dtype=bool)
         if done.any():
@@ -254,27 +259,29 @@ def simulate_many(paths: Sequence[Path], config: TrackConfig | None = None, *, s
             t_end[ids[stop]] = t
             keep = ~stop
             ids, X, idx, yint, U, lim = ids[keep], X[:, keep], pr.index[keep], yint[keep], U[keep], lim[keep]
+            idx_far = np.maximum(idx_far[keep], idx)
             prev_beyond = pr.beyond_end[keep]
             if have_obs:
                 cx, cy = cx[keep], cy[keep]
             if not ids.size:
                 break
-            pr_s, ye, hd, kap = pr.s[keep], pr.ye[keep], pr.heading[keep], pr.kappa[keep]
+            pr_s, ye, dist = pr.s[keep], pr.ye[keep], pr.dist[keep]
+            hd, kap = pr.heading[keep], pr.kappa[keep]
         else:
             idx, prev_beyond = pr.index, pr.beyond_end
-            pr_s, ye, hd, kap = pr.s, pr.ye, pr.heading, pr.kappa
+            idx_far = np.maximum(idx_far, idx)
+            pr_s, ye, dist, hd, kap = pr.s, pr.ye, pr.dist, pr.heading, pr.kappa
 
         chi_d = los_course(hd, ye, yint, gd.lookahead, gd.ilos_gain)
         dc = rudder_command(chi_d, X[2], X[3], kap, U, gains, v.K, gd.feedforward)
-        a = np.abs(ye)
-        max_ye[ids] = np.maximum(max_ye[ids], a)
-        int_ye2[ids] += ye * ye * dt
-        int_abs[ids] += a * dt
+        max_ye[ids] = np.maximum(max_ye[ids], dist)
+        int_ye2[ids] += dist * dist * dt
+        int_abs[ids] += dist * dt
         n_sat[ids] += np.abs(dc) > v.delta_max
         n_steps[ids] += 1
         if hist is not None:
             for key, val in (("t", t), ("x", X[0]), ("y", X[1]), ("psi", X[2]), ("r", X[3]), ("delta", X[4]),
-                             ("delta_c", dc), ("s", pr_s), ("ye", ye)):
+                             ("delta_c", dc), ("s", pr_s), ("ye", ye), ("cte", np.copysign(dist, ye))):
                 hist[key][k, ids] = val
         if gd.ilos_gain > 0.0:
             yint = yint + dt * ilos_rate(ye, yint, gd.lookahead, gd.ilos_gain)

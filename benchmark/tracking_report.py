@@ -189,7 +189,7 @@ def _figure(scenario: Scenario, runs: list[tuple[str, object, object]], path_out
         fin = "" if res.metrics["finished"] else ", not finished"
         ax.plot(h["x"], h["y"], "-", color=c, lw=1.4,
                 label=f"{label} (max |y_e| {res.metrics['max_cte']:.2f} m{fin})")
-        ax2.plot(h["s"], h["ye"], "-", color=c, lw=1.2, label=label)
+        ax2.plot(h["s"], h["cte"], "-", color=c, lw=1.2, label=label)
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")

@@ -25,7 +25,7 @@ def run_one(sp: SampledPaths, track: int, v: VehicleParams, gains: HeadingGains,
             obstacles: list[tuple[float, float]], record: bool) -> dict:
     """Simulate path ``track`` of ``sp``; returns the raw accumulators (max_ye, int_ye2, int_abs, n_sat,
     n_steps, t_finish, t_end, clear: min chord distance per obstacle centre) and, with ``record``, the
-    history lists (t, x, y, psi, r, delta, delta_c, s, ye)."""
+    history lists (t, x, y, psi, r, delta, delta_c, s, ye, cte)."""
     b0 = int(sp.base[track])
     n_pts = int(sp.count[track])
     last = n_pts - 1
@@ -46,14 +46,14 @@ def run_one(sp: SampledPaths, track: int, v: VehicleParams, gains: HeadingGains,
     h2, h6 = 0.5 * dt, dt / 6.0
 
     x, y, psi, r, d = start
-    idx = 0
+    idx = idx_far = 0
     yint = 0.0
     prev_beyond = -math.inf
     max_ye = int_ye2 = int_abs = 0.0
     n_sat = n_steps = 0
     t_finish = math.nan
     clear = [math.inf] * len(obstacles)
-    hist = {key: [] for key in ("t", "x", "y", "psi", "r", "delta", "delta_c", "s", "ye")} if record else None
+    hist = {key: [] for key in ("t", "x", "y", "psi", "r", "delta", "delta_c", "s", "ye", "cte")} if record else None
 
     cos, sin = math.cos, math.sin
 
@@ -61,7 +61,7 @@ def run_one(sp: SampledPaths, track: int, v: VehicleParams, gains: HeadingGains,
     while True:
         t = k * dt
         # -- nearest sample: windowed search around the previous one (as SampledPaths.project)
-        lo, hi = idx - n_back, idx + n_ahead
+        lo, hi = idx_far - n_back, idx + n_ahead
         cur = idx
         for _ in range(max_iter):
             best_j, best_d2, best_c = 0, math.inf, cur
@@ -97,11 +97,13 @@ def run_one(sp: SampledPaths, track: int, v: VehicleParams, gains: HeadingGains,
             ex, ey = qx - u * tx, qy - u * ty
             d2 = ex * ex + ey * ey
             if best is None or d2 < best[0]:
-                best = (d2, seg, u, ln, tx * qy - ty * qx)
-        _, seg, u, ln, ye = best
+                best = (d2, seg, u, ln, ex, ey)
+        d2, seg, u, ln, ex, ey = best
         wf = u / ln if ln > 0 else 0.0
         s_star = S[seg] + wf * (S[seg + 1] - S[seg])
         hd = H[seg] + wf * (H[seg + 1] - H[seg])
+        ye = ey * cos(hd) - ex * sin(hd)  # LOS cross-track error in the path frame at s*
+        dist = math.sqrt(d2)  # distance to the closest point (the metrics)
         kap = KA[seg] + wf * (KA[seg + 1] - KA[seg])
         beyond = (x - xe) * txe + (y - ye_end) * tye
         # -- end of the track
@@ -113,6 +115,8 @@ def run_one(sp: SampledPaths, track: int, v: VehicleParams, gains: HeadingGains,
         if (k + 1) * dt > limit + 1e-9:
             break
         idx, prev_beyond = vtx, beyond
+        if vtx > idx_far:
+            idx_far = vtx
         # -- LOS and autopilot
         chi_d = hd - math.atan((ye + sigma * yint) / lookahead)
         e = (chi_d - psi + math.pi) % _TWO_PI - math.pi
@@ -121,16 +125,16 @@ def run_one(sp: SampledPaths, track: int, v: VehicleParams, gains: HeadingGains,
             dc = r_d / K + kp * e + kd * (r_d - r)
         else:
             dc = kp * e - kd * r
-        a = abs(ye)
+        a = dist
         if a > max_ye:
             max_ye = a
-        int_ye2 += ye * ye * dt
+        int_ye2 += a * a * dt
         int_abs += a * dt
         n_sat += abs(dc) > dmax
         n_steps += 1
         if record:
             for key, val in (("t", t), ("x", x), ("y", y), ("psi", psi), ("r", r), ("delta", d),
-                             ("delta_c", dc), ("s", s_star), ("ye", ye)):
+                             ("delta_c", dc), ("s", s_star), ("ye", ye), ("cte", math.copysign(dist, ye))):
                 hist[key].append(val)
         if sigma > 0.0:
             eo = ye + sigma * yint

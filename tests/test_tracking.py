@@ -233,6 +233,25 @@ def test_projection_does_not_jump_across_a_loop():
     assert r.metrics["time_to_finish"] == pytest.approx(path.length / U, abs=0.05)
 
 
+def test_cusp_is_sampled_and_the_error_is_the_distance_to_the_path():
+    # out 50 m and back: the vehicle overshoots the cusp and turns at full rudder on a circle of R_min, so
+    # it gets one turning diameter 2 R_min away from the path before it is back on it
+    path = Path.from_polyline([[0.0, 0.0], [50.0, 0.0], [0.0, 1e-4]])
+    sp = SampledPaths([path], step=0.05)
+    assert np.min(np.hypot(sp.x - 50.0, sp.y)) == 0.0  # the cusp itself is a sample
+    for engine in ("scalar", "vector"):
+        r = simulate(path, cfg(), record=True, engine=engine)
+        h = r.history
+        assert r.metrics["finished"] == 1.0
+        D = 2 * REMUS100.min_turn_radius
+        assert D * 0.97 <= r.metrics["max_cte"] <= D * 1.05
+        # the error reported is the distance to the path (exact for this polyline), not only its lateral part
+        exact = np.array([path.min_distance(q) for q in np.column_stack([h["x"], h["y"]])[::50]])
+        assert np.allclose(np.abs(h["cte"][::50]), exact, atol=1e-6)
+        # s* never goes back by more than the window from the furthest point reached
+        assert np.all(h["s"] >= np.maximum.accumulate(h["s"]) - 0.5 - 0.05)
+
+
 @settings(max_examples=10, deadline=None)
 @given(seed=st.integers(0, 10_000))
 def test_sampled_projection_matches_exact_geometry(seed):
