@@ -280,10 +280,12 @@ def test_mirrored_scenario_gives_mirrored_path(seed, n):
 # -- against the printed steps -------------------------------------------------------------------------------
 
 def test_succeeds_wherever_printed_steps_are_collision_free():
+    from scenarios.generators import generate
+
     paper = get_method("g2cbs-paper")
     free = 0
-    for seed in range(400):
-        s = random_scenario(10_000 + seed, 1, "mid")
+    scenarios = [random_scenario(10_000 + seed, 1, "mid") for seed in range(300)] + generate("single", 150, 3)
+    for seed, s in enumerate(scenarios):
         rp = paper.plan(s)
         if rp.status != "ok":
             continue
@@ -292,7 +294,7 @@ def test_succeeds_wherever_printed_steps_are_collision_free():
         free += 1
         r = G2CBS.plan(s)
         assert r.status == "ok", (seed, r.message)
-    assert free >= 20  # the comparison is not vacuous
+    assert free >= 30  # the comparison is not vacuous
 
 
 # -- the shared primitives -----------------------------------------------------------------------------------
@@ -340,3 +342,23 @@ def test_chain_sub_arcs_stay_on_the_corner_side():
                 e = b - a
                 n = np.array([-e[1], e[0]]) / np.hypot(*e)  # left of travel = the corner's side
                 assert np.all((pts - a) @ n >= -1e-13)
+
+
+def test_max_fit_keeps_the_waypoints_and_lowers_curvature():
+    """max-fit smooths the same polyline with d >= eq. (19): peak curvature and its rate can only drop."""
+    mf = get_method("g2cbs", d_policy="max-fit")
+    kept = 0
+    for seed in range(40):
+        s = random_scenario(20_000 + seed, 1, "mid")
+        a, b = G2CBS.plan(s), mf.plan(s)
+        assert a.status == b.status
+        if not a.success:
+            continue
+        check_ok_path(s, b.path)
+        assert np.array_equal(np.array(a.info["waypoints"]), np.array(b.info["waypoints"]))
+        assert b.path.max_curvature() <= a.path.max_curvature() * (1.0 + 1e-9)
+        if b.info["d_policy_applied"] == "max-fit":
+            kept += 1
+            assert b.path.max_curvature_rate() <= a.path.max_curvature_rate() * (1.0 + 1e-6)
+            assert b.path.length <= a.path.length * (1.0 + 1e-12)  # deeper corner cuts, never longer
+    assert kept >= 10
