@@ -91,7 +91,7 @@ from scenarios import Scenario
 
 from .base import Method, Param, PlanResult
 from .g2cbs import SmoothingError, smooth
-from .geometry import Bezier, Path, bspline_to_path, clamped_knots, derivative_control_points
+from .geometry import Bezier, Line, Path, bspline_to_path, clamped_knots, derivative_control_points
 from .geometry.bspline import basis_matrix
 from .spline_window import Window, WindowError, assemble, choose_window, end_condition_controls
 
@@ -311,9 +311,12 @@ class Guide:
                 t = np.linspace(0.0, 1.0, per_piece + 1)
                 pts.append(piece.point_t(t))
                 tan.append(_unit(piece.d1_t(t)))
+            elif isinstance(piece, Line):
+                pts.append(np.array([piece.start, piece.end]))
+                d = _unit(piece.end - piece.start)
+                tan.append(np.array([d, d]))
             else:
-                k = 1 if piece.max_abs_curvature() == 0.0 else per_piece
-                sl = np.linspace(0.0, piece.length, k + 1)
+                sl = np.linspace(0.0, piece.length, per_piece + 1)
                 pts.append(piece.point_at(sl))
                 h = piece.heading_at(sl)
                 tan.append(np.stack([np.cos(h), np.sin(h)], axis=1))

@@ -321,3 +321,14 @@ def test_free_ends_lie_on_the_entry_and_exit_rays(method):
     assert min(abs(d[0] * u[1] - d[1] * u[0]) for u in legs) < 1e-9
     e = ctrl[-2] - ctrl[-3]
     assert abs(e[0] * d[1] - e[1] * d[0]) < 1e-9 and e @ d >= 0
+
+
+def test_refinement_and_both_guides_stay_certified():
+    sc = Scenario([[0, 0], [90, 0], [150, 40]], [Obstacle([45, 1.5], 5, 1)], kappa_max=0.5)
+    base = get_method("convex-bspline").plan(sc)
+    for kw in ({"refine": 2}, {"guides": "both"}):
+        res = get_method("convex-bspline", **kw).plan(sc)
+        assert res.status == "ok", res.message
+        check_ok_result(res, sc)
+        # both variants only add options the default also has: never much longer (solver tolerance aside)
+        assert res.path.length <= base.path.length * (1 + 1e-3)
