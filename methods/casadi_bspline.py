@@ -37,7 +37,15 @@ from scenarios import Scenario
 from .base import Method, Param, PlanResult
 from .g2cbs import SmoothingError
 from .geometry import Path, basis_matrix, bspline_to_path, clamped_knots
-from .spline_window import Window, WindowError, assemble, choose_window, path_polyline, project_to_route, route_stations
+from .spline_window import (
+    Window,
+    WindowError,
+    assemble_windows,
+    choose_windows,
+    path_polyline,
+    project_to_route,
+    route_stations,
+)
 
 __all__ = ["CasadiBSpline", "SplineNLP"]
 
@@ -165,7 +173,7 @@ class CasadiBSpline(Method):
         "degree": Param(3, "B-spline degree", choices=(3, 5)),
         "n_ctrl": Param(13, "number of control points of the spline", low=7, high=200),
         "colloc_per_ctrl": Param(5, "collocation points per control point (>= 5)", low=5, high=50),
-        "curvature_weight": Param(1.0, "weight w of ∫(κ/κmax)² ds against length (dimensionless)",
+        "curvature_weight": Param(0.1, "weight w of ∫(κ/κmax)² ds against length (dimensionless)",
                                   low=0.0, high=1e3),
         "v_min": Param(0.3, "speed lower bound |r'(u)|, in units of the initial guess's length (u in [0, 1])",
                        low=1e-3, high=0.9),
@@ -287,25 +295,34 @@ class CasadiBSpline(Method):
         prm = self.params
         reference = self._reference(scenario)
         try:
-            win = choose_window(scenario, reference, prm["lead_factor"])
+            wins = choose_windows(scenario, reference, prm["lead_factor"])
         except WindowError as exc:
             return PlanResult("infeasible", message=str(exc))
-        if win is None:
+        if not wins:
             return self._no_window(scenario)
-        info: dict[str, Any] = {"window": (win.entry.tolist(), win.exit.tolist()), "n_obstacles": len(win.obstacles),
-                                "attempts": [], "iterations": 0, "solver_time": 0.0,
-                                "reference": reference is not None}
-        last = "no attempt"
+        info: dict[str, Any] = {"windows": [(w.entry.tolist(), w.exit.tolist()) for w in wins],
+                                "n_obstacles": sum(len(w.obstacles) for w in wins), "attempts": [],
+                                "iterations": 0, "solver_time": 0.0, "reference": reference is not None,
+                                "guess": [], "rounds": [], "control_points": [],
+                                "spline_max_curvature": 0.0, "spline_clearance": math.inf}
+        info["window"] = info["windows"][0]
         deadline = t_start + 3.0 * prm["max_wall_time"]
-        for guess_name, pts in self._guesses(scenario, win, reference):
-            res = self._solve_from(scenario, win, guess_name, pts, info)
-            if isinstance(res, PlanResult):
-                return res
-            last = res
-            if time.perf_counter() > deadline:
-                break
-        info["plan_time"] = time.perf_counter() - t_start
-        return PlanResult("failed", message=f"no verified spline: {last}", info=info)
+        splines = []
+        for k, win in enumerate(wins):
+            last = "no attempt"
+            for guess_name, pts in self._guesses(scenario, win, reference):
+                res = self._solve_from(scenario, win, guess_name, pts, info, k)
+                if not isinstance(res, str):
+                    splines.append(res)
+                    break
+                last = res
+                if time.perf_counter() > deadline:
+                    break
+            if len(splines) <= k:
+                info["plan_time"] = time.perf_counter() - t_start
+                where = f" (window {k + 1} of {len(wins)})" if len(wins) > 1 else ""
+                return PlanResult("failed", message=f"no verified spline{where}: {last}", info=info)
+        return self._finish(scenario, wins, splines, info, t_start)
 
     def _no_window(self, scenario: Scenario) -> PlanResult:
         from .g2cbs import smooth
@@ -321,11 +338,10 @@ class CasadiBSpline(Method):
                           {"window": None, "iterations": 0})
 
     def _solve_from(self, scenario: Scenario, win: Window, guess_name: str, pts: np.ndarray,
-                    info: dict) -> PlanResult | str:
-        """Solve and refine from one initial point set; a verified ok PlanResult, or the reason it failed."""
+                    info: dict, k: int = 0) -> Path | str:
+        """Solve and refine from one initial point set: the verified spline, or the reason it failed."""
         prm = self.params
         kappa = scenario.kappa_max
-        t_start = time.perf_counter()
         # normalised frame: origin at entry, unit = the guess's length (so |r'(u)| is about 1)
         L = float(np.sum(np.hypot(*np.diff(pts, axis=0).T)))
         org = win.entry
@@ -350,8 +366,9 @@ class CasadiBSpline(Method):
             sol = nlp.solve(z, p, lam_x, lam_g)
             info["iterations"] += sol["iterations"]
             info["solver_time"] += sol["time"]
-            att = {"guess": guess_name, "round": rnd, "status": sol["status"], "iterations": sol["iterations"],
-                   "time": sol["time"], "kappa_bound": kb / L, "n_colloc": nlp.n_colloc}
+            att = {"window": k, "guess": guess_name, "round": rnd, "status": sol["status"],
+                   "iterations": sol["iterations"], "time": sol["time"], "kappa_bound": kb / L,
+                   "n_colloc": nlp.n_colloc}
             info["attempts"].append(att)
             info["ipopt_status"] = sol["status"]
             if sol["status"] not in _SOLVED:
@@ -365,8 +382,12 @@ class CasadiBSpline(Method):
             k_ok = kmax <= kappa * (1.0 + prm["kappa_rtol"])
             c_ok = clr >= -prm["clearance_tol"]
             if k_ok and c_ok:
-                info.update(spline_max_curvature=kmax, spline_clearance=clr, guess=guess_name, rounds=rnd)
-                return self._finish(scenario, win, spline, ctrl, info, t_start)
+                info["spline_max_curvature"] = max(info["spline_max_curvature"], kmax)
+                info["spline_clearance"] = min(info["spline_clearance"], clr)
+                info["guess"].append(guess_name)
+                info["rounds"].append(rnd)
+                info["control_points"].append(ctrl)
+                return spline
             reason = (f"dense check after {rnd + 1} solve(s): max curvature {kmax:.9g} (bound {kappa:.9g}), "
                       f"clearance {clr:.3g} m")
             z, lam_x, lam_g = sol["z"], sol["lam_x"], sol["lam_g"]
@@ -384,29 +405,31 @@ class CasadiBSpline(Method):
                     lam_x = lam_g = None
         return reason
 
-    def _finish(self, scenario: Scenario, win: Window, spline: Path, ctrl: np.ndarray, info: dict,
+    def _finish(self, scenario: Scenario, wins: list[Window], splines: list[Path], info: dict,
                 t_start: float) -> PlanResult:
-        """Assemble prefix + spline + suffix and verify the parts the spline check did not cover: the
-        smoothed prefix/suffix (exact curvature, clearance to every obstacle) and the spline's clearance to
-        the obstacles outside the window."""
+        """Assemble and verify the parts the spline checks did not cover: the smoothed route outside the
+        windows (exact curvature, clearance to every obstacle) and each spline's clearance to the obstacles
+        outside its window."""
         prm = self.params
         kappa = scenario.kappa_max
         try:
-            full = assemble(scenario, win, spline)
+            full = assemble_windows(scenario, wins, splines)
         except SmoothingError as exc:
-            return PlanResult("failed", message=f"route outside the window cannot be smoothed: {exc}", info=info)
-        n_pre = len(full.pieces) - len(spline.pieces)
-        others = [p for p in full.pieces if not any(p is q for q in spline.pieces)]
-        del n_pre
+            return PlanResult("failed", message=f"route outside the windows cannot be smoothed: {exc}", info=info)
+        ids = {id(p) for sp in splines for p in sp.pieces}
+        others = [p for p in full.pieces if id(p) not in ids]
         k_other = max((p.max_abs_curvature() for p in others), default=0.0)
         kfull = max(k_other, info["spline_max_curvature"])
-        outside = [o for o in scenario.obstacles if not any(o is w for w in win.obstacles)]
-        c_other = min([info["spline_clearance"]]
-                      + [Path(others).min_distance(o.center) - o.safety_radius for o in scenario.obstacles if others]
-                      + [spline.min_distance(o.center) - o.safety_radius for o in outside])
-        info.update(control_points=ctrl, max_curvature=kfull, clearance=c_other,
-                    plan_time=time.perf_counter() - t_start)
-        if kfull > kappa * (1.0 + prm["kappa_rtol"]) or c_other < -prm["clearance_tol"]:
+        clr = [info["spline_clearance"]]
+        if others:
+            rest = Path(others)
+            clr += [rest.min_distance(o.center) - o.safety_radius for o in scenario.obstacles]
+        for w, sp in zip(wins, splines, strict=True):
+            clr += [sp.min_distance(o.center) - o.safety_radius for o in scenario.obstacles
+                    if not any(o is q for q in w.obstacles)]
+        c_all = min(clr)
+        info.update(max_curvature=kfull, clearance=c_all, plan_time=time.perf_counter() - t_start)
+        if kfull > kappa * (1.0 + prm["kappa_rtol"]) or c_all < -prm["clearance_tol"]:
             return PlanResult("failed", message=f"assembled path fails the dense check: max curvature {kfull:.9g} "
-                              f"(bound {kappa:.9g}), clearance {c_other:.3g} m", info=info)
+                              f"(bound {kappa:.9g}), clearance {c_all:.3g} m", info=info)
         return PlanResult("ok", full, "verified B-spline avoidance", info)

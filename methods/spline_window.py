@@ -12,7 +12,8 @@ Choice of the window (documented interpretation, kept simple):
   G2CBS-smoothed route (corner cuts). Each touching obstacle covers a station interval [s_in, s_out] of
   route arc length (where the polyline is inside its circle; for an obstacle met only by a corner cut, the
   closest station +- its safety radius).
-* There is one window, from before the first touching obstacle to after the last: entry is the first
+* ``choose_window`` gives one window, from before the first touching obstacle to after the last
+  (``choose_windows`` gives one per cluster of obstacles whose windows overlap): entry is the first
   station where the route enters any touching obstacle's circle inflated to radius
   ``2 R + lead_factor / kappa_max``, exit the last station where it leaves one (for an obstacle centred on
   the route: lead_factor turning radii plus R before and after its safety circle), clamped to the route's
@@ -41,8 +42,9 @@ from scenarios import Obstacle, Scenario
 from .g2cbs import GAMMA_STRAIGHT, C2Choice, corner_d, deflection, smooth
 from .geometry import Line, Path
 
-__all__ = ["Window", "WindowError", "assemble", "choose_window", "end_condition_controls", "route_stations",
-           "point_at_station", "project_to_route", "obstacle_interval", "path_polyline", "DEFAULT_LEAD_FACTOR"]
+__all__ = ["Window", "WindowError", "assemble", "assemble_windows", "between", "choose_window", "choose_windows",
+           "end_condition_controls", "route_stations", "point_at_station", "project_to_route",
+           "obstacle_interval", "path_polyline", "DEFAULT_LEAD_FACTOR"]
 
 #: lead before/after the obstacles, in turning radii 1/kappa_max (plus the safety radius)
 DEFAULT_LEAD_FACTOR = 3.0
@@ -238,38 +240,36 @@ def _reference_span(scenario: Scenario, reference: Path, s_lo: float, s_hi: floa
     return lo, hi
 
 
-def choose_window(scenario: Scenario, reference: Path | None = None,
-                  lead_factor: float = DEFAULT_LEAD_FACTOR, c2: C2Choice | float = "exact") -> Window | None:
-    """The window the spline replaces (see the module docstring), or None when no obstacle touches the
-    route (nor the G2CBS-smoothed route). Raises ``WindowError`` saying why none can be placed (first or last
-    waypoint inside a safety circle, a U-turn corner next to the window)."""
-    if not (isinstance(lead_factor, (int, float)) and math.isfinite(lead_factor) and lead_factor >= 0):
-        raise WindowError(f"lead_factor must be a finite number >= 0 (turning radii), got {lead_factor!r}")
-    W = np.asarray(scenario.waypoints, dtype=float)
-    kappa = scenario.kappa_max
+def _check_ends(scenario: Scenario) -> None:
+    W = scenario.waypoints
     for ob in scenario.obstacles:
         for end, name in ((W[0], "first"), (W[-1], "last")):
             if math.hypot(*(end - ob.center)) <= ob.safety_radius:
                 raise WindowError(f"the {name} waypoint {end.tolist()} is inside the safety circle of {ob!r}: "
                                   "the route cannot be left and rejoined outside it")
-    touching = _touching(scenario, c2)
-    if not touching:
-        return None
-    cum = route_stations(W)
-    total = float(cum[-1])
-    s_lo = min(t[1] for t in touching)
-    s_hi = max(t[2] for t in touching)
+
+
+def _raw_span(scenario: Scenario, group, reference: Path | None, lead_factor: float) -> tuple[float, float]:
+    """Stations (before the corner adjustment) of a window around the touching obstacles ``group``."""
+    W = scenario.waypoints
+    s_lo = min(t[1] for t in group)
+    s_hi = max(t[2] for t in group)
     # lead: entry/exit outside every touching circle inflated to 2 R + lead_factor / kappa_max (for an
     # obstacle centred on the route: lead_factor turning radii + R before the circle along the route)
     s_e, s_x = s_lo, s_hi
-    for ob, _, _ in touching:
-        iv = obstacle_interval(W, ob.center, 2.0 * ob.safety_radius + lead_factor / kappa)
+    for ob, _, _ in group:
+        iv = obstacle_interval(W, ob.center, 2.0 * ob.safety_radius + lead_factor / scenario.kappa_max)
         if iv is not None:
             s_e, s_x = min(s_e, iv[0]), max(s_x, iv[1])
     if reference is not None:
         r_lo, r_hi = _reference_span(scenario, reference, s_lo, s_hi)
         s_e, s_x = min(s_e, r_lo), max(s_x, r_hi)
-    d = _corner_ds(W, kappa, c2)
+    return s_e, s_x
+
+
+def _adjust(W: np.ndarray, cum: np.ndarray, d: np.ndarray, s_e: float, s_x: float) -> tuple[float, float]:
+    """Move entry/exit off the remaining corners' G2CBS zones (see the module docstring)."""
+    total = float(cum[-1])
     # entry: at least d_j after the waypoint W_j that starts its leg, else move to d_j before W_j
     s_e = max(s_e, 0.0)
     while True:
@@ -287,6 +287,12 @@ def choose_window(scenario: Scenario, reference: Path | None = None,
         if not math.isfinite(d[j + 1]):
             raise WindowError(f"waypoint {j + 1} is a U-turn next to the avoidance window: no G2CBS corner fits")
         s_x = min(cum[j + 1] + d[j + 1], total)
+    return s_e, s_x
+
+
+def _make_window(scenario: Scenario, group, s_e: float, s_x: float, lead_factor: float) -> Window:
+    W = np.asarray(scenario.waypoints, dtype=float)
+    cum = route_stations(W)
     entry, e_leg = point_at_station(W, s_e, "after")
     exit_, x_leg = point_at_station(W, s_x, "before")
     heading = [math.atan2(*(W[k + 1] - W[k])[::-1]) for k in range(len(W) - 1)]
@@ -295,23 +301,74 @@ def choose_window(scenario: Scenario, reference: Path | None = None,
     prefix = [W[k] for k in range(len(W)) if cum[k] < s_e - eps] + [entry]
     suffix = [exit_] + [W[k] for k in range(len(W)) if cum[k] > s_x + eps]
     dropped = tuple(k for k in range(len(W)) if s_e - eps <= cum[k] <= s_x + eps)
-    # obstacles the spline must clear: touching ones and those near the windowed route
-    lead = lead_factor / kappa + max(t[0].safety_radius for t in touching)
+    # obstacles the spline must clear: the group's and those near the windowed route
+    lead = lead_factor / scenario.kappa_max + max(t[0].safety_radius for t in group)
     inner_pts = np.array([W[k] for k in dropped if s_e < cum[k] < s_x]).reshape(-1, 2)
     inner = np.vstack([entry[None], inner_pts, exit_[None]])
     chosen = []
-    touching_set = {id(t[0]) for t in touching}
+    group_ids = {id(t[0]) for t in group}
     for ob in scenario.obstacles:
-        if id(ob) in touching_set:
+        if id(ob) in group_ids:
             chosen.append(ob)
             continue
-        dist = float(project_to_route(inner, ob.center)[1][0]) if len(inner) > 1 else math.inf
+        dist = float(project_to_route(inner, ob.center)[1][0])
         if dist - ob.safety_radius < lead:
             chosen.append(ob)
     return Window(entry=entry, exit=exit_, entry_heading=heading[e_leg], exit_heading=heading[x_leg],
                   entry_leg=e_leg, exit_leg=x_leg, prefix=np.array(prefix), suffix=np.array(suffix),
                   obstacles=tuple(chosen), entry_s=float(s_e), exit_s=float(s_x), dropped=dropped,
                   inner=inner_pts)
+
+
+def _validate_lead(lead_factor) -> None:
+    if not (isinstance(lead_factor, (int, float)) and math.isfinite(lead_factor) and lead_factor >= 0):
+        raise WindowError(f"lead_factor must be a finite number >= 0 (turning radii), got {lead_factor!r}")
+
+
+def choose_window(scenario: Scenario, reference: Path | None = None,
+                  lead_factor: float = DEFAULT_LEAD_FACTOR, c2: C2Choice | float = "exact") -> Window | None:
+    """The one window covering every touching obstacle (see the module docstring), or None when no obstacle
+    touches the route (nor the G2CBS-smoothed route). Raises ``WindowError`` saying why none can be placed
+    (first or last waypoint inside a safety circle, a U-turn corner next to the window)."""
+    _validate_lead(lead_factor)
+    _check_ends(scenario)
+    touching = _touching(scenario, c2)
+    if not touching:
+        return None
+    W = np.asarray(scenario.waypoints, dtype=float)
+    s_e, s_x = _raw_span(scenario, touching, reference, lead_factor)
+    s_e, s_x = _adjust(W, route_stations(W), _corner_ds(W, scenario.kappa_max, c2), s_e, s_x)
+    return _make_window(scenario, touching, s_e, s_x, lead_factor)
+
+
+def choose_windows(scenario: Scenario, reference: Path | None = None,
+                   lead_factor: float = DEFAULT_LEAD_FACTOR, c2: C2Choice | float = "exact") -> list[Window]:
+    """Disjoint windows, in route order, one per cluster of touching obstacles: each obstacle gets the span
+    ``choose_window`` would give it alone (lead, reference, corner zones); spans that overlap or meet are
+    merged. Far-apart obstacles (on different legs of a long route) thus get short windows each, instead of
+    one window spanning everything between them. [] when no obstacle touches the route."""
+    _validate_lead(lead_factor)
+    _check_ends(scenario)
+    touching = _touching(scenario, c2)
+    if not touching:
+        return []
+    W = np.asarray(scenario.waypoints, dtype=float)
+    cum = route_stations(W)
+    d = _corner_ds(W, scenario.kappa_max, c2)
+    spans = []
+    for t in touching:
+        s_e, s_x = _adjust(W, cum, d, *_raw_span(scenario, [t], reference, lead_factor))
+        spans.append([s_e, s_x, [t]])
+    spans.sort(key=lambda sp: sp[0])
+    merged = [spans[0]]
+    for sp in spans[1:]:
+        cur = merged[-1]
+        if sp[0] <= cur[1]:
+            cur[1] = max(cur[1], sp[1])
+            cur[2] = cur[2] + sp[2]
+        else:
+            merged.append(sp)
+    return [_make_window(scenario, grp, s_e, s_x, lead_factor) for s_e, s_x, grp in merged]
 
 
 # -- end conditions --------------------------------------------------------------------------------------
@@ -366,4 +423,29 @@ def assemble(scenario: Scenario, window: Window, spline_path: Path, c2: C2Choice
     pieces = _smooth_part(window.prefix, scenario.kappa_max, c2)
     pieces += list(spline_path.pieces)
     pieces += _smooth_part(window.suffix, scenario.kappa_max, c2)
+    return Path(pieces)
+
+
+def between(scenario: Scenario, s_a: float, s_b: float) -> np.ndarray:
+    """The route polyline from station s_a to station s_b (m): the two points and the waypoints between."""
+    W = np.asarray(scenario.waypoints, dtype=float)
+    cum = route_stations(W)
+    eps = 1e-9 * max(1.0, float(np.max(np.abs(W))))
+    a, _ = point_at_station(W, s_a, "after")
+    b, _ = point_at_station(W, s_b, "before")
+    return np.vstack([a[None], *[W[k][None] for k in range(len(W)) if s_a + eps < cum[k] < s_b - eps], b[None]])
+
+
+def assemble_windows(scenario: Scenario, windows: list[Window], spline_paths: list[Path],
+                     c2: C2Choice | float = "exact") -> Path:
+    """One ``Path`` from disjoint windows in route order (``choose_windows``) and their splines: the
+    G2CBS-smoothed route before the first window, between consecutive windows, and after the last."""
+    if len(windows) != len(spline_paths) or not windows:
+        raise ValueError("assemble_windows needs one spline per window, and at least one window")
+    pieces = _smooth_part(windows[0].prefix, scenario.kappa_max, c2)
+    for k, (w, sp) in enumerate(zip(windows, spline_paths, strict=True)):
+        pieces += list(sp.pieces)
+        if k + 1 < len(windows):
+            pieces += _smooth_part(between(scenario, w.exit_s, windows[k + 1].entry_s), scenario.kappa_max, c2)
+    pieces += _smooth_part(windows[-1].suffix, scenario.kappa_max, c2)
     return Path(pieces)

@@ -61,9 +61,10 @@ def test_symmetric_scenario_gives_a_mirror_symmetric_path(method):
     r = method.plan(sc)
     assert r.status == "ok"
     check_path(sc, r.path)
-    # IPOPT stops at tol 1e-7 in chord-normalised variables (about 1e-5 m over this ~60 m window) from a
-    # mirror-symmetric initial guess; 1e-3 m leaves room for the refinement rounds' rounding
-    assert _mirror_distance(r.path, lambda p: np.array([100.0 - p[0], p[1]])) < 1e-3
+    # the problem and the initial guess (G2CBS fit or detour polyline) are mirror-symmetric, and IPOPT's
+    # iterates keep an exact symmetry up to rounding (measured 2e-11 m); 1e-6 m allows for accumulated
+    # rounding over refinement rounds while still catching any asymmetric construction (window, guess, fit)
+    assert _mirror_distance(r.path, lambda p: np.array([100.0 - p[0], p[1]])) < 1e-6
     # and the detour really goes round the obstacle
     assert np.max(np.abs(r.path.sample(0.5)[:, 1])) > 6.0
 
@@ -76,7 +77,7 @@ def test_reflected_scenario_gives_the_reflected_path(method):
     assert r.status == rm.status == "ok"
     assert r.path.length == pytest.approx(rm.path.length, rel=1e-6)
     pts = r.path.sample(r.path.length / 50.0)
-    assert max(rm.path.min_distance(np.array([p[0], -p[1]])) for p in pts) < 1e-3
+    assert max(rm.path.min_distance(np.array([p[0], -p[1]])) for p in pts) < 1e-6
     assert np.min(pts[:, 1]) < 2.0 - 6.0  # passes below, on the side away from the centre
     check_path(sc, r.path)
 
