@@ -152,6 +152,21 @@ def test_circle_tighter_than_the_vehicle_saturates_and_exceeds_the_bound():
     assert rf.metrics["max_cte"] >= R_min - R - 0.05 and rf.metrics["rudder_saturation"] > 0.8
 
 
+@pytest.mark.parametrize("engine", ["scalar", "vector"])
+def test_rudder_limits_and_rate_limit_are_honoured(engine):
+    rate = math.radians(5.0)
+    v = REMUS100.with_(rudder_rate=rate)
+    path = Path.from_polyline([[0.0, 0.0], [60.0, 0.0], [60.0, 60.0]])  # a 90 degree corner: full rudder
+    r = simulate(path, cfg(vehicle=v), record=True, engine=engine)
+    d = r.history["delta"]
+    assert np.max(np.abs(d)) <= v.delta_max + 1e-12
+    assert np.max(np.abs(np.diff(d))) <= rate * 0.05 + 1e-12
+    assert np.max(np.abs(np.diff(d))) > 0.9 * rate * 0.05  # the limit is reached, so the check can fail
+    free = simulate(path, cfg(), record=True, engine=engine)
+    assert np.max(np.abs(np.diff(free.history["delta"]))) > 2 * rate * 0.05
+    assert np.max(np.abs(free.history["delta"])) == pytest.approx(REMUS100.delta_max, rel=1e-3)
+
+
 # -- linearised model --------------------------------------------------------------------------------------
 
 def linear_step_response(v: VehicleParams, g: HeadingGains, delta: float, feedforward: bool, kappa0: float,
