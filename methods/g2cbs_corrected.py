@@ -487,9 +487,14 @@ def _plan_route(W: np.ndarray, obstacles, kappa: float, side_mode: str, d_policy
                            for k in g.members) for i in (g.leg, g.leg + 1)}
             near = min(gaps, key=gaps.get)
             reason = (f"no certified detour fits on leg {g.leg} around obstacle(s) {g.members} at kappa_max = "
-                      f"{kappa:g} 1/m: the safety circle comes within {gaps[near]:.3g} m of "
-                      f"{'the route start' if near == 0 else 'the route end' if near == n_ - 1 else 'waypoint'}"
-                      f"{'' if near in (0, n_ - 1) else ' ' + str(near)}, too close for the detour's corners")
+                      f"{kappa:g} 1/m")
+            if gaps[near] < 4.0 * _const(c2)[3] * math.sqrt(2.0) / kappa:  # 4 d_pi/2 (eq. 22)
+                where = ('the route start' if near == 0 else 'the route end' if near == n_ - 1
+                         else f'waypoint {near}')
+                reason += (f": the safety circle comes within {gaps[near]:.3g} m of {where}, too close for the "
+                           f"detour's corners")
+            else:
+                reason += f" within its part of the leg ({g.xlo:.4g} m to {g.xhi:.4g} m along it)"
             ends = sorted((i for i in (g.leg, g.leg + 1) if 0 < i < n_ - 1), key=lambda i: gaps[i])
             if not ends:
                 raise AvoidanceInfeasible(reason) from None
