@@ -52,7 +52,7 @@ def _try_method(name: str):
         return None, f"{type(e).__name__}: {e}"
 
 
-def run(n: int, seed: int, repeats: int, setup_repeats: int) -> dict:
+def run(n: int, seed: int, repeats: int, setup_repeats: int, params: dict | None = None) -> dict:
     pin_threads()
     from methods import get_method
     from methods.convex_bspline import CLEARANCE_ATOL, KAPPA_RTOL
@@ -62,13 +62,14 @@ def run(n: int, seed: int, repeats: int, setup_repeats: int) -> dict:
 
     setups = []
     for _ in range(setup_repeats):
-        m = get_method("convex-bspline")
+        m = get_method("convex-bspline", **(params or {}))
         t0 = time.perf_counter()
         m.setup()
         setups.append(time.perf_counter() - t0)
     m._ready = True
 
     plan_ms, solve_ms, n_solves, status, lengths, violations = [], [], [], collections.Counter(), {}, 0
+    n_ctrl, ref_ms = [], []
     messages = collections.Counter()
     for i, sc in enumerate(scenarios):
         res = m.plan(sc)  # warm-up (also builds any other shape, e.g. a retry's)
@@ -80,10 +81,13 @@ def run(n: int, seed: int, repeats: int, setup_repeats: int) -> dict:
         plan_ms.append(1e3 * statistics.median(ts))
         status[res.status] += 1
         st = res.info.get("solve_times", [])
+        if "reference_time" in res.info:
+            ref_ms.append(1e3 * res.info["reference_time"])
         solve_ms += [1e3 * t for t in st]
         n_solves.append(len(st))
         if res.status == "ok":
             lengths[i] = res.path.length
+            n_ctrl.append(res.info["n_ctrl"])
             kmax = res.path.max_curvature()
             clear = min((res.path.min_distance(o.center) - o.safety_radius for o in sc.obstacles),
                         default=math.inf)
@@ -118,9 +122,11 @@ def run(n: int, seed: int, repeats: int, setup_repeats: int) -> dict:
         "commit": subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
                                  text=True).stdout.strip(),
         "python": platform.python_version(), "cpus": os.cpu_count(), "load_avg": os.getloadavg(),
-        "n": n, "seed": seed, "repeats": repeats,
+        "n": n, "seed": seed, "repeats": repeats, "params": params or {}, "label": m.label,
+        "n_ctrl_quartiles": _quartiles(n_ctrl),
         "setup_ms": [1e3 * t for t in setups],
         "plan_ms_quartiles": _quartiles(plan_ms), "solve_ms_quartiles": _quartiles(solve_ms),
+        "reference_ms_quartiles": _quartiles(ref_ms),
         "solves_per_plan": dict(collections.Counter(n_solves)),
         "status": dict(status), "violations": violations, "messages": dict(messages),
     }
@@ -153,8 +159,20 @@ def main(argv=None) -> None:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--setup-repeats", type=int, default=5)
     ap.add_argument("--json", default=None, help="write the raw figures here")
+    ap.add_argument("--param", action="append", default=[], metavar="K=V",
+                    help="a convex-bspline parameter (numbers parsed as such), repeatable")
     a = ap.parse_args(argv)
-    out = run(a.n, a.seed, a.repeats, a.setup_repeats)
+    params = {}
+    for kv in a.param:
+        k, v = kv.split("=", 1)
+        try:
+            params[k] = int(v)
+        except ValueError:
+            try:
+                params[k] = float(v)
+            except ValueError:
+                params[k] = v
+    out = run(a.n, a.seed, a.repeats, a.setup_repeats, params)
     text = json.dumps(out, indent=1, default=float)
     print(text)
     if a.json:

@@ -179,6 +179,10 @@ class ConvexProgram:
         assert self.problem.is_dcp(dpp=True)
         self._cp = cp
 
+    def compile(self) -> None:
+        """Canonicalise the parametrised problem now (otherwise the first solve does it)."""
+        self.problem.get_problem_data(self._cp.CLARABEL)
+
     def solve(self, ends, normals, offsets, tdir, vmin, smax) -> tuple[np.ndarray | None, str, float]:
         """(control points or None, solver status, solve wall time in s). ``ends`` = (head, tail) for fixed
         ends, (e0, t0, e1, t1) for free ones; then ``self.a.value`` holds the ray offsets."""
@@ -667,6 +671,9 @@ class ConvexBSpline(Method):
         "ctrl_density": Param(0.5, "least number of spans per turning radius 1/kappa_max of the reference "
                               "stretch (the shape grows with long windows; rounded up to a multiple of 4)",
                               low=0.0, high=10.0),
+        "setup_shapes_max": Param(64, "setup() builds and compiles the one-obstacle programs of n_ctrl and of "
+                                  "every multiple of 4 up to this (other shapes are built on first use)",
+                                  low=0, high=400),
         "n_ctrl_max": Param(96, "most control points (also of the 1.5x retry shape)", low=7, high=400),
         "degree": Param(3, "B-spline degree p", choices=(3, 4, 5)),
         "alpha": Param(0.6, "v_min as a fraction of the reference stretch's length (m per unit u); 0.5-0.6 "
@@ -698,7 +705,11 @@ class ConvexBSpline(Method):
         p = self.params
         self._solver = _Solver(p["degree"], (p["w_length"], p["w_accel"], p["w_jerk"]), p["tighten"], p["ends"])
         t0 = time.perf_counter()
-        self._solver.program(p["n_ctrl"], 1)
+        # build and compile (CVXPY canonicalises a DPP problem once, on its first data request) the
+        # one-obstacle shapes a plan most likely needs: n_ctrl and the multiples of 4 up to setup_shapes_max
+        shapes = {p["n_ctrl"]} | set(range(4 * math.ceil(p["n_ctrl"] / 4), p["setup_shapes_max"] + 1, 4))
+        for n in sorted(shapes):
+            self._solver.program(n, 1).compile()
         self.setup_time = time.perf_counter() - t0
 
     def _reference(self, scenario: Scenario) -> tuple[Path | None, str]:

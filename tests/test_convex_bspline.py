@@ -284,7 +284,7 @@ def test_bad_parameters_are_rejected():
 
 
 def test_degree_four_is_certified_too():
-    m = get_method("convex-bspline", degree=4, n_ctrl=16)
+    m = get_method("convex-bspline", degree=4, n_ctrl=16, setup_shapes_max=0)
     sc = Scenario([[0, 0], [90, 0], [120, 40]], [Obstacle([45, -1.0], 4, 1)], kappa_max=0.5)
     res = m.plan(sc)
     assert res.status == "ok", res.message
@@ -294,7 +294,7 @@ def test_degree_four_is_certified_too():
 
 
 def test_fixed_end_spacing_variant_is_certified_and_ends_on_the_rays():
-    m = get_method("convex-bspline", ends="fixed")
+    m = get_method("convex-bspline", ends="fixed", setup_shapes_max=0)
     sc = Scenario([[0, 0], [100, 0], [130, 50]], [Obstacle([50, 2.0], 5, 1)], kappa_max=0.5)
     res = m.plan(sc)
     assert res.status == "ok", res.message
@@ -325,9 +325,9 @@ def test_free_ends_lie_on_the_entry_and_exit_rays(method):
 
 def test_refinement_and_both_guides_stay_certified():
     sc = Scenario([[0, 0], [90, 0], [150, 40]], [Obstacle([45, 1.5], 5, 1)], kappa_max=0.5)
-    base = get_method("convex-bspline").plan(sc)
+    base = get_method("convex-bspline", setup_shapes_max=0).plan(sc)
     for kw in ({"refine": 2}, {"guides": "both"}):
-        res = get_method("convex-bspline", **kw).plan(sc)
+        res = get_method("convex-bspline", setup_shapes_max=0, **kw).plan(sc)
         assert res.status == "ok", res.message
         check_ok_result(res, sc)
         # both variants only add options the default also has: never much longer (solver tolerance aside)
