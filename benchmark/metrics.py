@@ -148,8 +148,8 @@ def polyline_self_intersects(pts: np.ndarray, tol: float = 1e-9) -> bool:
     """Whether two non-adjacent segments of the polyline cross or touch (a loop closing on itself, a
     collinear retrace). Consecutive points closer than 1e-9 x the coordinates' scale are merged first.
 
-    Segments are hashed into a grid of cells twice the longest segment, so only segments sharing or
-    neighbouring a cell are compared (O(N) for a path that does not pile up in one place)."""
+    Only segments whose midpoints lie within the longest segment's length of each other are compared
+    (a sweep over the midpoints sorted along the longer extent)."""
     P = np.asarray(pts, dtype=float)
     if len(P) > 1:
         # merge points closer than round-off (piece ends that meet to ~1e-14 m): a sliver segment would make
@@ -162,31 +162,28 @@ def polyline_self_intersects(pts: np.ndarray, tol: float = 1e-9) -> bool:
     a, b = P[:-1], P[1:]
     seg = np.max(np.hypot(*(b - a).T))
     scale = max(float(np.max(np.abs(P))), 1.0)
-    cell = max(2.0 * seg, 1e-12 * scale)
-    ij = np.floor(0.5 * (a + b) / cell).astype(np.int64)
-    ij -= ij.min(axis=0) - 1
-    width = int(ij[:, 1].max()) + 2
-    key = ij[:, 0] * width + ij[:, 1]
-    order = np.argsort(key, kind="stable")
-    sk = key[order]
-    # each segment meets only segments whose midpoint cell is in the 3x3 block around its own
+    # two segments no longer than seg can only meet if their midpoints are within seg of each other: sweep
+    # the midpoints sorted along the longer extent, pairing each with its followers until they are too far
+    mid = 0.5 * (a + b)
+    ax = int(np.argmax(np.ptp(mid, axis=0)))
+    order = np.argsort(mid[:, ax], kind="stable")
+    ms = mid[order]
+    r = seg * (1.0 + 1e-9) + 1e-12 * scale
     Is, Js = [], []
-    ks = np.arange(n)
-    for dx in (-1, 0, 1):
-        for dy in (-1, 0, 1):
-            t = key + dx * width + dy
-            lo = np.searchsorted(sk, t, "left")
-            cnt = np.searchsorted(sk, t, "right") - lo
-            if not cnt.any():
-                continue
-            rep_k = np.repeat(ks, cnt)
-            start = np.repeat(lo, cnt)
-            within = np.arange(len(rep_k)) - np.repeat(np.cumsum(cnt) - cnt, cnt)
-            j = order[start + within]
-            keep = j > rep_k + 1
-            Is.append(rep_k[keep])
-            Js.append(j[keep])
+    for o in range(1, n):
+        near = np.abs(ms[o:, ax] - ms[:-o, ax]) <= r
+        if not near.any():
+            break
+        both = near & (np.abs(ms[o:, 1 - ax] - ms[:-o, 1 - ax]) <= r)
+        k = np.nonzero(both)[0]
+        Is.append(order[k])
+        Js.append(order[k + o])
+    if not Is:
+        return False
     I, J = np.concatenate(Is), np.concatenate(Js)
+    I, J = np.minimum(I, J), np.maximum(I, J)
+    keep = J > I + 1
+    I, J = I[keep], J[keep]
     if len(I) == 0:
         return False
     p1, p2, p3, p4 = a[I], b[I], a[J], b[J]
