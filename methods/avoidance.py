@@ -169,6 +169,14 @@ class ChainTable:
     cot_sum32: np.ndarray  # float32 copies (for ranking)
     ht_sum32: np.ndarray
 
+    def tail(self, i0: int) -> ChainTable:
+        """The table from the i0-th angle on (views, no copies)."""
+        kw = {}
+        for name in self.__dataclass_fields__:
+            a = getattr(self, name)
+            kw[name] = a[i0:, i0:] if name in ("cot_sum", "ht_sum", "cot_sum32", "ht_sum32") else a[i0:]
+        return ChainTable(**kw)
+
 
 def spiral_length_ratio(gamma: float, c2: C2Choice = "exact") -> float:
     """Length (m) of a G2CBS corner of deflection gamma (rad) with d = 1 m (both spirals)."""

@@ -146,11 +146,15 @@ def _design_candidates(tab, kappa: float, c2: str, circles: np.ndarray, xlo: flo
     h (tan(theta1/2) + tan(theta2/2)) minus what the corners save over their polyline.
     """
     xc, yc, R = circles[:, 0], circles[:, 1], circles[:, 2] + DESIGN_MARGIN
+    h_top = max(float(np.max(yc + R)), 1e-9)
+    # a climb or descent shallower than atan(h_top / leg length) cannot fit: drop those angles (pruning only)
+    i0 = max(int(np.searchsorted(tab.theta, math.atan2(h_top, max(L, 1e-9)))) - 1, 0)
+    if i0 > 0:
+        tab = tab.tail(i0)
     th = tab.theta
     N = len(th)
     d = tab.dk / kappa
     ds = d * tab.save
-    h_top = max(float(np.max(yc + R)), 1e-9)
     # variants (rows): 0 = W0/W1 side, 1 = W2/W3 side (mirrored), then the merged W0 / W3 variants.
     # base: W0 must stay right of it (x1 >= base + h cot theta); need: least climb-leg length; extra: the
     # length estimate's change from the side's end corner (W0's saving, or the merged waypoint's change)
