@@ -153,3 +153,12 @@ def test_first_waypoint_inside_a_circle_is_infeasible(method):
     sc = Scenario([[0.0, 0.0], [100.0, 0.0]], [Obstacle([1.0, 0.0], 5.0, 1.0)], 0.5)
     r = method.plan(sc)
     assert r.status == "infeasible" and "first waypoint" in r.message
+
+
+def test_far_apart_obstacles_are_avoided_in_two_windows(method):
+    sc = Scenario([[0.0, 0.0], [120.0, 0.0], [120.0, 150.0]],
+                  [Obstacle([40.0, 0.5], 5.0, 1.0), Obstacle([120.0, 100.0], 5.0, 1.0)], 1.0)
+    r = method.plan(sc)
+    assert r.status == "ok", r.message
+    assert len(r.info["windows"]) == 2
+    check_path(sc, r.path)

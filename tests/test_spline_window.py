@@ -207,3 +207,27 @@ def test_path_polyline_points_lie_on_the_path():
     pts = path_polyline(p)
     assert max(p.min_distance(q) for q in pts[::3]) < 1e-9
     assert pts[0] == pytest.approx(p.start) and pts[-1] == pytest.approx(p.end)
+
+
+def test_far_apart_obstacles_get_separate_windows_and_near_ones_merge():
+    from methods.spline_window import assemble_windows, between, choose_windows
+
+    far = straight([Obstacle([40.0, 0.0], 4.0, 1.0), Obstacle([160.0, 1.0], 4.0, 1.0)], L=200.0)
+    ws = choose_windows(far, lead_factor=2.0)
+    assert len(ws) == 2 and ws[0].exit_s < ws[1].entry_s
+    # each window is the one choose_window gives the obstacle alone
+    for w, ob in zip(ws, far.obstacles, strict=True):
+        alone = choose_window(far.with_(obstacles=[ob]), lead_factor=2.0)
+        assert w.entry_s == pytest.approx(alone.entry_s) and w.exit_s == pytest.approx(alone.exit_s)
+    assert between(far, ws[0].exit_s, ws[1].entry_s) == pytest.approx(np.array([ws[0].exit, ws[1].entry]))
+    # the single-window rule spans both
+    one = choose_window(far, lead_factor=2.0)
+    assert one.entry_s == pytest.approx(ws[0].entry_s) and one.exit_s == pytest.approx(ws[1].exit_s)
+    # straight "splines" in each window assemble into the straight route
+    full = assemble_windows(far, ws, [Path([Line(w.entry, w.exit)]) for w in ws])
+    assert full.length == pytest.approx(200.0) and full.start == pytest.approx([0, 0])
+    near = straight([Obstacle([40.0, 0.0], 4.0, 1.0), Obstacle([60.0, 1.0], 4.0, 1.0)], L=200.0)
+    assert len(choose_windows(near, lead_factor=2.0)) == 1
+    assert choose_windows(straight([])) == []
+    with pytest.raises(ValueError, match="one spline per window"):
+        assemble_windows(far, ws, [])
