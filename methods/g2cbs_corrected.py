@@ -244,12 +244,15 @@ def _design_candidates(tab, kappa: float, c2: str, circles: np.ndarray, xlo: flo
         x0 = 0.0 if pin_l else x1 - h * cot[i]
         x3 = L if pin_r else x2 + h * cot[j]
         return Design(float(th[i]), float(th[j]), h, (float(x0), float(x1), float(x2), float(x3)),
-                      (pin_l, pin_r), float(flat[f]))
+                      (pin_l, pin_r), estimates[f])
+
+    estimates: dict[int, float] = {}
 
     def next_key():
         f = int(np.argmin(flat))
         if not np.isfinite(flat[f]):
             return None
+        estimates[f] = float(flat[f])
         flat[f] = np.inf
         return f
 
@@ -718,7 +721,7 @@ def _info(W, Wp, groups, frames, circles, sm, worst, owners) -> dict:
                                                    (dsg.x[2], g.side * dsg.h), (dsg.x[3], 0.0))]
         gi.append({"leg": g.leg, "obstacles": list(g.members), "side": "left" if g.side > 0 else "right",
                    "h": dsg.h, "theta1": dsg.theta1, "theta2": dsg.theta2,
-                   "W0_merged": dsg.merged[0], "W3_merged": dsg.merged[1],
+                   "W0_merged": dsg.merged[0], "W3_merged": dsg.merged[1], "length_estimate": dsg.estimate,
                    "intermediate_waypoints": np.array(pts).tolist(),
                    "d": [float(sm.d[i]) for i in range(len(Wp)) if _owner_of(owners, i) == k]})
     return {"groups": gi, "d": sm.d.tolist(), "gamma": sm.gam.tolist(), "d_policy_applied": sm.policy,

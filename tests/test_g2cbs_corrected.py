@@ -362,3 +362,19 @@ def test_max_fit_keeps_the_waypoints_and_lowers_curvature():
             assert b.path.max_curvature_rate() <= a.path.max_curvature_rate() * (1.0 + 1e-6)
             assert b.path.length <= a.path.length * (1.0 + 1e-12)  # deeper corner cuts, never longer
     assert kept >= 10
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.floats(0.1, 5.0), st.floats(-0.99, 0.99), st.floats(3.0, 10.0))
+def test_length_estimate_matches_the_exact_length(kappa, off, r):
+    """The search ranks placements by h (tan(theta1/2) + tan(theta2/2)) minus the corners' savings; on a
+    straight route (no route corner changes) that must equal the exact length change of the smoothed path,
+    up to the tabulated corner length f(gamma)."""
+    R = r + 1.0
+    L = 400.0 + 60.0 / kappa
+    s = Scenario([[0.0, 0.0], [L, 0.0]], [Obstacle((L / 2, off * R), r, 1.0)], kappa)
+    res = G2CBS.plan(s)
+    assert res.status == "ok"
+    g = res.info["groups"][0]
+    d_scale = max(res.info["d"])
+    assert res.path.length - L == pytest.approx(g["length_estimate"], abs=1e-4 * d_scale + 1e-6)
