@@ -281,7 +281,9 @@ class CasadiBSpline(Method):
                 out.append(("g2cbs", np.column_stack([np.interp(s, cum, poly[:, 0]), np.interp(s, cum, poly[:, 1])])))
         out.append(("detour", self._resample(self._detour_polyline(win), m)))
         for sd in (1.0, -1.0):
-            out.append((f"detour-{'left' if sd > 0 else 'right'}", self._resample(self._detour_polyline(win, sd), m)))
+            pts = self._resample(self._detour_polyline(win, sd), m)
+            if not any(np.allclose(pts, q, rtol=0.0, atol=1e-9) for _, q in out):  # skip a repeated side
+                out.append((f"detour-{'left' if sd > 0 else 'right'}", pts))
         return out
 
     # -- verification ----------------------------------------------------------------------------------
