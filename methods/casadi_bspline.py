@@ -1,25 +1,34 @@
-"""``casadi-bspline``: a clamped B-spline around the obstacle(s), optimised by CasADi/IPOPT, dense-verified.
+"""``casadi-bspline``: clamped B-splines around the obstacle(s), optimised by CasADi/IPOPT, dense-verified.
 
-The spline replaces the route between an entry and an exit point (``methods.spline_window``); its first and
-last three control points lie on the entry/exit rays, so it leaves and rejoins the straight legs G2. The
-rest of the route is G2CBS-smoothed. One parametric NLP per shape (degree, control points, collocation
-count, obstacle count) is built once and re-solved with the scenario's numbers as parameters.
+Each spline replaces the route between an entry and an exit point (``methods.spline_window``; one window
+per cluster of obstacles, ``choose_windows``); its first and last three control points lie on the
+entry/exit rays, so it leaves and rejoins the straight legs G2 (position, heading, zero curvature). The rest
+of the route is G2CBS-smoothed. One parametric NLP per shape (degree, control points, collocation count,
+obstacle count) is built once (``setup`` builds those for one and two obstacles) and re-solved with the
+scenario's numbers as parameters.
 
-NLP (in a frame with origin at the entry and unit length = the entry-exit chord, so every quantity is O(1)):
+NLP (in a frame with origin at the entry and unit length = the initial guess's length, so |r'(u)| is about
+1 and every quantity is O(1)):
 
 * variables z: the along-ray offsets of P1, P2 (P1 = e + a1 t_e, P2 = e + (a1 + a2) t_e, a1 >= a_min,
   a2 >= 0), likewise at the exit, and the free interior control points;
-* objective: ∫|r'(u)|² du / (2 ℓ) (a smooth length proxy: it equals the length at uniform speed, with the
-  length's gradient when ℓ is the current length) + w ∫ (κ/κmax)² ds, w = ``curvature_weight``;
+* objective: ∫|r'(u)|² du / 2 (a smooth length proxy: the length squared at uniform speed, with the
+  length's gradient there) + w ∫ (κ/κmax)² ds, w = ``curvature_weight``; both by quadrature at the
+  collocation points;
 * at each collocation point u_k (``colloc_per_ctrl`` per control point, uniform in u):
   curvature, squared and scaled: (x'y'' − y'x'')² / κb² ≤ (x'² + y'²)³;
-  clearance to every safety circle: (|r − c|² − R²) / R² ≥ 0;
+  clearance to every safety circle: (|r − c|² − R'²) / R'² ≥ 0, R' = R inflated by the sagitta of the
+  collocation spacing;
   speed against cusps: x'² + y'² ≥ v_min².
+* initial guess: a least-squares fit (end structure kept) to the corrected G2CBS path between entry and
+  exit, else to detour polylines round the obstacles (away side, then left, then right); never zeros.
+  IPOPT starts from it with ``warm_start_init_point`` (fewer iterations).
 
 IPOPT's success never makes a result ok: the spline's exact Bézier decomposition is checked for its exact
 maximum curvature and exact distance to every obstacle; on a violation the curvature bound κb is tightened
-by the measured overshoot (and radii inflated by the measured intrusion) and the NLP re-solved from the last
-solution, up to ``refine_rounds`` times. The assembled full path is verified again before returning ok.
+by the measured overshoot (a large overshoot switches to doubled collocation) and radii inflated by the
+measured intrusion, and the NLP re-solved from the last primal-dual point, up to ``refine_rounds`` times.
+The assembled full path is verified again (smoothed route parts, all obstacles) before returning ok.
 
 Units: metres, radians (CCW from +x), curvature 1/m.
 """
