@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cached_property, lru_cache
 
 import numpy as np
 
@@ -168,6 +168,11 @@ class ChainTable:
     ht_sum: np.ndarray  # (N, N) tan(theta_i / 2) + tan(theta_j / 2)
     cot_sum32: np.ndarray  # float32 copies (for ranking)
     ht_sum32: np.ndarray
+
+    @cached_property
+    def all_pos(self) -> bool:
+        """Every chord is flatter than its climb line (cot(beta) - cot(theta) > 1e-12)."""
+        return bool(self.pos_den.all())
 
     def tail(self, i0: int) -> ChainTable:
         """The table from the i0-th angle on (views, no copies)."""

@@ -91,6 +91,11 @@ def _save(gamma, c2: str):
     return np.interp(gamma, g, s, left=0.0)
 
 
+def _save_scalar(gamma: float, c2: str) -> float:
+    g, sv = _save_table(c2)
+    return float(np.interp(gamma, g, sv, left=0.0))
+
+
 def _dk(gamma, c2: str):
     """Eq. (19) times kappa_max (m * 1/m); inf at gamma >= pi."""
     c4 = _const(c2)[3]
@@ -189,15 +194,20 @@ def _design_candidates(tab, kappa: float, c2: str, circles: np.ndarray, xlo: flo
     icpt = xcs[:, None, None, :] + Q[None]  # (V, N, ne, nc)
     # the climb line through W0 and W1: its full line; or, when the circle reaches below the leg and the
     # climb is steeper than the circle's tangent at Pc1, the segment from W0 = Pc1 upwards
-    w = np.sqrt(np.maximum(R * R - yc * yc, 0.0))
     P = -tab.cot[:, None] * yc[None, :] - R[None, :] / tab.sin[:, None]  # (N, nc)
-    valid = (yc < 0.0)[None, :] & (np.abs(yc) < R)[None, :] & (tab.cos[:, None] * w + tab.sin[:, None] * yc <= 0.0)
     ic_climb = xcs[:, None, :] + P[None]
-    ic_climb = np.where(valid[None], np.maximum(ic_climb, (xcs - w[None, :])[:, None, :]), ic_climb)
+    if any(-r < y < 0.0 for y, r in zip(yc.tolist(), R.tolist(), strict=True)):
+        w = np.sqrt(np.maximum(R * R - yc * yc, 0.0))
+        valid = (yc < 0.0)[None, :] & (np.abs(yc) < R)[None, :] & (tab.cos[:, None] * w + tab.sin[:, None] * yc
+                                                                    <= 0.0)
+        ic_climb = np.where(valid[None], np.maximum(ic_climb, (xcs - w[None, :])[:, None, :]), ic_climb)
     climb_bad = np.any(base[:, :, None] > ic_climb + 1e-12, axis=2)  # (V, N)
     num = base[:, :, None, None] - icpt
-    hreq = np.where(tab.pos_den[None, :, :, None], num * tab.inv_den[None, :, :, None],
-                    np.where(num <= 1e-12, -np.inf, np.inf))
+    if tab.all_pos:
+        hreq = num * tab.inv_den[None, :, :, None]
+    else:  # a chord parallel to the climb line: it asks num <= 0 whatever h
+        hreq = np.where(tab.pos_den[None, :, :, None], num * tab.inv_den[None, :, :, None],
+                        np.where(num <= 1e-12, -np.inf, np.inf))
     hmin = np.max(hreq.reshape(V, N, -1), axis=2)
     hmin = np.maximum(hmin, need * tab.sin[None, :])
     hmin[climb_bad] = np.inf
@@ -595,29 +605,32 @@ def _init_group(g: _Group, W, frames, circles, d_r, gam_r, tab, kappa, c2, side_
     g.make = lambda s: _group_designs(g, s, W, frames, circles, d_r, gam_r, tab, kappa, c2)
 
 
-def _group_designs(g: _Group, s: int, W, frames, circles, d_r, gam_r, tab, kappa, c2) -> list[Design]:
+def _group_designs(g: _Group, s: int, W, frames, circles, d_r, gam_r, tab, kappa, c2) -> _LazyList:
+    """The candidate designs of a group on side s (+1 left, -1 right), in its leg's normalised frame."""
     f = frames[g.leg]
     n = len(W)
-    loc = np.array([f.local_xy(circles[k]) for k in g.members])
-    arr = np.column_stack([loc[:, 0], s * loc[:, 1], [circles[k][2] for k in g.members]])
+    rows = []
+    for k in g.members:
+        x, y = f.local_xy(circles[k])
+        rows.append((x, s * y, circles[k][2]))
     # circles wholly on the far side of the leg need no detour from this side
-    keep = arr[:, 1] + arr[:, 2] > 0.0
-    if not np.any(keep):
-        keep[:] = True
-    arr = arr[keep]
+    near = [r for r in rows if r[1] + r[2] > 0.0] or rows
+    arr = np.array(near)
     j = g.leg
     left_merge = right_merge = None
+    Wl = W.tolist() if isinstance(W, np.ndarray) else W
+    ax, ay, ux, uy = f._f
     if j > 0 and g.xlo == d_r[j]:
-        din = f.direction_local(W[j] - W[j - 1])
-        left_merge = {"phi": math.atan2(s * din[1], din[0]), "length": float(np.hypot(*(W[j] - W[j - 1]))),
+        dx, dy = Wl[j][0] - Wl[j - 1][0], Wl[j][1] - Wl[j - 1][1]
+        left_merge = {"phi": math.atan2(s * (-dx * uy + dy * ux), dx * ux + dy * uy), "length": math.hypot(dx, dy),
                       "d_far": float(d_r[j - 1]), "d_old": float(d_r[j]),
-                      "s_old": float(_save(gam_r[j], c2)) if d_r[j] > 0 else 0.0, "x_pin": 0.0}
+                      "s_old": _save_scalar(float(gam_r[j]), c2) if d_r[j] > 0 else 0.0}
     if j + 2 < n and g.xhi == f.L - d_r[j + 1]:
-        dout = f.direction_local(W[j + 2] - W[j + 1])
+        dx, dy = Wl[j + 2][0] - Wl[j + 1][0], Wl[j + 2][1] - Wl[j + 1][1]
         # mirrored frame: x -> -x, the outgoing direction seen backwards
-        right_merge = {"phi": math.atan2(-s * dout[1], dout[0]), "length": float(np.hypot(*(W[j + 2] - W[j + 1]))),
+        right_merge = {"phi": math.atan2(-s * (-dx * uy + dy * ux), dx * ux + dy * uy), "length": math.hypot(dx, dy),
                        "d_far": float(d_r[j + 2]), "d_old": float(d_r[j + 1]),
-                       "s_old": float(_save(gam_r[j + 1], c2)) if d_r[j + 1] > 0 else 0.0}
+                       "s_old": _save_scalar(float(gam_r[j + 1]), c2) if d_r[j + 1] > 0 else 0.0}
     return _design_candidates(tab, kappa, c2, arr, g.xlo, g.xhi, f.L, left_merge, right_merge)
 
 
