@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -39,9 +38,9 @@ from .avoidance import (
     bezier_distance_lb,
     chain_table,
     segment_distance,
-    spiral_length_ratio,
 )
 from .base import Method, Param, PlanResult
+from .detour_design import MAX_CANDIDATES, CandidateList, Design, design_candidates, save_scalar
 from .g2cbs import (
     UTURN_MARGIN,
     LegTooShortError,
@@ -59,10 +58,6 @@ __all__ = ["AvoidanceInfeasible", "G2CBSCorrected", "avoidance_waypoints", "plan
 
 #: clearance tolerance (m): a piece at distance >= R - CLEAR_TOL from a centre counts as clear
 CLEAR_TOL = 1e-10
-#: design margin (m) added to every safety radius when placing waypoints
-DESIGN_MARGIN = 1e-7
-#: how many (theta1, theta2, variant) candidates are certified before a group is declared unfit
-MAX_CANDIDATES = 6
 #: route-corner cuts tried per corner (fallback), and recursion depth of the fallback
 CUT_TRIES = 6
 MAX_DEPTH = 2
@@ -76,39 +71,6 @@ class AvoidanceInfeasible(SmoothingError):
         super().__init__(reason)
 
 
-# -- small helpers --------------------------------------------------------------------------------------------
-
-@lru_cache(maxsize=4)
-def _save_table(c2: str) -> tuple[np.ndarray, np.ndarray]:
-    """s(gamma) = 2 - (corner length / d) on a grid of deflections (for the length estimate only)."""
-    g = np.deg2rad(np.linspace(0.5, 178.0, 120))
-    s = np.array([2.0 - spiral_length_ratio(float(x), c2) for x in g])
-    return g, s
-
-
-def _save(gamma, c2: str):
-    g, s = _save_table(c2)
-    return np.interp(gamma, g, s, left=0.0)
-
-
-def _save_scalar(gamma: float, c2: str) -> float:
-    g, sv = _save_table(c2)
-    return float(np.interp(gamma, g, sv, left=0.0))
-
-
-def _dk(gamma, c2: str):
-    """Eq. (19) times kappa_max (m * 1/m); inf at gamma >= pi."""
-    c4 = _const(c2)[3]
-    gamma = np.asarray(gamma, dtype=float)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ch = np.cos(0.5 * gamma)
-        return np.where(ch > 1e-12, c4 * np.tan(0.5 * gamma) / np.where(ch > 1e-12, ch, 1.0), np.inf)
-
-
-def _wrap(a):
-    return (np.asarray(a) + math.pi) % (2.0 * math.pi) - math.pi
-
-
 def _route_d(W: np.ndarray, kappa: float, c2: str) -> tuple[np.ndarray, np.ndarray]:
     """Deflection and minimum d at every waypoint (0 at the two ends)."""
     try:
@@ -116,178 +78,6 @@ def _route_d(W: np.ndarray, kappa: float, c2: str) -> tuple[np.ndarray, np.ndarr
     except UTurnError as e:
         raise AvoidanceInfeasible(f"the route cannot be smoothed: {e}") from None
     return np.concatenate([[0.0], gam, [0.0]]), np.concatenate([[0.0], d, [0.0]])
-
-
-# -- the per-group detour design ------------------------------------------------------------------------------
-
-@dataclass
-class Design:
-    """One placed detour in a leg frame (normalised: the detour towards +y)."""
-
-    theta1: float
-    theta2: float
-    h: float
-    x: tuple[float, float, float, float]  # x0, x1, x2, x3
-    merged: tuple[bool, bool]  # W0 is the leg's first waypoint / W3 is its last
-    estimate: float  # estimated length change (m)
-
-
-def _design_candidates(tab, kappa: float, c2: str, circles: np.ndarray, xlo: float, xhi: float,
-                       L: float, left_merge: dict | None, right_merge: dict | None) -> _LazyList:
-    """Candidate detours, best estimate first, for circles (nc, 3) = (xc, yc, R) in the normalised leg frame
-    (detour towards +y), within the window [xlo, xhi] (m) that the detour's spirals may use.
-
-    ``left_merge`` / ``right_merge``: None, or facts about the neighbouring leg (its direction ``phi`` in the
-    normalised frame, seen from the merged waypoint as the left side sees its incoming leg; its length;
-    the d of its far corner; the old d and saving of the merged waypoint) when W0 / W3 may coincide with the
-    leg's end waypoint (the paper's "remove W3", step o).
-
-    Closed form (one "side" = W0/W1, the W2/W3 side is the same problem mirrored, x -> -x): every edge e
-    of the inner boundary (the climb line and the chords of the W1 chain, table ``tab``) must keep each
-    circle R below its line, which with W1 = (x1, h) reads x1 <= cot(beta_e) h + icpt_e; W0 = W1 - h
-    (cot theta, 1) must stay right of ``base`` (the window start plus W0's own d), x1 >= base + h cot(theta).
-    Both hold for h >= hmin(theta). Then h = max(hmin(theta1), hmin'(theta2), top of the circles), and
-    the pair is feasible when W0..W3 fit the window with W1W2 holding its two corners. The estimate is
-    h (tan(theta1/2) + tan(theta2/2)) minus what the corners save over their polyline.
-    """
-    xc, yc, R = circles[:, 0], circles[:, 1], circles[:, 2] + DESIGN_MARGIN
-    h_top = max(float(np.max(yc + R)), 1e-9)
-    # a climb or descent shallower than atan(h_top / leg length) cannot fit: drop those angles (pruning only)
-    i0 = max(int(np.searchsorted(tab.theta, math.atan2(h_top, max(L, 1e-9)))) - 1, 0)
-    if i0 > 0:
-        tab = tab.tail(i0)
-    th = tab.theta
-    N = len(th)
-    d = tab.dk / kappa
-    ds = d * tab.save
-    # variants (rows): 0 = W0/W1 side, 1 = W2/W3 side (mirrored), then the merged W0 / W3 variants.
-    # base: W0 must stay right of it (x1 >= base + h cot theta); need: least climb-leg length; extra: the
-    # length estimate's change from the side's end corner (W0's saving, or the merged waypoint's change)
-    merges = [(mir, mg) for mir, mg in ((False, left_merge), (True, right_merge)) if mg is not None]
-    V = 2 + len(merges)
-    base = np.empty((V, N))
-    need = np.empty((V, N))
-    extra = np.empty((V, N))
-    base[0] = xlo + d
-    base[1] = d - xhi
-    need[:2] = 2.0 * d
-    extra[:2] = -ds
-    mirrored = [False, True] + [mir for mir, _ in merges]
-    pinned = [False, False] + [True] * len(merges)
-    if merges:
-        phi = np.array([mg["phi"] for _, mg in merges])[:, None]
-        gam = np.abs((th[None, :] - phi + math.pi) % (2.0 * math.pi) - math.pi)
-        half = 0.5 * np.minimum(gam, math.pi - 1e-6)
-        dA = (_const(c2)[3] / kappa) * np.tan(half) / np.cos(half)  # eq. (19) at the merged waypoint
-        lim = np.array([mg["length"] * (1.0 - 1e-9) - mg["d_far"] for _, mg in merges])[:, None]
-        ok = (gam < math.pi - 1e-6) & (dA <= lim)
-        sv = _save(gam.ravel(), c2).reshape(gam.shape)
-        keep = np.array([mg["d_old"] * mg["s_old"] for _, mg in merges])[:, None]
-        extra[2:] = np.where(ok, keep - dA * sv, np.inf)
-        base[2:] = np.array([-L if mir else 0.0 for mir, _ in merges])[:, None]
-        need[2:] = dA + d[None, :]
-    sgn = np.where(mirrored, -1.0, 1.0)
-    xcs = sgn[:, None] * xc[None, :]  # (V, nc)
-    # chords of the W1 chain: x1 <= cot(beta) h + icpt, icpt = xc + Q
-    Q = (d[:, None, None] * tab.off[:, :, None] - R[None, None, :]) * tab.inv_sin_beta[:, :, None] \
-        - tab.cot_beta[:, :, None] * yc[None, None, :]
-    icpt = xcs[:, None, None, :] + Q[None]  # (V, N, ne, nc)
-    # the climb line through W0 and W1: its full line; or, when the circle reaches below the leg and the
-    # climb is steeper than the circle's tangent at Pc1, the segment from W0 = Pc1 upwards
-    P = -tab.cot[:, None] * yc[None, :] - R[None, :] / tab.sin[:, None]  # (N, nc)
-    ic_climb = xcs[:, None, :] + P[None]
-    if any(-r < y < 0.0 for y, r in zip(yc.tolist(), R.tolist(), strict=True)):
-        w = np.sqrt(np.maximum(R * R - yc * yc, 0.0))
-        valid = (yc < 0.0)[None, :] & (np.abs(yc) < R)[None, :] & (tab.cos[:, None] * w + tab.sin[:, None] * yc
-                                                                    <= 0.0)
-        ic_climb = np.where(valid[None], np.maximum(ic_climb, (xcs - w[None, :])[:, None, :]), ic_climb)
-    climb_bad = np.any(base[:, :, None] > ic_climb + 1e-12, axis=2)  # (V, N)
-    num = base[:, :, None, None] - icpt
-    if tab.all_pos:
-        hreq = num * tab.inv_den[None, :, :, None]
-    else:  # a chord parallel to the climb line: it asks num <= 0 whatever h
-        hreq = np.where(tab.pos_den[None, :, :, None], num * tab.inv_den[None, :, :, None],
-                        np.where(num <= 1e-12, -np.inf, np.inf))
-    hmin = np.max(hreq.reshape(V, N, -1), axis=2)
-    hmin = np.maximum(hmin, need * tab.sin[None, :])
-    hmin[climb_bad] = np.inf
-    extra -= ds[None, :]
-    li = [k for k in range(V) if not mirrored[k]]
-    ri = [k for k in range(V) if mirrored[k]]
-    # the (theta1, theta2) grid of every left x right variant pair, in float32: it only ranks the pairs
-    # (the chosen pair's h and W positions are recomputed in float64 by place())
-    f32 = np.float32
-    Hl, Hr = hmin[li].astype(f32), hmin[ri].astype(f32)
-    H = np.maximum(np.maximum(Hl[:, None, :, None], Hr[None, :, None, :]), f32(h_top))  # (nl, nr, N, N)
-    slack = ((-base[ri] - d).astype(f32)[None, :, None, :] - (base[li] + d).astype(f32)[:, None, :, None]) \
-        - H * tab.cot_sum32
-    J = H * tab.ht_sum32 + extra[li].astype(f32)[:, None, :, None] + extra[ri].astype(f32)[None, :, None, :]
-    J[~(slack >= 0.0)] = np.inf
-    flat = J.ravel()
-    cot = tab.cot
-
-    def place(f) -> Design:
-        a_, b_, i, j = np.unravel_index(int(f), J.shape)
-        vl, vr = li[a_], ri[b_]
-        h = max(float(hmin[vl, i]), float(hmin[vr, j]), h_top)
-        pin_l, pin_r = pinned[vl], pinned[vr]
-        a1 = base[vl, i] + h * cot[i]
-        b1 = min(float(np.min(ic_climb[vl, i])) + h * cot[i],
-                 float(np.min(tab.cot_beta[i][:, None] * h + icpt[vl, i])))
-        b2 = -(base[vr, j] + h * cot[j])
-        a2 = -min(float(np.min(ic_climb[vr, j])) + h * cot[j],
-                  float(np.min(tab.cot_beta[j][:, None] * h + icpt[vr, j])))
-        wneed = d[i] + d[j]
-        if pin_l and pin_r:
-            x1, x2 = a1, b2
-        elif pin_l:
-            x1 = a1
-            x2 = min(max(a2, x1 + wneed), b2)
-        elif pin_r:
-            x2 = b2
-            x1 = max(min(b1, x2 - wneed), a1)
-        else:  # W1 and W2 as close to the circles as the chains allow; widen the top if W1W2 is short
-            x1, x2 = b1, max(a2, b1 + wneed)
-            if x2 > b2:
-                x2 = b2
-                x1 = max(min(b1, x2 - wneed), a1)
-        x0 = 0.0 if pin_l else x1 - h * cot[i]
-        x3 = L if pin_r else x2 + h * cot[j]
-        return Design(float(th[i]), float(th[j]), h, (float(x0), float(x1), float(x2), float(x3)),
-                      (pin_l, pin_r), estimates[f])
-
-    estimates: dict[int, float] = {}
-
-    def next_key():
-        f = int(np.argmin(flat))
-        if not np.isfinite(flat[f]):
-            return None
-        estimates[f] = float(flat[f])
-        flat[f] = np.inf
-        return f
-
-    return _LazyList(next_key, place)
-
-
-class _LazyList:
-    """Up to MAX_CANDIDATES designs, best estimate first, each found and placed on first access; an
-    item is None once the feasible pairs are exhausted."""
-
-    def __init__(self, next_key, make):
-        self._next, self._make, self._keys, self._done = next_key, make, [], {}
-
-    def __len__(self) -> int:
-        return MAX_CANDIDATES
-
-    def __getitem__(self, k):
-        while len(self._keys) <= k:
-            key = self._next() if (not self._keys or self._keys[-1] is not None) else None
-            self._keys.append(key)
-        if self._keys[k] is None:
-            return None
-        if k not in self._done:
-            self._done[k] = self._make(self._keys[k])
-        return self._done[k]
 
 
 # -- smoothing and certification ------------------------------------------------------------------------------
@@ -605,7 +395,7 @@ def _init_group(g: _Group, W, frames, circles, d_r, gam_r, tab, kappa, c2, side_
     g.make = lambda s: _group_designs(g, s, W, frames, circles, d_r, gam_r, tab, kappa, c2)
 
 
-def _group_designs(g: _Group, s: int, W, frames, circles, d_r, gam_r, tab, kappa, c2) -> _LazyList:
+def _group_designs(g: _Group, s: int, W, frames, circles, d_r, gam_r, tab, kappa, c2) -> CandidateList:
     """The candidate designs of a group on side s (+1 left, -1 right), in its leg's normalised frame."""
     f = frames[g.leg]
     n = len(W)
@@ -624,14 +414,14 @@ def _group_designs(g: _Group, s: int, W, frames, circles, d_r, gam_r, tab, kappa
         dx, dy = Wl[j][0] - Wl[j - 1][0], Wl[j][1] - Wl[j - 1][1]
         left_merge = {"phi": math.atan2(s * (-dx * uy + dy * ux), dx * ux + dy * uy), "length": math.hypot(dx, dy),
                       "d_far": float(d_r[j - 1]), "d_old": float(d_r[j]),
-                      "s_old": _save_scalar(float(gam_r[j]), c2) if d_r[j] > 0 else 0.0}
+                      "s_old": save_scalar(float(gam_r[j]), c2) if d_r[j] > 0 else 0.0}
     if j + 2 < n and g.xhi == f.L - d_r[j + 1]:
         dx, dy = Wl[j + 2][0] - Wl[j + 1][0], Wl[j + 2][1] - Wl[j + 1][1]
         # mirrored frame: x -> -x, the outgoing direction seen backwards
         right_merge = {"phi": math.atan2(-s * (-dx * uy + dy * ux), dx * ux + dy * uy), "length": math.hypot(dx, dy),
                        "d_far": float(d_r[j + 2]), "d_old": float(d_r[j + 1]),
-                       "s_old": _save_scalar(float(gam_r[j + 1]), c2) if d_r[j + 1] > 0 else 0.0}
-    return _design_candidates(tab, kappa, c2, arr, g.xlo, g.xhi, f.L, left_merge, right_merge)
+                       "s_old": save_scalar(float(gam_r[j + 1]), c2) if d_r[j + 1] > 0 else 0.0}
+    return design_candidates(tab, kappa, c2, arr, g.xlo, g.xhi, f.L, left_merge, right_merge)
 
 
 def _advance(g: _Group) -> bool:
@@ -926,7 +716,7 @@ class G2CBSCorrected(Method):
 
     def setup(self) -> None:
         chain_table(self.params["c2"])
-        _save_table(self.params["c2"])
+        save_scalar(1.0, self.params["c2"])
 
     def _plan(self, scenario: Scenario) -> PlanResult:
         try:
