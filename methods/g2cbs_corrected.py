@@ -205,6 +205,7 @@ class _Group:
     design: Design | None = None
     pending: list[int] = field(default_factory=list)
     make: Any = None
+    last_fail: str = ""
 
 
 @dataclass
@@ -302,6 +303,8 @@ def _plan_route(W: np.ndarray, obstacles, kappa: float, side_mode: str, d_policy
                            f"detour's corners")
             else:
                 reason += f" within its part of the leg ({g.xlo:.4g} m to {g.xhi:.4g} m along it)"
+            if g.last_fail:
+                reason += f"; {g.last_fail}"
             ends = sorted((i for i in (g.leg, g.leg + 1) if 0 < i < n_ - 1), key=lambda i: gaps[i])
             if not ends:
                 raise AvoidanceInfeasible(reason) from None
@@ -558,6 +561,7 @@ def _solve_groups(W, groups, frames, circles, d_r, gam_r, tab, kappa, c2, side_m
                 bad = _owner_of(owners, j + 1)
             if bad is None:  # pragma: no cover - route legs were checked
                 raise AvoidanceInfeasible(f"leg {j} cannot hold its corners") from None
+            groups[bad].last_fail = f"its last candidate left leg {j} too short for its corners"
             if not _advance(groups[bad]):
                 raise _GroupUnfit(groups[bad]) from None
             continue
@@ -586,6 +590,7 @@ def _solve_groups(W, groups, frames, circles, d_r, gam_r, tab, kappa, c2, side_m
             raise _RouteHit(k, ri if ri is not None and 0 < ri < n - 1 else None, m)
         if k not in groups[bad].members:
             raise _Absorb(groups[bad], k)
+        groups[bad].last_fail = f"its last candidate came {-m:.3g} m into the safety circle of obstacle {k}"
         if not _advance(groups[bad]):
             raise _GroupUnfit(groups[bad])
     raise AvoidanceInfeasible("no certified placement found within the candidate budget")
