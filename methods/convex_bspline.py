@@ -70,12 +70,16 @@ span's directions and half-planes on the solution itself (kept only where the pr
 feasible, so the objective cannot increase); measured gain on ``single``: about 0.05% of path length, so
 the default is 0.
 
-Guides (``guides``): the schedule runs with the corrected G2CBS path as guide (default "g2cbs"; the detour
-guide, the windowed route with every point inside a safety circle pushed radially out to 1.05 R, when G2CBS
-has no path), or ("both") also with the detour guide, keeping the shorter certified spline. Both use the
-same window (chosen with the G2CBS path, as ``casadi-bspline`` does). On ``single`` "both" shortened paths
-by 0.005% on average for twice the solves, so it is not the default. The certificate holds for any guide;
-only the length and the feasibility depend on it.
+Guides (``guides``): the schedule runs with the corrected G2CBS path as guide (the detour guide, the
+windowed route with every point inside a safety circle pushed radially out to 1.05 R, when G2CBS has no
+path) and, by default ("g2cbs+chord"), once more with the chord guide (the straight entry-exit chord pushed
+out of the circles the same way); the shorter certified spline is kept. All use the same window (chosen
+with the G2CBS path, as ``casadi-bspline`` does). The direction constraints make the spline follow its
+guide's turns, so a G2CBS path with wide detours gives a long spline; measured on 200 ``single``
+scenarios against ``casadi-bspline``: with the G2CBS guide alone the length ratio is median 1.0008, mean
+1.0040, max 1.148; adding the chord guide gives median 1.0004, mean 0.9995, max 1.024, for about twice the
+solves ("g2cbs" alone is the faster option). The certificate holds for any guide; only the length and the
+feasibility depend on it.
 """
 
 from __future__ import annotations
@@ -633,14 +637,18 @@ def solve_window(window: Window, kappa_max: float, reference: Path | Guide, solv
                           info=info)
 
 
-def detour_reference(scenario: Scenario, window: Window | None = None) -> Path:
-    """A guide when G2CBS gives none: the route densely sampled, every sample inside a safety circle (times
-    1.05) pushed radially out to it (on the side the route passes the centre; right of the route if through
-    it). Its curvature is not bounded: it only orients the convex constraints."""
+def detour_reference(scenario: Scenario, window: Window | None = None, base: str = "route") -> Path:
+    """A guide when G2CBS gives none (or a second opinion): the route (``base="route"``, within the window
+    if given) or the window's entry-exit chord (``base="chord"``) densely sampled, every sample inside a
+    safety circle (times 1.05) pushed radially out to it (on the side the line passes the centre; right of
+    it if through it). Its curvature is not bounded: it only orients the convex constraints."""
     route = Path.from_polyline(np.asarray(scenario.waypoints, dtype=float))
     if window is None:
         pts = route.sample(max(route.length / 400.0, 1e-3))
         obstacles = scenario.obstacles
+    elif base == "chord":
+        pts = window.entry + np.linspace(0.0, 1.0, 241)[:, None] * (window.exit - window.entry)
+        obstacles = window.obstacles
     else:
         pts = route.point_at(np.linspace(window.entry_s, window.exit_s, 241))
         obstacles = window.obstacles
@@ -684,9 +692,10 @@ class ConvexBSpline(Method):
         "w_accel": Param(1e-3, "weight of mean ||r'' control points||^2 (dimensionless, scaled frame)", low=0.0),
         "w_jerk": Param(1e-6, "weight of mean ||r''' control points||^2 (dimensionless, scaled frame)", low=0.0),
         "refine": Param(0, "sequential re-solves re-centring constraints on the solution", low=0, high=10),
-        "guides": Param("g2cbs", "constraint orientation: 'g2cbs' = from the corrected G2CBS path (the detour "
-                        "guide only when G2CBS has none); 'both' = also from the detour guide (the route pushed "
-                        "out of the safety circles), keeping the shorter certified spline", choices=("g2cbs", "both")),
+        "guides": Param("g2cbs+chord", "constraint orientation: 'g2cbs' = from the corrected G2CBS path (the detour "
+                        "guide only when G2CBS has none); '+detour' / '+chord' also from the route / the "
+                        "entry-exit chord pushed out of the safety circles, keeping the shortest certified "
+                        "spline ('all' = both)", choices=("g2cbs", "g2cbs+detour", "g2cbs+chord", "all")),
         "ends": Param("free", "end conditions: 'free' = P1, P2 on the entry ray (P_{n-2}, P_{n-3} on the exit ray) "
                       "at optimised offsets, as casadi-bspline; 'fixed' = end_condition_controls with spacing "
                       "V h / p and ratio 2 (r'' = 0 at the ends)", choices=("free", "fixed")),
@@ -749,8 +758,12 @@ class ConvexBSpline(Method):
             s1, d1 = g.project(window.exit, s_min=s0)
             if max(d0, d1) <= tol:
                 guides.append(("g2cbs", g, (s0, s1)))
-        if not guides or p["guides"] == "both":
-            guides.append(("detour", Guide(detour_reference(scenario, window)), None))
+        wanted = {"all": ("detour", "chord")}.get(p["guides"], tuple(p["guides"].split("+")[1:]))
+        if not guides and "detour" not in wanted:
+            wanted = ("detour",) + wanted
+        for kind in wanted:
+            base = "chord" if kind == "chord" else "route"
+            guides.append((kind, Guide(detour_reference(scenario, window, base)), None))
         sols = []
         for kind, g, stretch in guides:
             sol = solve_window(window, scenario.kappa_max, g, self._solver, p["n_ctrl"], p["alpha"], p["refine"],

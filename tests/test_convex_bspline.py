@@ -326,7 +326,7 @@ def test_free_ends_lie_on_the_entry_and_exit_rays(method):
 def test_refinement_and_both_guides_stay_certified():
     sc = Scenario([[0, 0], [90, 0], [150, 40]], [Obstacle([45, 1.5], 5, 1)], kappa_max=0.5)
     base = get_method("convex-bspline", setup_shapes_max=0).plan(sc)
-    for kw in ({"refine": 2}, {"guides": "both"}):
+    for kw in ({"refine": 2}, {"guides": "all"}):
         res = get_method("convex-bspline", setup_shapes_max=0, **kw).plan(sc)
         assert res.status == "ok", res.message
         check_ok_result(res, sc)
