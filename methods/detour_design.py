@@ -103,67 +103,73 @@ def design_candidates(tab, kappa: float, c2: str, circles: np.ndarray, xlo: floa
     # variants (rows): 0 = W0/W1 side, 1 = W2/W3 side (mirrored), then the merged W0 / W3 variants.
     # base: W0 must stay right of it (x1 >= base + h cot theta); need: least climb-leg length; extra: the
     # length estimate's change from the side's end corner (W0's saving, or the merged waypoint's change)
-    merges = [(mir, mg) for mir, mg in ((False, left_merge), (True, right_merge)) if mg is not None]
-    V = 2 + len(merges)
+    # rows ordered [W0/W1 side, its merged variant?, W2/W3 side (mirrored), its merged variant?] so that
+    # the left and the right variants are contiguous blocks
+    rows = [(False, None)] + ([(False, left_merge)] if left_merge is not None else []) + [(True, None)] \
+        + ([(True, right_merge)] if right_merge is not None else [])
+    V = len(rows)
+    nl = 2 if left_merge is not None else 1
+    mirrored = [mir for mir, _ in rows]
+    pinned = [mg is not None for _, mg in rows]
     base = np.empty((V, N))
     need = np.empty((V, N))
     extra = np.empty((V, N))
-    base[0] = xlo + d
-    base[1] = d - xhi
-    need[:2] = 2.0 * d
-    extra[:2] = -ds
-    mirrored = [False, True] + [mir for mir, _ in merges]
-    pinned = [False, False] + [True] * len(merges)
-    if merges:
-        phi = np.array([mg["phi"] for _, mg in merges])[:, None]
-        gam = np.abs((th[None, :] - phi + math.pi) % (2.0 * math.pi) - math.pi)
+    for k, (mir, mg) in enumerate(rows):
+        if mg is None:
+            base[k] = (d - xhi) if mir else (xlo + d)
+            need[k] = 2.0 * d
+            extra[k] = -2.0 * ds
+            continue
+        gam = np.abs((th - mg["phi"] + math.pi) % (2.0 * math.pi) - math.pi)
         half = 0.5 * np.minimum(gam, math.pi - 1e-6)
         dA = (_const(c2)[3] / kappa) * np.tan(half) / np.cos(half)  # eq. (19) at the merged waypoint
-        lim = np.array([mg["length"] * (1.0 - 1e-9) - mg["d_far"] for _, mg in merges])[:, None]
-        ok = (gam < math.pi - 1e-6) & (dA <= lim)
-        sv = save(gam.ravel(), c2).reshape(gam.shape)
-        keep = np.array([mg["d_old"] * mg["s_old"] for _, mg in merges])[:, None]
-        extra[2:] = np.where(ok, keep - dA * sv, np.inf)
-        base[2:] = np.array([-L if mir else 0.0 for mir, _ in merges])[:, None]
-        need[2:] = dA + d[None, :]
+        ok = (gam < math.pi - 1e-6) & (dA <= mg["length"] * (1.0 - 1e-9) - mg["d_far"])
+        extra[k] = np.where(ok, mg["d_old"] * mg["s_old"] - dA * save(gam, c2) - ds, np.inf)
+        base[k] = -L if mir else 0.0
+        need[k] = dA + d
     sgn = np.where(mirrored, -1.0, 1.0)
-    xcs = sgn[:, None] * xc[None, :]  # (V, nc)
-    # chords of the W1 chain: x1 <= cot(beta) h + icpt, icpt = xc + Q
+    # chords of the W1 chain: x1 <= cot(beta) h + sgn xc + Q; W0 in the window: x1 >= base + h cot(theta);
+    # so h >= (base - sgn xc - Q) / (cot(beta) - cot(theta)) for every chord and circle
     Q = (d[:, None, None] * tab.off[:, :, None] - R[None, None, :]) * tab.inv_sin_beta[:, :, None] \
-        - tab.cot_beta[:, :, None] * yc[None, None, :]
-    icpt = xcs[:, None, None, :] + Q[None]  # (V, N, ne, nc)
-    # the climb line through W0 and W1: its full line; or, when the circle reaches below the leg and the
-    # climb is steeper than the circle's tangent at Pc1, the segment from W0 = Pc1 upwards
-    P = -tab.cot[:, None] * yc[None, :] - R[None, :] / tab.sin[:, None]  # (N, nc)
-    ic_climb = xcs[:, None, :] + P[None]
-    if any(-r < y < 0.0 for y, r in zip(yc.tolist(), R.tolist(), strict=True)):
-        w = np.sqrt(np.maximum(R * R - yc * yc, 0.0))
-        valid = (yc < 0.0)[None, :] & (np.abs(yc) < R)[None, :] & (tab.cos[:, None] * w + tab.sin[:, None] * yc
-                                                                    <= 0.0)
-        ic_climb = np.where(valid[None], np.maximum(ic_climb, (xcs - w[None, :])[:, None, :]), ic_climb)
-    climb_bad = np.any(base[:, :, None] > ic_climb + 1e-12, axis=2)  # (V, N)
-    num = base[:, :, None, None] - icpt
+        - tab.cot_beta[:, :, None] * yc[None, None, :]  # (N, ne, nc)
+    u = base[:, :, None] - sgn[:, None, None] * xc[None, None, :]  # (V, N, nc)
+    num = u[:, :, None, :] - Q[None]
     if tab.all_pos:
         hreq = num * tab.inv_den[None, :, :, None]
     else:  # a chord parallel to the climb line: it asks num <= 0 whatever h
         hreq = np.where(tab.pos_den[None, :, :, None], num * tab.inv_den[None, :, :, None],
                         np.where(num <= 1e-12, -np.inf, np.inf))
-    hmin = np.max(hreq.reshape(V, N, -1), axis=2)
-    hmin = np.maximum(hmin, need * tab.sin[None, :])
+    hmin = np.maximum(hreq.reshape(V, N, -1).max(axis=2), need * tab.sin[None, :])
+    # the climb line through W0 and W1: its full line asks base <= sgn xc + P; or, when the circle reaches
+    # below the leg and the climb is steeper than the circle's tangent at Pc1, the segment from W0 = Pc1
+    # upwards, which asks only base <= sgn xc - w
+    P = -tab.cot[:, None] * yc[None, :] - R[None, :] / tab.sin[:, None]  # (N, nc)
+    if any(-r < y < 0.0 for y, r in zip(yc.tolist(), R.tolist(), strict=True)):
+        w = np.sqrt(np.maximum(R * R - yc * yc, 0.0))
+        valid = (yc < 0.0)[None, :] & (np.abs(yc) < R)[None, :] & (tab.cos[:, None] * w + tab.sin[:, None] * yc
+                                                                    <= 0.0)
+        P = np.where(valid, np.maximum(P, -w[None, :]), P)
+    climb_bad = (u > P[None] + 1e-12).any(axis=2)  # (V, N)
     hmin[climb_bad] = np.inf
-    extra -= ds[None, :]
-    li = [k for k in range(V) if not mirrored[k]]
-    ri = [k for k in range(V) if mirrored[k]]
+    ic_climb = sgn[:, None, None] * xc[None, None, :] + P[None]  # for place()
     # the (theta1, theta2) grid of every left x right variant pair, in float32: it only ranks the pairs
     # (the chosen pair's h and W positions are recomputed in float64 by place())
     f32 = np.float32
-    Hl, Hr = hmin[li].astype(f32), hmin[ri].astype(f32)
-    H = np.maximum(np.maximum(Hl[:, None, :, None], Hr[None, :, None, :]), f32(h_top))  # (nl, nr, N, N)
-    slack = ((-base[ri] - d).astype(f32)[None, :, None, :] - (base[li] + d).astype(f32)[:, None, :, None]) \
-        - H * tab.cot_sum32
-    J = H * tab.ht_sum32 + extra[li].astype(f32)[:, None, :, None] + extra[ri].astype(f32)[None, :, None, :]
-    J[~(slack >= 0.0)] = np.inf
+    h32 = hmin.astype(f32)
+    H = np.maximum(h32[:nl, None, :, None], h32[None, nl:, None, :])  # (nl, nr, N, N)
+    np.maximum(H, f32(h_top), out=H)
+    b32 = (base + d).astype(f32)
+    e32 = extra.astype(f32)
+    J = H * tab.ht_sum32
+    J += e32[:nl, None, :, None]
+    J += e32[None, nl:, None, :]
+    H *= tab.cot_sum32
+    H += b32[:nl, None, :, None]
+    H += b32[None, nl:, None, :]  # now (base_l + d) + (base'_r + d) + h (cot1 + cot2): must be <= 0
+    J[H > 0.0] = np.inf
     flat = J.ravel()
+    li = list(range(nl))
+    ri = list(range(nl, V))
     cot = tab.cot
 
     def place(f) -> Design:
@@ -173,10 +179,10 @@ def design_candidates(tab, kappa: float, c2: str, circles: np.ndarray, xlo: floa
         pin_l, pin_r = pinned[vl], pinned[vr]
         a1 = base[vl, i] + h * cot[i]
         b1 = min(float(np.min(ic_climb[vl, i])) + h * cot[i],
-                 float(np.min(tab.cot_beta[i][:, None] * h + icpt[vl, i])))
+                 float(np.min(tab.cot_beta[i][:, None] * h + sgn[vl] * xc[None, :] + Q[i])))
         b2 = -(base[vr, j] + h * cot[j])
         a2 = -min(float(np.min(ic_climb[vr, j])) + h * cot[j],
-                  float(np.min(tab.cot_beta[j][:, None] * h + icpt[vr, j])))
+                  float(np.min(tab.cot_beta[j][:, None] * h + sgn[vr] * xc[None, :] + Q[j])))
         wneed = d[i] + d[j]
         if pin_l and pin_r:
             x1, x2 = a1, b2
