@@ -93,14 +93,54 @@ def overhead(n: int, reps: int, backend: str, jobs: int = 1) -> dict:
             "plan_ms": statistics.median(plan), "n": n}
 
 
+def _count(n: int) -> int:
+    s = 0
+    for i in range(n):
+        s += i
+    return s
+
+
+def machine_speedup(n: int = 5_000_000) -> float:
+    """Control: the speed-up two plain processes get on this machine right now (pure-Python loop), to
+    read the harness's -j 2 figure against what the shared machine allows."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    t0 = time.perf_counter()
+    _count(n)
+    _count(n)
+    serial = time.perf_counter() - t0
+    with ProcessPoolExecutor(2) as ex:
+        list(ex.map(_count, [10, 10]))
+        t0 = time.perf_counter()
+        list(ex.map(_count, [n, n]))
+        par = time.perf_counter() - t0
+    return serial / par
+
+
+def _steady_rate(df: pd.DataFrame) -> float:
+    """Jobs per second between the 10th and the 90th percentile of the rows' finishing times (start-up
+    and the tail left out)."""
+    t = pd.to_datetime(df["finished_at"]).sort_values().astype("int64").to_numpy() / 1e9
+    lo, hi = int(0.1 * len(t)), int(0.9 * len(t))
+    return (hi - lo) / (t[hi] - t[lo])
+
+
 def scaling(n: int, reps: int, spin: float) -> dict:
-    """Wall time (s) of n bench-spin jobs with -j 1 and -j 2, alternating, medians."""
-    t1, t2 = [], []
+    """Wall time (s) of n bench-spin jobs with -j 1 and -j 2, alternating, medians; steady-state rates;
+    the machine's own two-process speed-up measured beside each pair."""
+    t1, t2, r1, r2, ctrl = [], [], [], [], []
     for _ in range(reps):
-        t1.append(_one(_cfg("bench-spin", n, 1, "loky", {"spin": spin}))[0])
-        t2.append(_one(_cfg("bench-spin", n, 2, "loky", {"spin": spin}))[0])
+        ctrl.append(machine_speedup())
+        w, df = _one(_cfg("bench-spin", n, 1, "loky", {"spin": spin}))
+        t1.append(w)
+        r1.append(_steady_rate(df))
+        w, df = _one(_cfg("bench-spin", n, 2, "loky", {"spin": spin}))
+        t2.append(w)
+        r2.append(_steady_rate(df))
     return {"j1": statistics.median(t1), "j2": statistics.median(t2), "j1_all": t1, "j2_all": t2,
-            "speedup": statistics.median(t1) / statistics.median(t2)}
+            "speedup": statistics.median(t1) / statistics.median(t2),
+            "steady": statistics.median(r2) / statistics.median(r1), "control": statistics.median(ctrl),
+            "control_all": ctrl}
 
 
 def growth(n: int, reps: int, spin: float) -> dict:
@@ -155,9 +195,15 @@ def main(argv: list[str] | None = None) -> int:
         "",
         "## -j 2 against -j 1", "",
         f"`bench-spin` (a CPU-bound plan of {spin * 1e3:.0f} ms) on {n_scale} scenarios, loky.", "",
-        "| -j 1 (s) | -j 2 (s) | speed-up | target |", "|---|---|---|---|",
+        "Whole-run wall times (worker start included); the steady-state speed-up is the ratio of jobs/s "
+        "between the 10th and 90th percentile of the rows' finishing times; the control is the speed-up "
+        "two plain processes running a pure-Python loop got on the machine at the same time (2.0 on an "
+        "idle 2-core machine; less when other agents use the cores).", "",
+        "| -j 1 (s) | -j 2 (s) | speed-up | steady-state speed-up | control (machine) | target |",
+        "|---|---|---|---|---|---|",
         f"| {sc['j1']:.2f} ({_fmt_list(sc['j1_all'])}) | {sc['j2']:.2f} ({_fmt_list(sc['j2_all'])}) | "
-        f"{sc['speedup']:.2f}x | >= 1.7x: {'met' if sc['speedup'] >= 1.7 else 'NOT met'} |", "",
+        f"{sc['speedup']:.2f}x | {sc['steady']:.2f}x | {sc['control']:.2f}x ({_fmt_list(sc['control_all'])}) | "
+        f">= 1.7x: {'met' if sc['speedup'] >= 1.7 else 'NOT met'} |", "",
         "## 10x the scenarios", "",
         f"`bench-spin` ({spin * 1e3:.0f} ms), loky -j 2: {n_scale // 10} against {n_scale} scenarios.", "",
         "| n (s) | 10 n (s) | ratio | target |", "|---|---|---|---|",

@@ -26,7 +26,7 @@ from . import manifest as mf
 from .config import normalise
 from .jobs import Job, build_jobs, import_modules, resolve_methods
 from .shards import ShardWriter, assemble, finished_ids
-from .timing import TimingSettings
+from .timing import THREAD_ENV, TimingSettings
 from .worker import WorkerSettings, error_row, run_batch
 
 __all__ = ["RunSummary", "run", "chunked", "NOT_OK"]
@@ -85,7 +85,7 @@ def _loky(chunks, settings, on_rows, n_workers: int, chunk_size: int, **_):
     received: set[str] = set()
     stalls = 0
     while pending:
-        ex = get_reusable_executor(max_workers=n_workers, timeout=60, reuse=True)
+        ex = get_reusable_executor(max_workers=n_workers, timeout=60, reuse=True, env=THREAD_ENV)
         futs = {ex.submit(run_batch, c, settings): c for c in pending}
         pending = []
         broken = False

@@ -29,10 +29,12 @@ from dataclasses import dataclass
 from pathlib import Path as FsPath
 from typing import Any
 
-__all__ = ["JobTimeout", "TimingSettings", "pin_threads", "call_with_limit", "Watchdog", "time_plan"]
+__all__ = ["THREAD_ENV", "JobTimeout", "TimingSettings", "pin_threads", "call_with_limit", "Watchdog", "time_plan"]
 
 _THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "BLIS_NUM_THREADS",
                 "VECLIB_MAXIMUM_THREADS", "NUMEXPR_NUM_THREADS")
+#: environment of a worker process: one thread per BLAS/OpenMP pool, set before numpy is imported there
+THREAD_ENV: dict[str, str] = {v: "1" for v in _THREAD_VARS}
 _pinned = False
 
 
