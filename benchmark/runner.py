@@ -131,7 +131,7 @@ def _dask(chunks, settings, on_rows, n_workers: int, scheduler: str, **_):
         client = Client(scheduler)
     else:
         cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=40)
+                               dashboard_address=None, silence_logs=40, env=THREAD_ENV)
         client = Client(cluster)
     try:
         futs = client.map(run_batch, chunks, settings=settings, pure=False)
