@@ -79,7 +79,7 @@ class SplineNLP:
     """
 
     def __init__(self, degree: int, n_ctrl: int, n_colloc: int, n_obs: int, max_wall_time: float,
-                 max_iter: int = 300):
+                 max_iter: int = 1000):
         import casadi as ca
 
         t0 = time.perf_counter()
@@ -187,6 +187,8 @@ class CasadiBSpline(Method):
         "v_min": Param(0.3, "speed lower bound |r'(u)|, in units of the initial guess's length (u in [0, 1])",
                        low=1e-3, high=0.9),
         "max_wall_time": Param(2.0, "IPOPT wall-time limit per solve (s)", low=1e-4, high=600.0),
+        "max_iter": Param(1000, "IPOPT iteration limit per solve (1000 solved 38 of 39 G2CBS-solved multi "
+                          "scenarios, 300 solved 37)", low=1, high=100_000),
         "refine_rounds": Param(4, "re-solves after a failed dense verification", low=0, high=20),
         "densify_above": Param(0.02, "a relative curvature overshoot above this switches to doubled collocation",
                                low=0.0, high=10.0),
@@ -215,7 +217,8 @@ class CasadiBSpline(Method):
     def nlp(self, n_obs: int, dense: bool = False) -> SplineNLP:
         """The cached NLP for ``n_obs`` obstacles (built on first use); ``dense`` doubles the collocation."""
         n_colloc = self.n_colloc * (2 if dense else 1)
-        key = (self.params["degree"], self.params["n_ctrl"], n_colloc, n_obs, self.params["max_wall_time"])
+        key = (self.params["degree"], self.params["n_ctrl"], n_colloc, n_obs, self.params["max_wall_time"],
+               self.params["max_iter"])
         if key not in self._nlps:
             self._nlps[key] = SplineNLP(*key)
         return self._nlps[key]
