@@ -100,8 +100,8 @@ from .geometry.bspline import basis_matrix
 from .spline_window import Window, WindowError, assemble, choose_window, end_condition_controls
 
 __all__ = ["ConvexBSpline", "ConvexProgram", "Guide", "SpanParameters", "WindowSolution", "bezier_curvature_bound",
-           "bezier_curvature_bounds", "certificate_bound", "detour_reference", "shape_for", "solve_window",
-           "span_parameters", "verify_path"]
+           "bezier_curvature_bounds", "certificate_bound", "detour_points", "detour_reference", "shape_for",
+           "solve_window", "span_parameters", "spline_length_estimate", "verify_path"]
 
 #: verification tolerances of the issue (relative curvature, absolute clearance in m)
 KAPPA_RTOL = 1e-9
@@ -301,9 +301,33 @@ class WindowSolution:
 
     status: str
     ctrl: np.ndarray | None = None
-    path: Path | None = None
+    _path: Path | None = None
     message: str = ""
     info: dict[str, Any] = field(default_factory=dict)
+    degree: int = 3
+
+    @property
+    def path(self) -> Path | None:
+        """The spline's exact Bézier ``Path`` (built on first use: its arc lengths are not free)."""
+        if self._path is None and self.ctrl is not None:
+            self._path = bspline_to_path(clamped_knots(len(self.ctrl), self.degree), self.degree, self.ctrl)
+        return self._path
+
+
+def spline_length_estimate(ctrl: np.ndarray, degree: int, per_span: int = 4) -> float:
+    """Length (m) of the clamped B-spline by Gauss-Legendre quadrature (8 nodes on each of ``per_span``
+    panels per span) of |r'(u)|: only to compare candidate splines cheaply."""
+    from scipy.interpolate import BSpline
+
+    n = len(ctrl)
+    knots = clamped_knots(n, degree)
+    x, w = np.polynomial.legendre.leggauss(8)
+    edges = np.linspace(0.0, 1.0, (n - degree) * per_span + 1)
+    h = np.diff(edges)
+    u = (edges[:-1, None] + 0.5 * h[:, None] * (x[None, :] + 1.0)).ravel()
+    d = BSpline(knots, ctrl, degree).derivative()(u)
+    speed = np.hypot(d[:, 0], d[:, 1]).reshape(len(h), -1)
+    return float(np.sum(0.5 * h * (speed @ w)))
 
 
 class Guide:
@@ -311,6 +335,18 @@ class Guide:
     orienting the constraints cheaply: Bézier pieces are sampled in their own parameter (``per_piece``
     points), arcs and lines in arc length. Its ``project`` and ``sample`` are approximations of the path's
     exact ones to the sampling (the guide only chooses parameters; the certificate does not rely on it)."""
+
+    @classmethod
+    def from_points(cls, points: np.ndarray) -> Guide:
+        """The guide of a polyline through ``points`` (k, 2), m (tangents: the segments' directions)."""
+        g = cls.__new__(cls)
+        P = np.asarray(points, dtype=float)
+        keep = np.concatenate([[True], np.hypot(*np.diff(P, axis=0).T) > 1e-12])
+        P = P[keep]
+        seg = _unit(np.diff(P, axis=0))
+        g.pts, g.tan = P, np.vstack([seg, seg[-1:]])
+        g.s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(P, axis=0).T))])
+        return g
 
     def __init__(self, path: Path, per_piece: int = 48):
         pts, tan = [], []
@@ -631,13 +667,18 @@ def solve_window(window: Window, kappa_max: float, reference: Path | Guide, solv
                                               f"bound {kb2:.9g}, clearance margin {cm2:.3g} m", info=info)
                     ctrl, params, kb, cm = c2, new, kb2, cm2
                 info.update(side=side, n_ctrl=n, alpha=a, certified_kappa=kb, certified_clearance=cm)
-                path = bspline_to_path(clamped_knots(n, p), p, ctrl)
-                return WindowSolution("ok", ctrl, path, info=info)
+                info["length_estimate"] = spline_length_estimate(ctrl, p)
+                return WindowSolution("ok", ctrl, None, info=info, degree=p)
     return WindowSolution("infeasible", message=f"no certified spline in the retry schedule; last: {last}",
                           info=info)
 
 
 def detour_reference(scenario: Scenario, window: Window | None = None, base: str = "route") -> Path:
+    """``detour_points`` as a polyline ``Path``."""
+    return Path.from_polyline(detour_points(scenario, window, base))
+
+
+def detour_points(scenario: Scenario, window: Window | None = None, base: str = "route") -> np.ndarray:
     """A guide when G2CBS gives none (or a second opinion): the route (``base="route"``, within the window
     if given) or the window's entry-exit chord (``base="chord"``) densely sampled, every sample inside a
     safety circle (times 1.05) pushed radially out to it (on the side the line passes the centre; right of
@@ -666,7 +707,7 @@ def detour_reference(scenario: Scenario, window: Window | None = None, base: str
         dirs = np.where((d[k] > 1e-9 * R)[:, None], rel[k] / np.maximum(d[k], 1e-300)[:, None], right)
         pts[k] = c + R * dirs
     keep = np.concatenate([[True], np.linalg.norm(np.diff(pts, axis=0), axis=1) > 1e-9])
-    return Path.from_polyline(pts[keep])
+    return pts[keep]
 
 
 class ConvexBSpline(Method):
@@ -763,7 +804,7 @@ class ConvexBSpline(Method):
             wanted = ("detour",) + wanted
         for kind in wanted:
             base = "chord" if kind == "chord" else "route"
-            guides.append((kind, Guide(detour_reference(scenario, window, base)), None))
+            guides.append((kind, Guide.from_points(detour_points(scenario, window, base)), None))
         sols = []
         for kind, g, stretch in guides:
             sol = solve_window(window, scenario.kappa_max, g, self._solver, p["n_ctrl"], p["alpha"], p["refine"],
@@ -771,10 +812,10 @@ class ConvexBSpline(Method):
             sol.info["reference"] = kind
             sols.append(sol)
         oks = [s for s in sols if s.status == "ok"]
-        sol = min(oks, key=lambda s: s.path.length) if oks else sols[-1]
+        sol = min(oks, key=lambda s: s.info["length_estimate"]) if oks else sols[-1]
         info = dict(sol.info, reference_time=t_ref, window=(window.entry_s, window.exit_s),
                     solve_times=[t for s in sols for t in s.info.get("solve_times", [])],
-                    guides={s.info["reference"]: (s.status, s.path.length if s.path else None) for s in sols})
+                    guides={s.info["reference"]: (s.status, s.info.get("length_estimate")) for s in sols})
         if sol.status != "ok":
             return PlanResult(sol.status, None, "; ".join(f"{s.info['reference']} guide: {s.message}"
                                                           for s in sols), info)

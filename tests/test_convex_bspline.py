@@ -21,6 +21,7 @@ from methods.convex_bspline import (
     bezier_curvature_bound,
     certificate_bound,
     solve_window,
+    spline_length_estimate,
     verify_path,
 )
 from methods.geometry import CubicBezier, Line, Path, clamped_knots
@@ -183,6 +184,8 @@ def test_obstacle_on_a_straight_window_is_cleared_with_certificate():
     assert np.max(dense_curvature(sol.ctrl)) <= 0.3 * (1 + KAPPA_RTOL)
     assert sol.path.min_distance(ob.center) >= ob.safety_radius - 1e-9
     assert sol.info["certified_kappa"] <= 0.3
+    # the cheap length used to pick among guides agrees with the exact Bézier path's length
+    assert spline_length_estimate(sol.ctrl, 3) == pytest.approx(sol.path.length, rel=1e-9)
     # below the obstacle, as the reference
     assert sol.path.point_at(np.array([sol.path.length / 2]))[0][1] < 0
 
