@@ -445,7 +445,11 @@ class _Solver:
             return None, reason, 0.0
         eps = self.tighten
         normals = params.normals
-        offsets = [((params.offsets[k] - normals[k] @ o) / V) * (1 + eps) + eps for k in range(len(normals))]
+        # tightened: b + eps (|b| + 1) in the scaled frame (always stricter, whatever the sign of b)
+        offsets = []
+        for k in range(len(normals)):
+            b = (params.offsets[k] - normals[k] @ o) / V
+            offsets.append(b + eps * (np.abs(b) + 1.0))
         vmin = params.vmin / V
         smax = _s_bounds(vmin, n_ctrl, p, kappa_max * V) * (1 - eps)
         X, status, dt = prog.solve(ends, list(normals), offsets, params.tdir, vmin * (1 + eps), smax)
