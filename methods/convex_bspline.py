@@ -793,7 +793,7 @@ class ConvexBSpline(Method):
                 path = smooth(scenario.waypoints, scenario.kappa_max, p["c2"])
             except SmoothingError as e:
                 return PlanResult("infeasible", message=f"route cannot be smoothed: {e}")
-            return PlanResult("ok", path, "no obstacle touches the route", {"window": None})
+            return self._checked(path, scenario, {"window": None}, "no obstacle touches the route")
         # the reference only orients the constraints: it must pass near entry and exit, not exactly
         tol = 1e-3 * max(window.chord, 1.0)
         guides = []
@@ -816,10 +816,12 @@ class ConvexBSpline(Method):
             sol.info["reference"] = kind
             sols.append(sol)
         oks = [s for s in sols if s.status == "ok"]
-        sol = min(oks, key=lambda s: s.info["length_estimate"]) if oks else sols[-1]
+        failed = [s for s in sols if s.status == "failed"]
+        sol = min(oks, key=lambda s: s.info["length_estimate"]) if oks else (failed or sols)[-1]
         info = dict(sol.info, reference_time=t_ref, window=(window.entry_s, window.exit_s),
                     solve_times=[t for s in sols for t in s.info.get("solve_times", [])],
-                    guides={s.info["reference"]: (s.status, s.info.get("length_estimate")) for s in sols})
+                    guides={s.info["reference"]: (s.status, s.info.get("length_estimate")) for s in sols},
+                    failures=[f"{s.info['reference']} guide: {s.message}" for s in failed])
         if sol.status != "ok":
             return PlanResult(sol.status, None, "; ".join(f"{s.info['reference']} guide: {s.message}"
                                                           for s in sols), info)
@@ -827,13 +829,18 @@ class ConvexBSpline(Method):
             full = assemble(scenario, window, sol.path, p["c2"])
         except SmoothingError as e:
             return PlanResult("infeasible", None, f"prefix/suffix cannot be smoothed: {e}", info)
-        if p["verify"] != "certificate":
-            check = verify_path if p["verify"] == "bound" else _verify
-            ok, kmax, clear = check(full, scenario.obstacles, scenario.kappa_max)
-            info.update(verified_max_curvature=kmax, verified_clearance=clear, verify=p["verify"])
-            if not ok:  # a bug if it ever happens: the certificate should have held
-                return PlanResult("failed", None, f"verification ({p['verify']}) failed: max curvature "
-                                  f"{kmax:.12g} 1/m (kappa_max {scenario.kappa_max}), clearance {clear:.3g} m", info)
         info["ctrl"] = sol.ctrl
-        return PlanResult("ok", full, "", info)
+        return self._checked(full, scenario, info)
+
+    def _checked(self, path: Path, scenario: Scenario, info: dict, message: str = "") -> PlanResult:
+        """``path`` as an ok result once verified (``verify``), else "failed" with the numbers."""
+        mode = self.params["verify"]
+        if mode != "certificate":
+            check = verify_path if mode == "bound" else _verify
+            ok, kmax, clear = check(path, scenario.obstacles, scenario.kappa_max)
+            info.update(verified_max_curvature=kmax, verified_clearance=clear, verify=mode)
+            if not ok:  # a bug if it ever happens: the certificate should have held
+                return PlanResult("failed", None, f"verification ({mode}) failed: max curvature {kmax:.12g} "
+                                  f"1/m (kappa_max {scenario.kappa_max}), clearance {clear:.3g} m", info)
+        return PlanResult("ok", path, message, info)
 
