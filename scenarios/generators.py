@@ -43,6 +43,7 @@ DEFAULTS: dict[str, dict[str, Any]] = {
         "n_waypoints": (2, 5),          # inclusive range of route waypoints
         "leg_length": (40.0, 150.0),    # m
         "turn_deg": (15.0, 120.0),      # |deflection| at each interior waypoint, degrees, sign random
+        "allow_crossing": False,        # False: routes whose legs cross each other are drawn again
         "radius": 5.0,                  # obstacle physical radius, m
         "margin": 1.0,                  # safety margin, m
         "kappa_set": (0.5, 1.0),        # kappa_max drawn from this set, 1/m
@@ -66,6 +67,7 @@ DEFAULTS: dict[str, dict[str, Any]] = {
         "n_waypoints": (2, 5),
         "leg_length": (40.0, 150.0),
         "turn_deg": (15.0, 120.0),
+        "allow_crossing": False,
         "n_obstacles": (2, 3),          # inclusive
         "radius": 5.0,
         "margin": 1.0,
@@ -120,8 +122,30 @@ def _kappa(rng: np.random.Generator, kappa_set) -> float:
     return ks[int(rng.integers(len(ks)))]
 
 
+def _legs_cross(W: np.ndarray) -> bool:
+    """Whether two non-adjacent legs of the route cross or touch (orientation tests, exact signs)."""
+    def orient(a, b, c):
+        return (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
+
+    for i in range(len(W) - 1):
+        for j in range(i + 2, len(W) - 1):
+            p1, p2, p3, p4 = W[i], W[i + 1], W[j], W[j + 1]
+            if (orient(p3, p4, p1) * orient(p3, p4, p2) <= 0) and (orient(p1, p2, p3) * orient(p1, p2, p4) <= 0):
+                return True
+    return False
+
+
 def _route(rng: np.random.Generator, p: dict) -> np.ndarray:
-    """A random polyline: legs in ``leg_length``, deflections in ``turn_deg`` with random sign."""
+    """A random polyline: legs in ``leg_length``, deflections in ``turn_deg`` with random sign; drawn
+    again (up to 100 times) while two legs cross, unless ``allow_crossing``."""
+    for _ in range(100):
+        W = _route_once(rng, p)
+        if p["allow_crossing"] or not _legs_cross(W):
+            return W
+    return W
+
+
+def _route_once(rng: np.random.Generator, p: dict) -> np.ndarray:
     n = _draw(rng, p["n_waypoints"], integer=True)
     if n < 2:
         raise ScenarioError(f"n_waypoints must be >= 2, got {n}")

@@ -73,6 +73,14 @@ def test_single_within_declared_ranges_and_strata_consistent():
         assert m["offset_ratio"] == pytest.approx(abs(off) / 6.0, abs=1e-9)
         assert m["end_distance"] == pytest.approx(min(t, L - t), abs=1e-9)
         assert m["kappa_rs"] == pytest.approx(sc.kappa_max * 6.0)
+        # the route never crosses itself (so a path that does is flagged as a fold for its own doing)
+        P = W
+        for i in range(len(P) - 1):
+            for j in range(i + 2, len(P) - 1):
+                A = np.array([P[i + 1] - P[i], P[j] - P[j + 1]]).T
+                if abs(np.linalg.det(A)) > 1e-12:
+                    s, t = np.linalg.solve(A, P[j] - P[i])
+                    assert not (0 <= s <= 1 and 0 <= t <= 1)
         # no waypoint inside the safety circle (that case belongs to the degenerate family)
         assert np.min(np.hypot(*(W - ob.center).T)) >= ob.safety_radius - 1e-9
 
