@@ -153,6 +153,44 @@ def growth(n: int, reps: int, spin: float) -> dict:
             "ratio": statistics.median(b) / statistics.median(a)}
 
 
+def metrics_cost(n: int) -> list[dict]:
+    """Median time (ms) of ``path_metrics`` on the ok paths of each available method over ``n`` single
+    scenarios, and the share of it spent in the geometry's exact max |kappa| and max |dkappa/ds|."""
+    from scenarios.generators import generate
+
+    from .metrics import path_metrics
+
+    out = []
+    scen = generate("single", n, seed=1)
+    for name in methods.available():
+        if name.startswith(("bench-", "test-")):
+            continue
+        try:
+            m = methods.get_method(name)
+            res = [(m.plan(sc), sc) for sc in scen]
+        except Exception as e:  # noqa: BLE001 - a method under construction
+            out.append({"method": name, "error": f"{type(e).__name__}: {e}"})
+            continue
+        tm, tk, pieces = [], [], []
+        for r, sc in res:
+            if r.status != "ok":
+                continue
+            p = m.plan(sc).path  # a fresh path: no cached piece properties
+            t0 = time.perf_counter()
+            path_metrics(p, sc)
+            tm.append(time.perf_counter() - t0)
+            p = m.plan(sc).path
+            t0 = time.perf_counter()
+            p.max_curvature()
+            p.max_curvature_rate()
+            tk.append(time.perf_counter() - t0)
+            pieces.append(len(p))
+        if tm:
+            out.append({"method": name, "n_ok": len(tm), "metrics_ms": 1e3 * statistics.median(tm),
+                        "kappa_ms": 1e3 * statistics.median(tk), "pieces": statistics.median(pieces)})
+    return out
+
+
 def _fmt_list(xs) -> str:
     return ", ".join(f"{x:.3g}" for x in xs)
 
@@ -170,6 +208,7 @@ def main(argv: list[str] | None = None) -> int:
     ov_loky = overhead(n_over, reps, "loky", 1)
     sc = scaling(n_scale, reps, spin)
     gr = growth(n_scale // 10, reps, spin)
+    mc = metrics_cost(8 if q else 40)
     load1 = os.getloadavg()
     total = time.perf_counter() - t0
     lines = [
@@ -210,13 +249,20 @@ def main(argv: list[str] | None = None) -> int:
         f"| {gr['small']:.2f} ({_fmt_list(gr['small_all'])}) | {gr['large']:.2f} ({_fmt_list(gr['large_all'])}) "
         f"| {gr['ratio']:.2f}x | <= 11x: {'met' if gr['ratio'] <= 11 else 'NOT met'} |", "",
     ]
+    lines += [
+        "## Metrics cost on real paths", "",
+        "`path_metrics` (every metric of a row) on each method's ok paths over the first "
+        f"{8 if q else 40} `single` scenarios (seed 1), median per path; `max |κ| + max |dκ/ds|` is the "
+        "geometry's exact `Path.max_curvature()` + `Path.max_curvature_rate()` alone, on a fresh path.", "",
+        "| method | ok paths | pieces (median) | metrics (ms) | of which max abs kappa and rate (ms) |",
+        "|---|---|---|---|---|",
+        *[(f"| {r['method']} | {r['n_ok']} | {r['pieces']:.0f} | {r['metrics_ms']:.2f} | {r['kappa_ms']:.2f} |"
+           if "error" not in r else f"| {r['method']} | unavailable: {r['error']} | | | |") for r in mc],
+        "",
+    ]
     text = "\n".join(lines)
     out = FsPath(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    if out.exists() and "## Metrics cost" in out.read_text():
-        # keep a hand-written or separately measured section after the generated part
-        tail = out.read_text().split("## Metrics cost", 1)[1]
-        text += "\n## Metrics cost" + tail
     out.write_text(text)
     print(text)
     return 0
