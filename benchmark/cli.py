@@ -48,7 +48,7 @@ def build_parser() -> argparse.ArgumentParser:
     c = sub.add_parser("case", help="draw a paper case with the methods' paths")
     c.add_argument("name")
     c.add_argument("--plot", required=True, help="output image file")
-    c.add_argument("--method", nargs="+", dest="methods", help="methods to draw (default: all available)")
+    c.add_argument("--method", nargs="+", dest="methods", help="methods to draw (default: casefig's default)")
     return p
 
 
@@ -130,7 +130,10 @@ def _report(args) -> int:
 def _case(args) -> int:
     from .casefig import plot_case  # written by the lead; imported only for this verb
 
-    plot_case(args.name, args.plot, methods=args.methods)
+    if args.methods:
+        plot_case(args.name, args.plot, methods=args.methods)
+    else:  # casefig's own default set of methods
+        plot_case(args.name, args.plot)
     print(f"uuvbench: {args.name} drawn to {args.plot}")
     return 0
 
