@@ -211,7 +211,8 @@ def _summary_md(df, mt, pt, dt, man, figs, track_note) -> str:
         lines += [_md_table(["scenario", *cols], rows), ""]
     if figs:
         lines += ["## Figures", ""] + [f"![{n}]({n})" for n in figs] + [""]
-    lines += ["## Tracking", "", track_note, ""]
+    # a section from benchmark.tracking brings its own heading
+    lines += ([track_note, ""] if track_note.lstrip().startswith("#") else ["## Tracking", "", track_note, ""])
     lines += ["CSV tables: `table_methods.csv`, `table_paired.csv`, `table_degenerate.csv`, `table_strata.csv`; "
               "every row with every column: `runs.parquet`; provenance: `manifest.json`.", ""]
     return "\n".join(lines)

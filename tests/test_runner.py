@@ -184,7 +184,7 @@ def test_report_writes_tables_figures_and_degenerate_outcomes(tmp_path):
     run(cfg, tmp_path, progress=False)
     p = write_report(tmp_path)
     text = p.read_text()
-    for section in ("Methods by family", "Paired comparisons", "Degenerate scenarios", "Tracking"):
+    for section in ("Methods by family", "Paired comparisons", "Degenerate scenarios", "## Tracking"):
         assert section in text
     for f in ("table_methods.csv", "table_paired.csv", "table_degenerate.csv", "plan_time_box.png",
               "paths_overlay.png", "curvature_profiles.png", "length_ratio.png", "clearance.png"):
