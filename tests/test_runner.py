@@ -135,13 +135,17 @@ def test_resume_after_a_killed_run_has_exactly_one_row_per_job(tmp_path):
 
 
 def test_dask_local_cluster_gives_the_same_values_as_loky(tmp_path):
-    cfg = _cfg(methods=[hm.POLYLINE, "g2cbs-paper"], families={"paper": {}, "single": {"n": 6}}, track=True)
+    cfg = _cfg(methods=[hm.POLYLINE, "g2cbs-paper"], families={"paper": {}, "single": {"n": 6}}, track=True,
+               variants=[{"method": hm.HANGS}], time_limit=0.5)
+    cfg["families"]["single"]["params"] = {"n_waypoints": [2, 3]}
     run(dict(cfg, backend="loky"), tmp_path / "loky", progress=False)
     run(dict(cfg, backend="dask"), tmp_path / "dask", progress=False)
     a = pd.read_parquet(tmp_path / "loky" / "runs.parquet")
     b = pd.read_parquet(tmp_path / "dask" / "runs.parquet")
     assert set(a["backend"]) == {"loky"} and set(b["backend"]) == {"dask"}
     assert (a["status"] == "ok").sum() > 5
+    # a hang is a timeout on dask too (there the plan runs on a helper thread that is abandoned)
+    assert (b.loc[b["method"] == hm.HANGS, "status"] == "timeout").sum() == 11
     pd.testing.assert_frame_equal(_comparable(a), _comparable(b))
 
 
