@@ -55,8 +55,8 @@ def g2cbs_ok(scenarios) -> list[bool] | None:
 
 
 def run(n: int, seed: int, grid_ctrl=GRID_CTRL, grid_colloc=GRID_COLLOC, extra: dict | None = None,
-        scenarios=None, ref=None) -> pd.DataFrame:
-    scenarios = generate("single", n, seed) if scenarios is None else scenarios
+        scenarios=None, ref=None, family: str = "single") -> pd.DataFrame:
+    scenarios = generate(family, n, seed) if scenarios is None else scenarios
     ref = g2cbs_ok(scenarios) if ref is None else ref
     rows = []
     for n_ctrl in grid_ctrl:
@@ -72,7 +72,7 @@ def run(n: int, seed: int, grid_ctrl=GRID_CTRL, grid_colloc=GRID_COLLOC, extra: 
                 r = m.plan(sc)
                 dt, dc = time.perf_counter() - t0, time.process_time() - c0
                 k_ex, clr = verify(sc, r.path) if r.status == "ok" else (np.nan, np.nan)
-                rows.append({"n_ctrl": n_ctrl, "colloc_per_ctrl": cpc,
+                rows.append({"family": family, "n_ctrl": n_ctrl, "colloc_per_ctrl": cpc,
                              "curvature_weight": m.params["curvature_weight"], "scenario": sc.name, "status": r.status,
                              "plan_ms": dt * 1e3, "cpu_ms": dc * 1e3, "setup_s": setup,
                              "length": r.path.length if r.path else np.nan,
@@ -125,7 +125,7 @@ def summarise(df: pd.DataFrame, keys=("n_ctrl", "colloc_per_ctrl")) -> pd.DataFr
 
 
 def write(df: pd.DataFrame, summary: pd.DataFrame, n: int, seed: int, note: str = "",
-          weights: pd.DataFrame | None = None) -> None:
+          weights: pd.DataFrame | None = None, multi: pd.DataFrame | None = None) -> None:
     RESULTS.mkdir(exist_ok=True)
     df.to_csv(RESULTS / "casadi-study.csv", index=False)
     lines = ["# casadi-bspline: control points x collocation density", "",
@@ -143,6 +143,8 @@ def write(df: pd.DataFrame, summary: pd.DataFrame, n: int, seed: int, note: str 
         lines += ["## Curvature weight (at the default n_ctrl and collocation)", "",
                   "Same sample; `rel_length` here is relative to the shortest verified length of the scenario "
                   "over these weights.", "", markdown(weights), ""]
+    if multi is not None:
+        lines += ["## Several obstacles (defaults, `multi` family, same seed)", "", markdown(multi), ""]
     if note:
         lines += [note, ""]
     (RESULTS / "casadi-study.md").write_text("\n".join(lines))
@@ -155,6 +157,7 @@ def main(argv=None) -> None:
     ap.add_argument("--ctrl", type=int, nargs="*", default=list(GRID_CTRL))
     ap.add_argument("--colloc", type=int, nargs="*", default=list(GRID_COLLOC))
     ap.add_argument("--weights", type=float, nargs="*", default=[0.1, 1.0, 3.0])
+    ap.add_argument("--multi", type=int, default=40, help="multi-family scenarios at the defaults (0: none)")
     ap.add_argument("--no-write", action="store_true")
     a = ap.parse_args(argv)
     scenarios = generate("single", a.n, a.seed)
@@ -172,8 +175,17 @@ def main(argv=None) -> None:
         wsum = summarise(dw, keys=("curvature_weight",))
         print(wsum.to_string(index=False))
         df = pd.concat([df, dw])
+    msum = None
+    if a.multi:
+        from methods.casadi_bspline import CasadiBSpline
+
+        nc, cpc = CasadiBSpline.parameters["n_ctrl"].default, CasadiBSpline.parameters["colloc_per_ctrl"].default
+        dm = run(a.multi, a.seed, [nc], [cpc], family="multi")
+        msum = summarise(dm, keys=("family",))
+        print(msum.to_string(index=False))
+        df = pd.concat([df, dm])
     if not a.no_write:
-        write(df, summary, a.n, a.seed, weights=wsum)
+        write(df, summary, a.n, a.seed, weights=wsum, multi=msum)
 
 
 if __name__ == "__main__":

@@ -58,7 +58,7 @@ from .spline_window import (
 
 __all__ = ["CasadiBSpline", "SplineNLP"]
 
-#: minimum along-ray offset of P1 from P0 (chord units)
+#: minimum along-ray offset of P1 from P0 (normalised units: the initial guess's length)
 A_MIN = 1e-3
 #: IPOPT options of every NLP (besides quiet output and the limits); the study varies them
 #: (the initial point is a least-squares fit to a nearby path, so IPOPT starts from it as a warm start:
@@ -74,8 +74,10 @@ class SplineNLP:
     """One parametric IPOPT problem for a shape (degree, n_ctrl, n_colloc, n_obs).
 
     Parameter vector p = [e (2), t_e (2), x (2), t_x (2), κb, κw, v_min², w, ℓ, (c_x, c_y, R) × n_obs], all in
-    the normalised frame (chord units): κb the curvature bound of the constraints, κw the κmax normalising the
-    objective's curvature term.
+    the normalised frame (origin at entry, unit = the initial guess's length): e/x entry and exit, t_e/t_x
+    their unit tangents, κb the curvature bound of the constraints, κw the κmax normalising the objective's
+    curvature term, w its weight, ℓ the length scale of the energy term. Basis matrices enter as sparse
+    constants; ``build_time`` (s) records the construction.
     """
 
     def __init__(self, degree: int, n_ctrl: int, n_colloc: int, n_obs: int, max_wall_time: float,
@@ -138,8 +140,7 @@ class SplineNLP:
         const[0] = const[1] = const[2] = e
         const[-1] = const[-2] = const[-3] = x
         cols = []
-        for k, (rows, vec) in enumerate([([1, 2], te), ([2], te), ([n - 2, n - 3], -tx), ([n - 3], -tx)]):
-            del k
+        for rows, vec in [([1, 2], te), ([2], te), ([n - 2, n - 3], -tx), ([n - 3], -tx)]:
             d = np.zeros((n, 2))
             d[rows] = vec
             cols.append((A @ d).ravel())

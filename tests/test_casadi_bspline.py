@@ -14,8 +14,6 @@ from methods import ParameterError, get_method
 from scenarios import Obstacle, Scenario
 from scenarios.generators import generate
 
-pytest.importorskip("casadi")
-
 
 @pytest.fixture(scope="module")
 def method():
