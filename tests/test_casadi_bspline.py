@@ -160,3 +160,11 @@ def test_far_apart_obstacles_are_avoided_in_two_windows(method):
     assert r.status == "ok", r.message
     assert len(r.info["windows"]) == 2
     check_path(sc, r.path)
+
+
+def test_obstacle_met_only_by_the_smoothed_corner_is_avoided(method):
+    c = np.array([60.0 - 1.8 / math.sqrt(2), 1.8 / math.sqrt(2)])
+    sc = Scenario([[0.0, 0.0], [60.0, 0.0], [60.0, 60.0]], [Obstacle(c, 0.5, 0.5)], 0.5)
+    r = method.plan(sc)
+    assert r.status == "ok", r.message
+    check_path(sc, r.path)

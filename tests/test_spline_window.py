@@ -231,3 +231,14 @@ def test_far_apart_obstacles_get_separate_windows_and_near_ones_merge():
     assert choose_windows(straight([])) == []
     with pytest.raises(ValueError, match="one spline per window"):
         assemble_windows(far, ws, [])
+
+
+def test_obstacle_met_only_by_the_smoothed_corner_opens_a_window():
+    # centre on the inner bisector of a 90-degree corner, 1.8 m from it: 1.27 m from both legs (outside its
+    # 1 m safety circle) but the G2CBS curve cuts the corner by about 1 m at kappa 0.5 (errata 6)
+    c = np.array([60.0 - 1.8 / math.sqrt(2), 1.8 / math.sqrt(2)])
+    sc = Scenario([[0.0, 0.0], [60.0, 0.0], [60.0, 60.0]], [Obstacle(c, 0.5, 0.5)], 0.5)
+    assert float(project_to_route(sc.waypoints, c)[1][0]) > 1.0
+    assert smooth(sc.waypoints, 0.5).min_distance(c) < 1.0
+    w = choose_window(sc)
+    assert w is not None and 1 in w.dropped and w.entry_leg == 0 and w.exit_leg == 1
