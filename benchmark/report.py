@@ -153,7 +153,26 @@ def _md_table(headers: list[str], rows: list[list[str]]) -> str:
     return "\n".join(out)
 
 
-def _summary_md(df, mt, pt, dt, man, figs, track_note) -> str:
+def _strata_md(stt: pd.DataFrame) -> list[str]:
+    if stt.empty:
+        return []
+    out = ["## Success by stratum (random families)", "",
+           "ok % (rows) per method over the strata labels: `offset` = |lateral offset| / safety radius, "
+           "`end` = distance of the obstacle's foot point to the nearer end of its leg (in safety radii), "
+           "`kr` = kappa_max x safety radius. All of `table_strata.csv` has the safety-circle entries too.", ""]
+    for stratum, g in stt.groupby("stratum", sort=False):
+        from scenarios.generators import STRATA_BINS
+        labels = STRATA_BINS.get(stratum, ((), ()))[1]
+        vals = [v for v in labels if v in set(g["value"])] + sorted(set(g["value"]) - set(labels))
+        rows = []
+        for m, gm in g.groupby("method"):
+            cell = {r["value"]: f"{r['ok_pct']:.3g} ({r['n']})" for _, r in gm.iterrows()}
+            rows.append([m, *[cell.get(v, "–") for v in vals]])
+        out += [f"`{stratum}`:", "", _md_table(["method", *vals], rows), ""]
+    return out
+
+
+def _summary_md(df, mt, pt, dt, man, figs, track_note, stt=None) -> str:
     lines = ["# uuvbench run summary", ""]
     prov = man.get("provenance", {})
     lines += [f"- run: `{' '.join(map(str, man.get('command', [])))}`",
@@ -209,6 +228,7 @@ def _summary_md(df, mt, pt, dt, man, figs, track_note) -> str:
         rows = [[r["scenario"], *[_fmt(r[c]) if not isinstance(r[c], str) else r[c] for c in cols]]
                 for _, r in dt.iterrows()]
         lines += [_md_table(["scenario", *cols], rows), ""]
+    lines += _strata_md(stt if stt is not None else pd.DataFrame())
     if figs:
         lines += ["## Figures", ""] + [f"![{n}]({n})" for n in figs] + [""]
     # a section from benchmark.tracking brings its own heading
@@ -258,5 +278,5 @@ def write_report(run_dir: str | FsPath, figures: bool = True) -> FsPath:
         figs = write_figures(df, out)
     track_note = _tracking_section(df, out)
     p = out / "summary.md"
-    p.write_text(_summary_md(df, mt, pt, dt, man, figs, track_note), encoding="utf-8")
+    p.write_text(_summary_md(df, mt, pt, dt, man, figs, track_note, stt), encoding="utf-8")
     return p

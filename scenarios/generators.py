@@ -30,7 +30,7 @@ import numpy as np
 from .cases import case_names, load_case
 from .model import Obstacle, Scenario, ScenarioError
 
-__all__ = ["FAMILIES", "FAMILY_ID", "DEFAULTS", "make_scenario", "generate", "family_size",
+__all__ = ["FAMILIES", "FAMILY_ID", "DEFAULTS", "STRATA_BINS", "make_scenario", "generate", "family_size",
            "degenerate_names", "scenario_seed"]
 
 FAMILIES: tuple[str, ...] = ("paper", "single", "lawnmower", "multi", "degenerate")
@@ -201,6 +201,14 @@ def _bin(x: float, edges: tuple[float, ...], labels: tuple[str, ...]) -> str:
     return labels[-1]
 
 
+#: the strata bins, in order: name -> (upper edges, labels)
+STRATA_BINS: dict[str, tuple[tuple[float, ...], tuple[str, ...]]] = {
+    "offset": ((1 / 3, 2 / 3), ("[0,1/3)", "[1/3,2/3)", "[2/3,1)")),
+    "end": ((2.0, 4.0), ("<2R", "[2R,4R)", ">=4R")),
+    "kr": ((2.0, 4.0, 8.0), ("<2", "[2,4)", "[4,8)", ">=8")),
+}
+
+
 def _strata(t: float, off: float, L: float, R: float, kappa: float) -> dict[str, Any]:
     end = min(t, L - t)
     off_r = abs(off) / R
@@ -209,9 +217,9 @@ def _strata(t: float, off: float, L: float, R: float, kappa: float) -> dict[str,
         "end_distance": end,
         "end_ratio": end / R,
         "kappa_rs": kappa * R,
-        "stratum_offset": _bin(off_r, (1 / 3, 2 / 3), ("[0,1/3)", "[1/3,2/3)", "[2/3,1)")),
-        "stratum_end": _bin(end / R, (2.0, 4.0), ("<2R", "[2R,4R)", ">=4R")),
-        "stratum_kr": _bin(kappa * R, (2.0, 4.0, 8.0), ("<2", "[2,4)", "[4,8)", ">=8")),
+        "stratum_offset": _bin(off_r, *STRATA_BINS["offset"]),
+        "stratum_end": _bin(end / R, *STRATA_BINS["end"]),
+        "stratum_kr": _bin(kappa * R, *STRATA_BINS["kr"]),
     }
 
 
