@@ -61,7 +61,8 @@ feasible and verified wins.
   1. alpha = ``alpha``, n control points (``shape_for``: at least ``n_ctrl`` and ``ctrl_density`` spans per
      turning radius of the reference stretch), half-planes and directions from the reference;
   2. alpha = min(1, 1.35 alpha) (a larger curvature budget kappa_max v^2, for tight turns);
-  3. alpha = 0.6 alpha (a lower speed bound: lets the spline be shorter or slower than the guide);
+  3. alpha = 0.6 alpha (a lower speed bound: lets the spline be shorter or slower than the guide), then
+     alpha = 1;
   4. 1.5 n, then 2.25 n control points (at most ``n_ctrl_max``; finer spans: less conservative
      half-planes, tighter turns near the ends), alphas of steps 1-3;
   5. the reference mirrored across the entry-exit chord (the other side of the obstacles), steps 1-4.
@@ -612,7 +613,7 @@ def shape_for(length: float, kappa_max: float, degree: int, n_min: int, density:
 
 def solve_window(window: Window, kappa_max: float, reference: Path | Guide, solver: _Solver, n_ctrl: int,
                  alpha: float, refine: int = 1, obstacles=None, density: float = 0.0,
-                 n_max: int = 96, stretch: tuple[float, float] | None = None) -> WindowSolution:
+                 n_max: int = 160, stretch: tuple[float, float] | None = None) -> WindowSolution:
     """The certified spline for ``window`` following the retry schedule of the module docstring.
 
     ``reference`` orients the constraints over the stretch between the projections of entry and exit on it.
@@ -636,7 +637,7 @@ def solve_window(window: Window, kappa_max: float, reference: Path | Guide, solv
     n0 = shape_for(speed, kappa_max, p, n_ctrl, density, n_max)
     cap = max(n_max, n0)
     shapes = tuple(dict.fromkeys(min(cap, 4 * math.ceil(f * n0 / 4)) for f in (1.0, 1.5, 2.25)))
-    alphas = (alpha, min(1.0, 1.35 * alpha), 0.6 * alpha)
+    alphas = tuple(dict.fromkeys((alpha, min(1.0, 1.35 * alpha), 0.6 * alpha, 1.0)))
     last = "no attempt"
     for side in sides:
         for n in shapes:
@@ -727,7 +728,7 @@ class ConvexBSpline(Method):
         "setup_shapes_max": Param(64, "setup() builds and compiles the one-obstacle programs of n_ctrl and of "
                                   "every multiple of 4 up to this (other shapes are built on first use)",
                                   low=0, high=400),
-        "n_ctrl_max": Param(96, "most control points (also of the 1.5x retry shape)", low=7, high=400),
+        "n_ctrl_max": Param(160, "most control points (also of the 1.5x and 2.25x retry shapes)", low=7, high=400),
         "degree": Param(3, "B-spline degree p", choices=(3, 4, 5)),
         "alpha": Param(0.6, "v_min as a fraction of the reference stretch's length (m per unit u); 0.5-0.6 "
                        "gave the shortest paths on 'single' (0.85: +0.2% mean length, 0.4: more infeasible)",
