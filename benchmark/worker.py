@@ -168,9 +168,6 @@ def run_job(job: Job, settings: WorkerSettings) -> dict[str, Any]:
         sc = make_scenario(job.family, job.seed, job.index, **json.loads(job.overrides_json))
     except Exception as e:  # noqa: BLE001 - a generator bug must not stop the run either
         return error_row(job, "error", "scenario could not be built: " + _short(e), settings)
-    inst, setup_time, err = _method(job, settings)
-    if inst is None:
-        return error_row(job, "timeout" if "exceeded" in err else "error", err, settings, sc)
     limit = settings.timing.time_limit
     guard = None
     if settings.hard_kill and settings.orphan_dir and limit:
@@ -180,6 +177,19 @@ def run_job(job: Job, settings: WorkerSettings) -> dict[str, Any]:
 
         def guard(lim):
             dog.arm(time.monotonic() + lim + settings.timing.grace, dead, settings.orphan_dir)
+    if (job.method, job.params_json) not in _METHODS and guard is not None:
+        # a first setup stuck in C code is ended like a stuck plan
+        dead["message"] = f"setup exceeded the {limit} s limit (stuck; worker replaced)"
+        guard(limit)
+        try:
+            inst, setup_time, err = _method(job, settings)
+        finally:
+            Watchdog.get().disarm()
+        dead["message"] = f"plan exceeded the {limit} s limit (stuck; worker replaced)"
+    else:
+        inst, setup_time, err = _method(job, settings)
+    if inst is None:
+        return error_row(job, "timeout" if "exceeded" in err else "error", err, settings, sc)
     row = _identity(job, settings)
     row.update(scenario_columns(sc))
     try:

@@ -13,9 +13,10 @@ import methods
 from methods import Method, Param, PlanResult
 from methods.geometry import Path
 
-__all__ = ["POLYLINE", "RAISES", "HANGS", "STUCK", "SLOW", "NAMES", "register_all", "unregister_all"]
+__all__ = ["POLYLINE", "RAISES", "HANGS", "STUCK", "SLOW", "STUCK_SETUP", "NAMES", "register_all", "unregister_all"]
 
 POLYLINE, RAISES, HANGS, STUCK, SLOW = "test-polyline", "test-raises", "test-hangs", "test-stuck", "test-slow"
+STUCK_SETUP = "test-stuck-setup"
 
 
 class Polyline(Method):
@@ -75,8 +76,20 @@ class Slow(Polyline):
         return PlanResult("ok", Path.from_polyline(scenario.waypoints))
 
 
-NAMES = (POLYLINE, RAISES, HANGS, STUCK, SLOW)
-_CLASSES = (Polyline, Raises, Hangs, Stuck, Slow)
+class StuckSetup(Polyline):
+    """A setup() stuck like C code (SIGALRM blocked)."""
+
+    name = STUCK_SETUP
+    parameters = {}
+    handles_multiple_obstacles = True
+
+    def setup(self):
+        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGALRM})
+        time.sleep(1e6)
+
+
+NAMES = (POLYLINE, RAISES, HANGS, STUCK, SLOW, STUCK_SETUP)
+_CLASSES = (Polyline, Raises, Hangs, Stuck, Slow, StuckSetup)
 
 
 def register_all() -> None:

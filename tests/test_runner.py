@@ -105,6 +105,17 @@ def test_raising_hanging_and_stuck_methods_recorded_and_run_completes(tmp_path):
     assert not list((tmp_path / "orphans").glob("*.json"))
 
 
+def test_setup_stuck_in_c_code_is_a_timeout_row(tmp_path):
+    cfg = _cfg(methods=[hm.STUCK_SETUP, hm.POLYLINE], families={"single": {"n": 1}}, backend="loky", jobs=1,
+               time_limit=0.5, timing={"warmup": 0, "repeats": 1, "budget": 0.0, "grace": 0.5})
+    s = run(cfg, tmp_path, progress=False)
+    df = pd.read_parquet(tmp_path / "runs.parquet").set_index("method")
+    assert s.exit_code == 2 and len(df) == 2
+    assert df.loc[hm.STUCK_SETUP, "status"] == "timeout"
+    assert "setup exceeded" in df.loc[hm.STUCK_SETUP, "message"]
+    assert df.loc[hm.POLYLINE, "status"] == "ok"
+
+
 def test_resume_after_a_killed_run_has_exactly_one_row_per_job(tmp_path):
     out = tmp_path / "run"
     args = ["--methods", hm.SLOW, "--import", "helpers_methods", "--family", "single", "-n", "120", "-j", "2",
@@ -188,7 +199,8 @@ def test_report_writes_tables_figures_and_degenerate_outcomes(tmp_path):
     run(cfg, tmp_path, progress=False)
     p = write_report(tmp_path)
     text = p.read_text()
-    for section in ("Methods by family", "Paired comparisons", "Degenerate scenarios", "## Tracking"):
+    for section in ("Methods by family", "Paired comparisons", "Degenerate scenarios", "## Tracking",
+                    "Success by stratum"):
         assert section in text
     for f in ("table_methods.csv", "table_paired.csv", "table_degenerate.csv", "plan_time_box.png",
               "paths_overlay.png", "curvature_profiles.png", "length_ratio.png", "clearance.png"):
