@@ -126,6 +126,11 @@ def error_row(job: Job, status: str, message: str, settings: WorkerSettings,
               scenario: Scenario | None = None) -> dict[str, Any]:
     """A row without a path (status error/timeout set by the harness)."""
     row = _identity(job, settings)
+    if scenario is None:
+        try:
+            scenario = make_scenario(job.family, job.seed, job.index, **json.loads(job.overrides_json))
+        except Exception:  # noqa: BLE001 - the row says why the job could not run; the name is a fallback
+            scenario = None
     if scenario is not None:
         row.update(scenario_columns(scenario))
     else:

@@ -20,6 +20,7 @@ from benchmark.config import normalise
 from benchmark.jobs import build_jobs, resolve_methods
 from benchmark.report import write_report
 from benchmark.runner import run
+from scenarios import case_names
 from scenarios.generators import degenerate_names
 
 TESTS = str(FsPath(__file__).resolve().parent)
@@ -181,12 +182,15 @@ def test_seed_rerun_reproduces_every_non_timing_column(tmp_path):
 def test_unavailable_method_gives_error_rows_not_a_crash(tmp_path, capsys):
     methods._REGISTRY["test-broken"] = "no_such_module_for_uuvbench:Nope"
     try:
-        cfg = _cfg(methods=["test-broken", hm.POLYLINE], families={"single": {"n": 3}})
+        cfg = _cfg(methods=["test-broken", hm.POLYLINE], families={"single": {"n": 3}, "paper": {}})
         s = run(cfg, tmp_path, progress=False)
         assert "warning: method 'test-broken' is unavailable" in capsys.readouterr().err
         df = pd.read_parquet(tmp_path / "runs.parquet")
         bad = df[df["method"] == "test-broken"]
-        assert len(bad) == 3 and (bad["status"] == "error").all()
+        assert len(bad) == 3 + len(case_names()) and (bad["status"] == "error").all()
+        # the rows still name their scenarios, so the tables group them with the others
+        assert set(bad["scenario"]) == set(df.loc[df["method"] == hm.POLYLINE, "scenario"])
+        assert bad["kappa_max"].notna().all()
         assert bad["message"].str.contains("ModuleNotFoundError").all()
         assert s.exit_code == 2
     finally:
