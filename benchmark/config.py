@@ -17,7 +17,7 @@
     [families.<name>]  n = ... (random families), params = { ... } (generator overrides)
     [[variants]]  method = "g2cbs", params = { d_policy = "max-fit" }   # extra parametrisations
     [tracking] first = 5, families = [...]   # paper cases + the first K scenarios of each random family
-    [paths]    first = 6, max_points = 400   # rows that keep a sampled path (for the figures)
+    [paths]    first = 6, max_points = 1000   # rows that keep a sampled path (for the figures)
 """
 
 from __future__ import annotations
@@ -53,7 +53,7 @@ DEFAULT_CONFIG: dict[str, Any] = {
     "metrics": {"step": 0.25, "kappa_rtol": 1e-6, "clearance_tol": 1e-6},
     "families": {"paper": {}, "degenerate": {}, "single": {"n": 20}},
     "tracking": {"first": 5, "families": ["paper", "single", "lawnmower", "multi", "degenerate"]},
-    "paths": {"first": 6, "max_points": 400},
+    "paths": {"first": 6, "max_points": 1000},
 }
 
 _TOP = set(DEFAULT_CONFIG)
