@@ -335,3 +335,20 @@ def test_refinement_and_both_guides_stay_certified():
         check_ok_result(res, sc)
         # both variants only add options the default also has: never much longer (solver tolerance aside)
         assert res.path.length <= base.path.length * (1 + 1e-3)
+
+
+@pytest.mark.parametrize("seed", [3, 11])
+def test_generated_single_family_results_are_certified(method, seed):
+    """The benchmark's own random family: every ok result certified; every other one explained."""
+    from scenarios.generators import generate
+
+    n_ok = 0
+    for sc in generate("single", 8, seed):
+        res = method.plan(sc)
+        assert res.status in ("ok", "infeasible"), res.message
+        if res.status == "ok":
+            n_ok += 1
+            check_ok_result(res, sc)
+        else:
+            assert res.message
+    assert n_ok >= 6  # measured: 193 of 200 ok on seed 0; a collapse would be a regression
