@@ -79,8 +79,9 @@ with the G2CBS path, as ``casadi-bspline`` does). The direction constraints make
 guide's turns, so a G2CBS path with wide detours gives a long spline; measured on 200 ``single``
 scenarios against ``casadi-bspline``: with the G2CBS guide alone the length ratio is median 1.0008, mean
 1.0040, max 1.148; adding the chord guide gives median 1.0004, mean 0.9995, max 1.024, for about twice the
-solves ("g2cbs" alone is the faster option). The certificate holds for any guide; only the length and the
-feasibility depend on it.
+solves ("g2cbs" alone is the faster option). The chord guide is skipped when the G2CBS stretch is at most
+``chord_if_longer`` (1.02) times as long as the chord guide, where it rarely helps. The certificate holds
+for any guide; only the length and the feasibility depend on it.
 """
 
 from __future__ import annotations
@@ -742,6 +743,9 @@ class ConvexBSpline(Method):
                         "guide only when G2CBS has none); '+detour' / '+chord' also from the route / the "
                         "entry-exit chord pushed out of the safety circles, keeping the shortest certified "
                         "spline ('all' = both)", choices=("g2cbs", "g2cbs+detour", "g2cbs+chord", "all")),
+        "chord_if_longer": Param(1.02, "the chord guide is tried only when the G2CBS stretch is longer than this "
+                                 "times the chord guide (measured: skips ~70% of second solves on 'single' for "
+                                 "at most 0.6% of spline length; 0 = always)", low=0.0, high=100.0),
         "ends": Param("free", "end conditions: 'free' = P1, P2 on the entry ray (P_{n-2}, P_{n-3} on the exit ray) "
                       "at optimised offsets, as casadi-bspline; 'fixed' = end_condition_controls with spacing "
                       "V h / p and ratio 2 (r'' = 0 at the ends)", choices=("free", "fixed")),
@@ -809,7 +813,12 @@ class ConvexBSpline(Method):
             wanted = ("detour",) + wanted
         for kind in wanted:
             base = "chord" if kind == "chord" else "route"
-            guides.append((kind, Guide.from_points(detour_points(scenario, window, base)), None))
+            g = Guide.from_points(detour_points(scenario, window, base))
+            if kind == "chord" and guides and guides[0][0] == "g2cbs":
+                s0, s1 = guides[0][2]
+                if s1 - s0 <= p["chord_if_longer"] * g.length:
+                    continue  # the G2CBS stretch is about as short as the chord detour: one solve is enough
+            guides.append((kind, g, None))
         sols = []
         for kind, g, stretch in guides:
             sol = solve_window(window, scenario.kappa_max, g, self._solver, p["n_ctrl"], p["alpha"], p["refine"],
