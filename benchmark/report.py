@@ -140,6 +140,10 @@ def _fmt(v, digits=3) -> str:
     return str(v)
 
 
+def _load(v) -> str:
+    return " / ".join(f"{x:.2f}" for x in v) + " (1/5/15 min)" if isinstance(v, list) else "?"
+
+
 def _with_missing(r, name, digits=3, scale=1.0) -> str:
     v = r[name]
     v = v * scale if isinstance(v, (int, float)) and not pd.isna(v) else v
@@ -181,7 +185,7 @@ def _summary_md(df, mt, pt, dt, man, figs, track_note, stt=None) -> str:
               f"{man.get('workers', '?')} workers",
               f"- seed {man.get('seed', '?')}; git {str(prov.get('git_sha', '?'))[:10]}"
               f"{' (dirty)' if prov.get('git_dirty') else ''}; {prov.get('cpu', '?')} x{prov.get('cpu_count', '?')};"
-              f" load average at start {prov.get('load_average', '?')} (the machine may be shared)",
+              f" load average at start {_load(prov.get('load_average'))} (the machine may be shared)",
               "- status counts: " + ", ".join(f"{k} {v}" for k, v in sorted(df["status"].value_counts().items())),
               ""]
     unavailable = [m for m in man.get("methods", []) if m.get("error")]
@@ -195,7 +199,7 @@ def _summary_md(df, mt, pt, dt, man, figs, track_note, stt=None) -> str:
         lines.append("")
     lines += ["## Methods by family and kappa_max", "",
               "Shares in % of the group's rows. Plan time: median and 95th percentile of the per-job median "
-              "over timed calls (s). Length ratio: path length / route length. Counts over ok rows. "
+              "over timed calls (ms). Length ratio: path length / route length. Counts over ok rows. "
               "A number in parentheses is how many rows of the group the statistic could not use "
               "(rows not ok, or no obstacle for the clearance).", ""]
     hdr = ["method", "family", "κmax", "n", "ok %", "infeas. %", "failed %", "error %", "timeout %",
