@@ -53,8 +53,13 @@ the piece where that bound is not enough, e.g. the G2CBS spirals that reach kapp
 cheaper). A violation is reported as "failed" (it would be a bug), never as ok.
 
 The program is built once per shape (n_ctrl, degree, number of obstacles) as a parametrised (DPP) CVXPY
-problem (normals, offsets, directions, speeds, curvature bounds and end controls are ``cp.Parameter``s) and
-re-solved; the default shape (one obstacle) is built in ``setup()``.
+problem (normals, offsets, directions, speeds, curvature bounds and the entry/exit points and tangents are
+``cp.Parameter``s) and re-solved with Clarabel. Its conic form has only the 2n control-point coordinates and
+the 4 end offsets as variables: sparse derivative maps, the objective as one constant quadratic form, the
+second-order cones built directly on D2 P. ``setup()`` builds and compiles the one-obstacle shapes n_ctrl
+and 4k <= ``setup_shapes_max`` (other shapes are built and cached on first use); setup and plan are timed
+apart by the harness. The number of control points of a window is ``shape_for``: at least ``n_ctrl`` and
+``ctrl_density`` spans per turning radius 1/kappa_max of the guide stretch, rounded up to a multiple of 4.
 
 Retry schedule when the program is infeasible (each step a re-solve of a cached shape): the first that is
 feasible and verified wins.
