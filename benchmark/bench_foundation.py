@@ -70,6 +70,16 @@ def main(argv=None) -> int:
         res = m.plan(s)
         ts = per_call(lambda s=s: m.plan(s), 200, args.repeats)
         rows.append((f"`g2cbs-paper` plan, {name} ({res.status})", summary(ts), 200.0))
+    from scenarios.generators import generate
+
+    singles = generate("single", 200, 1)
+    per_scenario = []
+    for s in singles:
+        per_scenario.append(statistics.median(per_call(lambda s=s: m.plan(s), 20, 5)))
+    statuses = [m.plan(s).status for s in singles]
+    mix = ", ".join(f"{k} {statuses.count(k)}" for k in ("ok", "infeasible", "failed") if statuses.count(k))
+    rows.append((f"`g2cbs-paper` plan, 200 `single` scenarios, median of per-scenario medians ({mix})",
+                 summary(per_scenario), 200.0))
     load = os.getloadavg()
     lines = [
         "# Foundation speed",

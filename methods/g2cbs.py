@@ -24,8 +24,7 @@ Units: metres, radians, 1/m.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, NamedTuple
 
 import numpy as np
 
@@ -196,8 +195,7 @@ def _spiral_local(gamma: float, sigma: float, d: float, c1: float, c3: float) ->
     return B, E
 
 
-@dataclass(frozen=True)
-class Corner:
+class Corner(NamedTuple):
     """One smoothed corner: waypoint index, the corner point W (m), deflection gamma (rad), d (m), and the
     spirals' control points in their own frames (``B_local`` at angle ``phi1`` = direction of u1,
     ``E_local`` at ``phi2`` = direction of u2); world control points as ``B``, ``E``."""
@@ -276,31 +274,27 @@ def smooth_corners(waypoints, kappa_max: float, c2: C2Choice | float = "exact",
     W = np.asarray(waypoints, dtype=float)
     frames = _frames(W)
     gam, d = _distances(W, np.array([f[0] for f in frames]), kappa_max, c2, d_policy)
-    legs = np.hypot(*np.diff(W, axis=0).T)
-    if np.any(legs <= 0.0):
-        j = int(np.argmax(legs <= 0.0))
-        raise LegTooShortError(j, 0.0, 0.0)
-    dpad = np.concatenate([[0.0], d, [0.0]])
-    need = dpad[:-1] + dpad[1:]
-    bad = np.nonzero(need > legs * (1.0 + rtol))[0]
-    if len(bad):
-        j = int(bad[0])
-        raise LegTooShortError(j, float(need[j]), float(legs[j]))
+    dl = [0.0, *d.tolist(), 0.0]
+    for j in range(len(W) - 1):
+        leg = math.hypot(float(W[j + 1][0]) - float(W[j][0]), float(W[j + 1][1]) - float(W[j][1]))
+        need = dl[j] + dl[j + 1]
+        if leg <= 0.0 or need > leg * (1.0 + rtol):
+            raise LegTooShortError(j, need, leg)
     c1, _, c3, _ = _const(c2)
     out = []
-    for i, (g, di) in enumerate(zip(gam, d, strict=True)):
+    for i, (g, di) in enumerate(zip(gam.tolist(), dl[1:-1], strict=True)):
         if g < GAMMA_STRAIGHT:
             continue
         gamma, cross, phi1, phi2 = frames[i]
-        Bl, El = _spiral_local(gamma, 1.0 if cross >= 0.0 else -1.0, float(di), c1, c3)
-        out.append(Corner(i + 1, W[i + 1].copy(), gamma, float(di), phi1, phi2, Bl, El))
+        Bl, El = _spiral_local(gamma, 1.0 if cross >= 0.0 else -1.0, di, c1, c3)
+        out.append(Corner(i + 1, W[i + 1].copy(), gamma, di, phi1, phi2, Bl, El))
     return out
 
 
 def corner_pieces(corner: Corner) -> tuple[CubicBezier, CubicBezier]:
     """The two spirals of a corner as path pieces, in travel order (B0->B3, then E3->E0)."""
-    return (CubicBezier(corner.B_local, origin=corner.W, angle=corner.phi1),
-            CubicBezier(corner.E_local[::-1], origin=corner.W, angle=corner.phi2))
+    return (CubicBezier._trusted(corner.B_local, corner.W, corner.phi1),
+            CubicBezier._trusted(corner.E_local[::-1].copy(), corner.W, corner.phi2))
 
 
 def smooth(waypoints, kappa_max: float, c2: C2Choice | float = "exact",

@@ -364,6 +364,18 @@ class Bezier(Piece):
         n = self.degree
         return self._c2[1:] * np.arange(1, n - 1)[:, None] if n >= 3 else np.zeros((1, 2))
 
+    @classmethod
+    def _trusted(cls, local: np.ndarray, origin: np.ndarray, angle: float) -> Bezier:
+        """Builder for callers holding valid finite local control points (n+1, 2) float array (not shared),
+        an origin (2,) and an angle (skips validation and copies; used on planners' hot paths)."""
+        self = cls.__new__(cls)
+        self.origin = origin
+        self.angle = angle
+        self._cs = (math.cos(angle), math.sin(angle))
+        self._rel = local
+        self.degree = local.shape[0] - 1
+        return self
+
     def _rotate(self, v: np.ndarray) -> np.ndarray:
         if self.angle == 0.0:
             return v
