@@ -17,7 +17,6 @@ from functools import cached_property, lru_cache
 
 import numpy as np
 from numpy.polynomial import polynomial as npoly
-from scipy.optimize import minimize_scalar
 
 __all__ = ["Piece", "Line", "Arc", "Bezier", "CubicBezier", "GeometryError"]
 
@@ -558,35 +557,63 @@ class Bezier(Piece):
     def end_curvature(self) -> float:
         return float(self.curvature_t(np.array([1.0]))[0])
 
-    def _max_abs(self, fun, samples: int = 64) -> float:
-        """Maximum of |fun(t)| on [0, 1]: dense samples, then bounded Brent refinement of each local
-        maximum of the samples (endpoints included as candidates)."""
-        t = np.unique(np.concatenate([np.linspace(0.0, 1.0, samples + 1), self._speed_minima]))
-        # near a speed minimum (interior, or an end where two control points coincide) curvature can peak
-        # sharply: add a geometric cluster of samples around it
-        for r in (0.0, 1.0, *self._speed_minima):
+    def _samples_abs(self, which: str, samples: int = 64) -> tuple[np.ndarray, np.ndarray]:
+        """|fun(t)| on a dense grid (uniform, plus geometric clusters where the speed is smallest: near a
+        speed minimum, interior or at an end where two control points coincide, curvature can peak
+        sharply). Cached per function name."""
+        cache = self.__dict__.setdefault("_sample_cache", {})
+        if which not in cache:
+            t = np.concatenate([np.linspace(0.0, 1.0, samples + 1), self._speed_minima])
             off = np.geomspace(1e-7, 0.05, 24)
-            t = np.concatenate([t, np.clip(r - off, 0, 1), np.clip(r + off, 0, 1)])
-        t = np.unique(t)
-        v = np.abs(fun(t))
+            t = np.concatenate([t] + [np.clip(r + sgn * off, 0.0, 1.0) for r in (0.0, 1.0, *self._speed_minima)
+                                      for sgn in (-1.0, 1.0)])
+            t = np.unique(t)
+            cache[which] = (t, np.abs(getattr(self, which)(t)))
+        return cache[which]
+
+    def _max_abs(self, which: str, floor: float = 0.0) -> float:
+        """Maximum of |fun(t)| on [0, 1] (``which`` names a ``*_t`` method): dense samples, then each local
+        maximum of the samples at or above ``max(floor, half the sampled maximum)`` is refined by nested
+        grids (9 points per bracket, bracket shrunk 4x per round, 14 rounds: t to ~1e-10), all brackets at
+        once."""
+        t, v = self._samples_abs(which)
         if not np.all(np.isfinite(v)):
             return math.inf
         best = float(v.max())
         interior = np.nonzero((v[1:-1] >= v[:-2]) & (v[1:-1] >= v[2:]))[0] + 1
-        for i in interior:
-            if v[i] < 0.5 * best:
-                continue
-            res = minimize_scalar(lambda x: -abs(float(fun(np.array([x]))[0])),
-                                  bounds=(t[i - 1], t[i + 1]), method="bounded",
-                                  options={"xatol": 1e-13})
-            best = max(best, -float(res.fun))
+        interior = interior[v[interior] >= max(floor, 0.5 * best)]
+        if len(interior) == 0:
+            return best
+        fun = getattr(self, which)
+        lo, hi = t[interior - 1], t[interior + 1]
+        grid = np.linspace(0.0, 1.0, 9)
+        for _ in range(14):
+            pts = lo[:, None] + (hi - lo)[:, None] * grid[None, :]
+            vals = np.abs(fun(pts.ravel())).reshape(pts.shape)
+            if not np.all(np.isfinite(vals)):
+                return math.inf
+            best = max(best, float(vals.max()))
+            k = np.argmax(vals, axis=1)
+            centre = pts[np.arange(len(k)), k]
+            half = (hi - lo) / 8.0
+            lo, hi = np.maximum(centre - half, 0.0), np.minimum(centre + half, 1.0)
         return best
 
-    def max_abs_curvature(self) -> float:
-        return self._max_abs(self.curvature_t)
+    def sampled_max_abs_curvature(self) -> float:
+        """max |curvature| (1/m) over the dense sample grid only (a lower bound of the exact maximum)."""
+        return float(self._samples_abs("curvature_t")[1].max())
 
-    def max_abs_curvature_rate(self) -> float:
-        return self._max_abs(self.curvature_rate_t)
+    def max_abs_curvature(self, floor: float = 0.0) -> float:
+        """Exact maximum |curvature| (1/m); local maxima below ``floor`` are not refined (the result is
+        then exact whenever it is >= floor)."""
+        return self._max_abs("curvature_t", floor)
+
+    def sampled_max_abs_curvature_rate(self) -> float:
+        return float(self._samples_abs("curvature_rate_t")[1].max())
+
+    def max_abs_curvature_rate(self, floor: float = 0.0) -> float:
+        return self._max_abs("curvature_rate_t", floor)
+
 
     @cached_property
     def _bound(self) -> tuple[np.ndarray, float]:
