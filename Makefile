@@ -20,8 +20,10 @@ $(STAMP): pyproject.toml
 
 venv: $(STAMP)
 
+# `uuvbench run` exits 2 when some jobs errored or timed out: those are rows in the table, so the
+# report still runs; any other failure stops make.
 bench: $(STAMP)
-	$(VENV)/bin/uuvbench run --config benchmark/configs/default.toml --out results/default
+	$(VENV)/bin/uuvbench run --config benchmark/configs/default.toml --out results/default || test $$? -eq 2
 	$(VENV)/bin/uuvbench report results/default
 
 test: $(STAMP)
