@@ -37,13 +37,13 @@ class LegFrame:
 
     @classmethod
     def of(cls, A, B) -> LegFrame:
-        A = np.asarray(A, dtype=float)
-        dxy = np.asarray(B, dtype=float) - A
-        L = math.hypot(dxy[0], dxy[1])
+        ax, ay = float(A[0]), float(A[1])
+        dx, dy = float(B[0]) - ax, float(B[1]) - ay
+        L = math.hypot(dx, dy)
         if L <= 0.0:
             raise ValueError("a leg frame needs two distinct waypoints")
-        u = dxy / L
-        return cls(A, u, np.array((-u[1], u[0])), L)
+        ux, uy = dx / L, dy / L
+        return cls(np.array((ax, ay)), np.array((ux, uy)), np.array((-uy, ux)), L)
 
     def local_xy(self, p) -> tuple[float, float]:
         """(x, y) in the leg frame of one world point p (m), as floats (fast path)."""

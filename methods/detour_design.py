@@ -9,6 +9,7 @@ normalised so that the detour goes towards +y; metres, radians.
 from __future__ import annotations
 
 import math
+from bisect import bisect_left
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -72,6 +73,46 @@ class Design:
     estimate: float  # estimated length change (m)
 
 
+_KCACHE: dict = {}
+
+
+def _per_kappa(tab, kappa: float):
+    """The kappa-dependent columns of a full chain table, cached per (table, kappa) (they repeat for every
+    group and every plan at the same kappa_max): d, d s, -2 d s, 2 d sin theta, and d off transposed to
+    (ne, N) (edge axis first, so that the max over the edges is a reduction over the outer axis)."""
+    key = (id(tab), kappa)
+    hit = _KCACHE.get(key)
+    if hit is not None and hit[0] is tab:
+        return hit[1]
+    d = tab.dk / kappa
+    ds = d * tab.save
+    val = (d, ds, -2.0 * ds, (2.0 * d) * tab.sin, np.ascontiguousarray((d[:, None] * tab.off).T), d.tolist())
+    if len(_KCACHE) > 64:
+        _KCACHE.clear()
+    _KCACHE[key] = (tab, val)
+    return val
+
+
+def _edge_first(tab):
+    """Kappa-free (ne, N) copies of the table's per-edge columns and the theta list, cached on the
+    (lru-cached, immutable) table."""
+    c = tab.__dict__.get("_edge_first")
+    if c is None:
+        c = (np.ascontiguousarray(tab.inv_sin_beta.T), np.ascontiguousarray(tab.cot_beta.T),
+             np.ascontiguousarray(tab.inv_den.T), tab.theta.tolist(), tab.cot.tolist())
+        tab.__dict__["_edge_first"] = c
+    return c
+
+
+def _tail(tab, i0: int):
+    """``tab.tail(i0)``, cached on the (lru-cached, immutable) table."""
+    cache = tab.__dict__.setdefault("_tails", {})
+    t = cache.get(i0)
+    if t is None:
+        t = cache[i0] = tab.tail(i0)
+    return t
+
+
 def design_candidates(tab, kappa: float, c2: str, circles: np.ndarray, xlo: float, xhi: float,
                        L: float, left_merge: dict | None, right_merge: dict | None) -> CandidateList:
     """Candidate detours, best estimate first, for circles (nc, 3) = (xc, yc, R) in the normalised leg frame
@@ -90,16 +131,23 @@ def design_candidates(tab, kappa: float, c2: str, circles: np.ndarray, xlo: floa
     the pair is feasible when W0..W3 fit the window with W1W2 holding its two corners. The estimate is
     h (tan(theta1/2) + tan(theta2/2)) minus what the corners save over their polyline.
     """
-    xc, yc, R = circles[:, 0], circles[:, 1], circles[:, 2] + DESIGN_MARGIN
-    h_top = max(float(np.max(yc + R)), 1e-9)
+    rows_c = circles.tolist() if isinstance(circles, np.ndarray) else circles
+    xcl = [float(c[0]) for c in rows_c]
+    ycl = [float(c[1]) for c in rows_c]
+    Rl = [float(c[2]) + DESIGN_MARGIN for c in rows_c]
+    nc = len(Rl)
+    h_top = max(max(y + r for y, r in zip(ycl, Rl, strict=True)), 1e-9)
     # a climb or descent shallower than atan(h_top / leg length) cannot fit: drop those angles (pruning only)
-    i0 = max(int(np.searchsorted(tab.theta, math.atan2(h_top, max(L, 1e-9)))) - 1, 0)
+    isbT, cbT, idT, thl, cot = _edge_first(tab)
+    i0 = max(bisect_left(thl, math.atan2(h_top, max(L, 1e-9))) - 1, 0)  # = np.searchsorted
+    d, ds, mds2, need_sin, doffT, dl = _per_kappa(tab, kappa)
     if i0 > 0:
-        tab = tab.tail(i0)
+        tab = _tail(tab, i0)
+        d, ds, mds2, need_sin = d[i0:], ds[i0:], mds2[i0:], need_sin[i0:]
+        doffT, isbT, cbT, idT = doffT[:, i0:], isbT[:, i0:], cbT[:, i0:], idT[:, i0:]
+        thl, cot, dl = thl[i0:], cot[i0:], dl[i0:]
     th = tab.theta
     N = len(th)
-    d = tab.dk / kappa
-    ds = d * tab.save
     # variants (rows): 0 = W0/W1 side, 1 = W2/W3 side (mirrored), then the merged W0 / W3 variants.
     # base: W0 must stay right of it (x1 >= base + h cot theta); need: least climb-leg length; extra: the
     # length estimate's change from the side's end corner (W0's saving, or the merged waypoint's change)
@@ -112,52 +160,85 @@ def design_candidates(tab, kappa: float, c2: str, circles: np.ndarray, xlo: floa
     mirrored = [mir for mir, _ in rows]
     pinned = [mg is not None for _, mg in rows]
     base = np.empty((V, N))
-    need = np.empty((V, N))
+    hneed = np.empty((V, N))  # least h from the climb-leg length: need * sin(theta)
     extra = np.empty((V, N))
+    merged = [k for k, (_, mg) in enumerate(rows) if mg is not None]
     for k, (mir, mg) in enumerate(rows):
         if mg is None:
             base[k] = (d - xhi) if mir else (xlo + d)
-            need[k] = 2.0 * d
-            extra[k] = -2.0 * ds
-            continue
-        gam = np.abs((th - mg["phi"] + math.pi) % (2.0 * math.pi) - math.pi)
+            hneed[k] = need_sin
+            extra[k] = mds2
+        else:
+            base[k] = -L if mir else 0.0
+    if merged:  # the merged variants, vectorised over their rows
+        mgs = [rows[k][1] for k in merged]
+        phi = np.array([[mg["phi"]] for mg in mgs])
+        gam = np.abs((th - phi + math.pi) % (2.0 * math.pi) - math.pi)
         half = 0.5 * np.minimum(gam, math.pi - 1e-6)
         dA = (_const(c2)[3] / kappa) * np.tan(half) / np.cos(half)  # eq. (19) at the merged waypoint
-        ok = (gam < math.pi - 1e-6) & (dA <= mg["length"] * (1.0 - 1e-9) - mg["d_far"])
-        extra[k] = np.where(ok, mg["d_old"] * mg["s_old"] - dA * save(gam, c2) - ds, np.inf)
-        base[k] = -L if mir else 0.0
-        need[k] = dA + d
-    sgn = np.where(mirrored, -1.0, 1.0)
+        lim = np.array([[mg["length"] * (1.0 - 1e-9) - mg["d_far"]] for mg in mgs])
+        ok = (gam < math.pi - 1e-6) & (dA <= lim)
+        old = np.array([[mg["d_old"] * mg["s_old"]] for mg in mgs])
+        ex = old - dA * save(gam, c2) - ds
+        ex[~ok] = np.inf
+        hn = (dA + d) * tab.sin
+        if len(merged) == 1:
+            extra[merged[0]] = ex[0]
+            hneed[merged[0]] = hn[0]
+        else:
+            extra[merged] = ex
+            hneed[merged] = hn
+    sgn = np.array([-1.0 if mir else 1.0 for mir in mirrored])
     # chords of the W1 chain: x1 <= cot(beta) h + sgn xc + Q; W0 in the window: x1 >= base + h cot(theta);
     # so h >= (base - sgn xc - Q) / (cot(beta) - cot(theta)) for every chord and circle
-    Q = (d[:, None, None] * tab.off[:, :, None] - R[None, None, :]) * tab.inv_sin_beta[:, :, None] \
-        - tab.cot_beta[:, :, None] * yc[None, None, :]  # (N, ne, nc)
-    u = base[:, :, None] - sgn[:, None, None] * xc[None, None, :]  # (V, N, nc)
-    num = u[:, :, None, :] - Q[None]
-    if tab.all_pos:
-        hreq = num * tab.inv_den[None, :, :, None]
-    else:  # a chord parallel to the climb line: it asks num <= 0 whatever h
-        hreq = np.where(tab.pos_den[None, :, :, None], num * tab.inv_den[None, :, :, None],
-                        np.where(num <= 1e-12, -np.inf, np.inf))
-    hmin = np.maximum(hreq.reshape(V, N, -1).max(axis=2), need * tab.sin[None, :])
-    # the climb line through W0 and W1: its full line asks base <= sgn xc + P; or, when the circle reaches
-    # below the leg and the climb is steeper than the circle's tangent at Pc1, the segment from W0 = Pc1
-    # upwards, which asks only base <= sgn xc - w
-    P = -tab.cot[:, None] * yc[None, :] - R[None, :] / tab.sin[:, None]  # (N, nc)
-    if any(-r < y < 0.0 for y, r in zip(yc.tolist(), R.tolist(), strict=True)):
-        w = np.sqrt(np.maximum(R * R - yc * yc, 0.0))
-        valid = (yc < 0.0)[None, :] & (np.abs(yc) < R)[None, :] & (tab.cos[:, None] * w + tab.sin[:, None] * yc
-                                                                    <= 0.0)
-        P = np.where(valid, np.maximum(P, -w[None, :]), P)
-    climb_bad = (u > P[None] + 1e-12).any(axis=2)  # (V, N)
-    hmin[climb_bad] = np.inf
-    ic_climb = sgn[:, None, None] * xc[None, None, :] + P[None]  # for place()
+    if nc == 1 and tab.all_pos:  # the common case: edge axis first, no circle axis (the same float ops)
+        x0c, y0c, r0 = xcl[0], ycl[0], Rl[0]
+        QT = (doffT - r0) * isbT - cbT * y0c  # (ne, N)
+        u = base - sgn[:, None] * x0c  # (V, N)
+        hreq = (u[None, :, :] - QT[:, None, :]) * idT[:, None, :]  # (ne, V, N)
+        hmin = np.maximum(hreq.max(axis=0), hneed)
+        P = -tab.cot * y0c - r0 / tab.sin  # (N,)
+        if -r0 < y0c < 0.0:
+            w = math.sqrt(max(r0 * r0 - y0c * y0c, 0.0))
+            if y0c < 0.0 and abs(y0c) < r0:
+                P = np.where(tab.cos * w + tab.sin * y0c <= 0.0, np.maximum(P, -w), P)
+        climb_bad = u > P + 1e-12  # (V, N)
+        hmin[climb_bad] = np.inf
+
+        def x1_bounds(t):  # per circle: the climb line's and the chords' (cot beta, intercept) at angle t
+            return [P[t].item()], cbT[:, t].tolist(), [[q] for q in QT[:, t].tolist()]
+    else:
+        xc, yc, R = np.array(xcl), np.array(ycl), np.array(Rl)
+        Q = (d[:, None, None] * tab.off[:, :, None] - R[None, None, :]) * tab.inv_sin_beta[:, :, None] \
+            - tab.cot_beta[:, :, None] * yc[None, None, :]  # (N, ne, nc)
+        u = base[:, :, None] - sgn[:, None, None] * xc[None, None, :]  # (V, N, nc)
+        num = u[:, :, None, :] - Q[None]
+        if tab.all_pos:
+            hreq = num * tab.inv_den[None, :, :, None]
+        else:  # a chord parallel to the climb line: it asks num <= 0 whatever h
+            hreq = np.where(tab.pos_den[None, :, :, None], num * tab.inv_den[None, :, :, None],
+                            np.where(num <= 1e-12, -np.inf, np.inf))
+        hmin = np.maximum(hreq.reshape(V, N, -1).max(axis=2), hneed)
+        # the climb line through W0 and W1: its full line asks base <= sgn xc + P; or, when the circle reaches
+        # below the leg and the climb is steeper than the circle's tangent at Pc1, the segment from W0 = Pc1
+        # upwards, which asks only base <= sgn xc - w
+        P = -tab.cot[:, None] * yc[None, :] - R[None, :] / tab.sin[:, None]  # (N, nc)
+        if any(-r < y < 0.0 for y, r in zip(ycl, Rl, strict=True)):
+            w = np.sqrt(np.maximum(R * R - yc * yc, 0.0))
+            valid = (yc < 0.0)[None, :] & (np.abs(yc) < R)[None, :] & (tab.cos[:, None] * w + tab.sin[:, None] * yc
+                                                                        <= 0.0)
+            P = np.where(valid, np.maximum(P, -w[None, :]), P)
+        climb_bad = (u > P[None] + 1e-12).any(axis=2)  # (V, N)
+        hmin[climb_bad] = np.inf
+
+        def x1_bounds(t):
+            return P[t].tolist(), tab.cot_beta[t].tolist(), Q[t].tolist()
     # the (theta1, theta2) grid of every left x right variant pair, in float32: it only ranks the pairs
     # (the chosen pair's h and W positions are recomputed in float64 by place())
     f32 = np.float32
     h32 = hmin.astype(f32)
+    np.maximum(h32, f32(h_top), out=h32)  # max(max(a, b), t) == max(max(a, t), max(b, t))
     H = np.maximum(h32[:nl, None, :, None], h32[None, nl:, None, :])  # (nl, nr, N, N)
-    np.maximum(H, f32(h_top), out=H)
     b32 = (base + d).astype(f32)
     e32 = extra.astype(f32)
     J = H * tab.ht_sum32
@@ -170,20 +251,29 @@ def design_candidates(tab, kappa: float, c2: str, circles: np.ndarray, xlo: floa
     flat = J.ravel()
     li = list(range(nl))
     ri = list(range(nl, V))
-    cot = tab.cot
 
     def place(f) -> Design:
-        a_, b_, i, j = np.unravel_index(int(f), J.shape)
+        r, j = divmod(int(f), N)  # = np.unravel_index(f, J.shape), J (nl, nr, N, N)
+        r, i = divmod(r, N)
+        a_, b_ = divmod(r, V - nl)
         vl, vr = li[a_], ri[b_]
         h = max(float(hmin[vl, i]), float(hmin[vr, j]), h_top)
         pin_l, pin_r = pinned[vl], pinned[vr]
-        a1 = base[vl, i] + h * cot[i]
-        b1 = min(float(np.min(ic_climb[vl, i])) + h * cot[i],
-                 float(np.min(tab.cot_beta[i][:, None] * h + sgn[vl] * xc[None, :] + Q[i])))
-        b2 = -(base[vr, j] + h * cot[j])
-        a2 = -min(float(np.min(ic_climb[vr, j])) + h * cot[j],
-                  float(np.min(tab.cot_beta[j][:, None] * h + sgn[vr] * xc[None, :] + Q[j])))
-        wneed = d[i] + d[j]
+
+        def lim_x1(v, t):  # the least upper bound on W1's x from the climb line and the chords
+            sv = -1.0 if mirrored[v] else 1.0
+            Pt, cb, Qt = x1_bounds(t)
+            if nc == 1:
+                sx = sv * xcl[0]
+                return min(sx + Pt[0] + h * cot[t], min(c * h + sx + q[0] for c, q in zip(cb, Qt, strict=True)))
+            return min(min(sv * x + p for x, p in zip(xcl, Pt, strict=True)) + h * cot[t],
+                       min(c * h + sv * x + q[m] for c, q in zip(cb, Qt, strict=True) for m, x in enumerate(xcl)))
+
+        a1 = float(base[vl, i]) + h * cot[i]
+        b1 = lim_x1(vl, i)
+        b2 = -(float(base[vr, j]) + h * cot[j])
+        a2 = -lim_x1(vr, j)
+        wneed = dl[i] + dl[j]
         if pin_l and pin_r:
             x1, x2 = a1, b2
         elif pin_l:
@@ -199,16 +289,17 @@ def design_candidates(tab, kappa: float, c2: str, circles: np.ndarray, xlo: floa
                 x1 = max(min(b1, x2 - wneed), a1)
         x0 = 0.0 if pin_l else x1 - h * cot[i]
         x3 = L if pin_r else x2 + h * cot[j]
-        return Design(float(th[i]), float(th[j]), h, (float(x0), float(x1), float(x2), float(x3)),
+        return Design(thl[i], thl[j], h, (float(x0), float(x1), float(x2), float(x3)),
                       (pin_l, pin_r), estimates[f])
 
     estimates: dict[int, float] = {}
 
     def next_key():
         f = int(np.argmin(flat))
-        if not np.isfinite(flat[f]):
+        v = float(flat[f])
+        if not math.isfinite(v):
             return None
-        estimates[f] = float(flat[f])
+        estimates[f] = v
         flat[f] = np.inf
         return f
 

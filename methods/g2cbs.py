@@ -219,7 +219,8 @@ class Corner(NamedTuple):
 
 
 def _frames(W: np.ndarray) -> list[tuple[float, float, float, float]]:
-    return [_gamma(W[i], W[i + 1], W[i + 2]) for i in range(len(W) - 2)]
+    Wl = W.tolist()  # plain floats: the same values, without per-element numpy scalar conversions
+    return [_gamma(Wl[i], Wl[i + 1], Wl[i + 2]) for i in range(len(Wl) - 2)]
 
 
 def corner_distances(waypoints, kappa_max: float, c2: C2Choice | float = "exact",
@@ -238,7 +239,7 @@ def corner_distances(waypoints, kappa_max: float, c2: C2Choice | float = "exact"
 
 def _distances(W: np.ndarray, gam: np.ndarray, kappa_max: float, c2, d_policy: str) -> tuple[np.ndarray, np.ndarray]:
     dmin = np.zeros_like(gam)
-    for i, g in enumerate(gam):
+    for i, g in enumerate(gam.tolist()):
         if g > math.pi - UTURN_MARGIN:
             raise UTurnError(f"waypoint {i + 1} is a U-turn (gamma = {g:.12g} rad): no finite d smooths it")
         if g >= GAMMA_STRAIGHT:
@@ -275,8 +276,9 @@ def smooth_corners(waypoints, kappa_max: float, c2: C2Choice | float = "exact",
     frames = _frames(W)
     gam, d = _distances(W, np.array([f[0] for f in frames]), kappa_max, c2, d_policy)
     dl = [0.0, *d.tolist(), 0.0]
+    Wl = W.tolist()
     for j in range(len(W) - 1):
-        leg = math.hypot(float(W[j + 1][0]) - float(W[j][0]), float(W[j + 1][1]) - float(W[j][1]))
+        leg = math.hypot(Wl[j + 1][0] - Wl[j][0], Wl[j + 1][1] - Wl[j][1])
         need = dl[j] + dl[j + 1]
         if leg <= 0.0 or need > leg * (1.0 + rtol):
             raise LegTooShortError(j, need, leg)

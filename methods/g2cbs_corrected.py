@@ -42,12 +42,13 @@ from .avoidance import (
 from .base import Method, Param, PlanResult
 from .detour_design import MAX_CANDIDATES, CandidateList, Design, design_candidates, save_scalar
 from .g2cbs import (
+    GAMMA_STRAIGHT,
     UTURN_MARGIN,
     LegTooShortError,
     SmoothingError,
-    UTurnError,
     _const,
-    corner_distances,
+    _gamma,
+    corner_d,
     path_from_corners,
     peak_curvature,
     smooth_corners,
@@ -72,12 +73,20 @@ class AvoidanceInfeasible(SmoothingError):
 
 
 def _route_d(W: np.ndarray, kappa: float, c2: str) -> tuple[np.ndarray, np.ndarray]:
-    """Deflection and minimum d at every waypoint (0 at the two ends)."""
-    try:
-        gam, d = corner_distances(W, kappa, c2, "min")
-    except UTurnError as e:
-        raise AvoidanceInfeasible(f"the route cannot be smoothed: {e}") from None
-    return np.concatenate([[0.0], gam, [0.0]]), np.concatenate([[0.0], d, [0.0]])
+    """Deflection and minimum d at every waypoint (0 at the two ends): ``g2cbs.corner_distances(W, kappa,
+    c2, "min")`` (the same per-corner ``_gamma`` and eq. 19) on plain floats."""
+    Wl = W.tolist()
+    gam, d = [0.0], [0.0]
+    for i in range(len(Wl) - 2):
+        g = _gamma(Wl[i], Wl[i + 1], Wl[i + 2])[0]
+        if g > math.pi - UTURN_MARGIN:
+            raise AvoidanceInfeasible(f"the route cannot be smoothed: waypoint {i + 1} is a U-turn (gamma = "
+                                      f"{g:.12g} rad): no finite d smooths it")
+        gam.append(g)
+        d.append(corner_d(g, kappa, c2) if g >= GAMMA_STRAIGHT else 0.0)
+    gam.append(0.0)
+    d.append(0.0)
+    return np.array(gam), np.array(d)
 
 
 # -- smoothing and certification ------------------------------------------------------------------------------
@@ -113,10 +122,16 @@ def _d_of(corners, n: int) -> np.ndarray:
 
 
 def _vertex_angles(W: np.ndarray) -> np.ndarray:
-    a = W[1:-1] - W[:-2]
-    b = W[2:] - W[1:-1]
-    g = np.arctan2(np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]), a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1])
-    return np.concatenate([[0.0], g, [0.0]])
+    """Deflection (rad) at every vertex, 0 at the two ends (one arctan2 call over plain-float cross/dot)."""
+    Wl = W.tolist()
+    cr, dt = [0.0], [1.0]  # arctan2(0, 1) = 0 at the ends
+    for (x0, y0), (x1, y1), (x2, y2) in zip(Wl, Wl[1:], Wl[2:], strict=False):
+        ax, ay, bx, by = x1 - x0, y1 - y0, x2 - x1, y2 - y1
+        cr.append(abs(ax * by - ay * bx))
+        dt.append(ax * bx + ay * by)
+    cr.append(0.0)
+    dt.append(1.0)
+    return np.arctan2(np.array(cr), np.array(dt))
 
 
 def _line_segments(sm: _Smoothed) -> list[tuple[int, tuple, tuple]]:
@@ -238,14 +253,15 @@ def _plan_route(W: np.ndarray, obstacles, kappa: float, side_mode: str, d_policy
     tab = chain_table(c2)
     n = len(W)
     gam_r, d_r = _route_d(W, kappa, c2)
-    legs = np.hypot(*np.diff(W, axis=0).T)
-    need = d_r[:-1] + d_r[1:]
-    if np.any(need > legs * (1.0 + 1e-9)):
-        j = int(np.argmax(need > legs * (1.0 + 1e-9)))
-        raise AvoidanceInfeasible(f"route leg {j} ({legs[j]:.4g} m) cannot hold its corners' spirals "
-                                  f"({need[j]:.4g} m) at kappa_max = {kappa:g} 1/m")
-    circles = [(float(o.center[0]), float(o.center[1]), float(o.safety_radius)) for o in obstacles]
     Wl = W.tolist()
+    dl = d_r.tolist()
+    for j in range(n - 1):
+        leg = math.hypot(Wl[j + 1][0] - Wl[j][0], Wl[j + 1][1] - Wl[j][1])
+        need = dl[j] + dl[j + 1]
+        if need > leg * (1.0 + 1e-9):
+            raise AvoidanceInfeasible(f"route leg {j} ({leg:.4g} m) cannot hold its corners' spirals "
+                                      f"({need:.4g} m) at kappa_max = {kappa:g} 1/m")
+    circles = [(float(o.center[0]), float(o.center[1]), float(o.safety_radius)) for o in obstacles]
     for k, (cx, cy, R) in enumerate(circles):
         for end in (0, n - 1):
             if math.hypot(Wl[end][0] - cx, Wl[end][1] - cy) < R:
@@ -339,9 +355,17 @@ class _Absorb(Exception):
         self.group, self.obstacle = group, obstacle
 
 
+def _dk45(tab) -> float:
+    """d kappa at theta = 45 degrees, interpolated in the chain table (cached on the immutable table)."""
+    v = tab.__dict__.get("_dk45")
+    if v is None:
+        v = tab.__dict__["_dk45"] = float(np.interp(math.pi / 4, tab.theta, tab.dk))
+    return v
+
+
 def _make_groups(W, frames, circles, per_leg, d_r, tab, kappa) -> list[_Group]:
     groups = []
-    d45 = float(np.interp(math.pi / 4, tab.theta, tab.dk)) / kappa
+    d45 = _dk45(tab) / kappa
     for j in sorted(per_leg):
         f = frames[j]
         ks = sorted(per_leg[j], key=lambda k: f.local_xy(circles[k])[0])
@@ -408,7 +432,6 @@ def _group_designs(g: _Group, s: int, W, frames, circles, d_r, gam_r, tab, kappa
         rows.append((x, s * y, circles[k][2]))
     # circles wholly on the far side of the leg need no detour from this side
     near = [r for r in rows if r[1] + r[2] > 0.0] or rows
-    arr = np.array(near)
     j = g.leg
     left_merge = right_merge = None
     Wl = W.tolist() if isinstance(W, np.ndarray) else W
@@ -424,7 +447,7 @@ def _group_designs(g: _Group, s: int, W, frames, circles, d_r, gam_r, tab, kappa
         right_merge = {"phi": math.atan2(-s * (-dx * uy + dy * ux), dx * ux + dy * uy), "length": math.hypot(dx, dy),
                        "d_far": float(d_r[j + 2]), "d_old": float(d_r[j + 1]),
                        "s_old": save_scalar(float(gam_r[j + 1]), c2) if d_r[j + 1] > 0 else 0.0}
-    return design_candidates(tab, kappa, c2, arr, g.xlo, g.xhi, f.L, left_merge, right_merge)
+    return design_candidates(tab, kappa, c2, near, g.xlo, g.xhi, f.L, left_merge, right_merge)
 
 
 def _advance(g: _Group) -> bool:
@@ -449,21 +472,22 @@ def _advance(g: _Group) -> bool:
 def _assemble(W, frames, groups) -> tuple[np.ndarray, list]:
     """The polyline with every group's detour inserted; owners[i] = group index of vertex i (None for a
     route waypoint, ('r', j) records the route index)."""
-    pts: list[np.ndarray] = []
+    pts: list = []
     owners: list = []
+    Wl = W.tolist()
     by_leg: dict[int, list[int]] = {}
     for gi, g in enumerate(groups):
         by_leg.setdefault(g.leg, []).append(gi)
     skip_start = False
     for j in range(len(W)):
         if not skip_start:
-            pts.append(W[j])
+            pts.append(Wl[j])
             owners.append(("r", j))
         skip_start = False
         if j == len(W) - 1:
             break
-        f = frames[j]
-        gis = sorted(by_leg.get(j, []), key=lambda gi: groups[gi].design.x[0])
+        gis = sorted(by_leg.get(j, ()), key=lambda gi: groups[gi].design.x[0])
+        f = frames[j] if gis else None
         for gi in gis:
             g = groups[gi]
             dsg = g.design
@@ -476,11 +500,12 @@ def _assemble(W, frames, groups) -> tuple[np.ndarray, list]:
             tail_merged = dsg.merged[1]
             if tail_merged:
                 local = local[:-1]
-            for xy in local:
-                pts.append(f.world_xy(*xy))
+            ax, ay, ux, uy = f._f
+            for x, y in local:
+                pts.append((ax + x * ux - y * uy, ay + x * uy + y * ux))  # = f.world_xy(x, y)
                 owners.append(gi)
             if tail_merged:
-                pts.append(W[j + 1])
+                pts.append(Wl[j + 1])
                 owners.append(("m", gi, j + 1))
                 skip_start = True
     return np.array(pts), owners
@@ -520,17 +545,19 @@ def _max_fit(sm: _Smoothed, kappa, c2, circles) -> _Smoothed:
 
 def _info(W, Wp, groups, frames, circles, sm, worst, owners) -> dict:
     gi = []
+    dl = sm.d.tolist()
     for k, g in enumerate(groups):
         dsg = g.design
-        f = frames[g.leg]
-        pts = [f.world_xy(*xy) for xy in ((dsg.x[0], 0.0), (dsg.x[1], g.side * dsg.h),
-                                                   (dsg.x[2], g.side * dsg.h), (dsg.x[3], 0.0))]
+        ax, ay, ux, uy = frames[g.leg]._f
+        pts = [[ax + x * ux - y * uy, ay + x * uy + y * ux]  # = LegFrame.world_xy(x, y)
+               for x, y in ((dsg.x[0], 0.0), (dsg.x[1], g.side * dsg.h), (dsg.x[2], g.side * dsg.h),
+                            (dsg.x[3], 0.0))]
         gi.append({"leg": g.leg, "obstacles": list(g.members), "side": "left" if g.side > 0 else "right",
                    "h": dsg.h, "theta1": dsg.theta1, "theta2": dsg.theta2,
                    "W0_merged": dsg.merged[0], "W3_merged": dsg.merged[1], "length_estimate": dsg.estimate,
-                   "intermediate_waypoints": np.array(pts).tolist(),
-                   "d": [float(sm.d[i]) for i in range(len(Wp)) if _owner_of(owners, i) == k]})
-    return {"groups": gi, "d": sm.d.tolist(), "gamma": sm.gam.tolist(), "d_policy_applied": sm.policy,
+                   "intermediate_waypoints": pts,
+                   "d": [dv for i, dv in enumerate(dl) if _owner_of(owners, i) == k]})
+    return {"groups": gi, "d": dl, "gamma": sm.gam.tolist(), "d_policy_applied": sm.policy,
             "clearance_lower_bound": worst, "route_waypoints_kept": int(len(W))}
 
 
@@ -544,9 +571,9 @@ def _solve_groups(W, groups, frames, circles, d_r, gam_r, tab, kappa, c2, side_m
     for _ in range(2 * MAX_CANDIDATES * max(1, len(groups)) + 2):
         Wp, owners = _assemble(W, frames, groups)
         gam = _vertex_angles(Wp)
-        uturn = np.nonzero(gam > math.pi - UTURN_MARGIN)[0]
-        if len(uturn):
-            bad = _owner_of(owners, int(uturn[0]))
+        uturn = [i for i, g in enumerate(gam.tolist()) if g > math.pi - UTURN_MARGIN]
+        if uturn:
+            bad = _owner_of(owners, uturn[0])
             if bad is None:
                 raise AvoidanceInfeasible("the route turns back on itself (U-turn): G2CBS cannot smooth it")
             if not _advance(groups[bad]):
