@@ -85,6 +85,32 @@ def _const(c2) -> tuple[float, float, float, float]:
     return _CONST[c2] if isinstance(c2, str) and c2 in _CONST else constants(c2)
 
 
+def _check_kappa(kappa_max) -> float:
+    if isinstance(kappa_max, bool) or not isinstance(kappa_max, (int, float, np.floating, np.integer)):
+        raise SmoothingError(f"kappa_max must be a number (1/m), got {kappa_max!r}")
+    k = float(kappa_max)
+    if not (math.isfinite(k) and k > 0.0):
+        raise SmoothingError(f"kappa_max must be finite and > 0 (1/m), got {kappa_max!r}")
+    return k
+
+
+def _check_polyline(waypoints) -> np.ndarray:
+    try:
+        W = np.asarray(waypoints, dtype=float)
+    except (TypeError, ValueError):
+        raise SmoothingError(f"waypoints must be an (N, 2) array of numbers (m), got {waypoints!r}") from None
+    if W.ndim != 2 or W.shape[1] != 2 or W.shape[0] < 2:
+        raise SmoothingError(f"waypoints must be an (N, 2) array with N >= 2 (m), got shape {W.shape}")
+    if not np.all(np.isfinite(W)):
+        raise SmoothingError("waypoints must be finite")
+    return W
+
+
+def _check_point(p, what: str) -> None:
+    if len(p) != 2 or not (math.isfinite(float(p[0])) and math.isfinite(float(p[1]))):
+        raise SmoothingError(f"{what} must be a finite point (x, y) in metres, got {p!r}")
+
+
 def deflection(w1, w2, w3) -> float:
     """Deflection angle gamma (rad, in [0, pi]) at corner w2 (eq. 20, computed with atan2)."""
     return _gamma(w1, w2, w3)[0]
@@ -92,13 +118,15 @@ def deflection(w1, w2, w3) -> float:
 
 def corner_d(gamma: float, kappa_max: float, c2: C2Choice | float = "exact") -> float:
     """Eq. (19): the minimum distance d (m) from the corner to B0 and E0 for deflection gamma (rad) and
-    maximum curvature kappa_max (1/m). Infinite for gamma = pi."""
+    maximum curvature kappa_max (1/m). Infinite for gamma >= pi - 1e-9 (a U-turn)."""
+    kappa_max = _check_kappa(kappa_max)
+    if not (isinstance(gamma, (int, float, np.floating)) and 0.0 <= gamma <= math.pi):
+        raise SmoothingError(f"gamma must be a deflection in [0, pi] rad, got {gamma!r}")
     c4 = _const(c2)[3]
-    half = 0.5 * gamma
-    ch = math.cos(half)
-    if ch <= 0.0:
+    if gamma > math.pi - UTURN_MARGIN:
         return math.inf
-    return c4 * math.tan(half) / (kappa_max * ch)
+    half = 0.5 * gamma
+    return c4 * math.tan(half) / (kappa_max * math.cos(half))
 
 
 def peak_curvature(gamma: float, d: float, c2: C2Choice | float = "exact") -> float:
@@ -159,8 +187,15 @@ def corner_spirals(w1, w2, w3, kappa_max: float, c2: C2Choice | float = "exact",
     Returns ``(B, E)``, two (4, 2) arrays: B0..B3 (the first spiral, from the incoming leg to the joint)
     and E0..E3 (the second, traversed from E3 at the joint back to E0 on the outgoing leg). ``d`` (m)
     overrides eq. (19) (it must be at least eq. (19)'s value for the peak to stay <= kappa_max).
-    Raises ``SmoothingError`` for a straight corner (gamma < 1e-9, nothing to smooth) or a U-turn.
+    Raises ``SmoothingError`` for a straight corner (gamma < 1e-9, nothing to smooth), a U-turn, or bad
+    input (non-finite points, kappa_max <= 0, d not > 0). A d below eq. (19)'s value is allowed (e.g. for
+    unit shapes) and gives a peak curvature above kappa_max, ``peak_curvature(gamma, d)``.
     """
+    kappa_max = _check_kappa(kappa_max)
+    for p, what in ((w1, "w1"), (w2, "w2"), (w3, "w3")):
+        _check_point(p, what)
+    if d is not None and not (isinstance(d, (int, float, np.floating)) and math.isfinite(d) and d > 0.0):
+        raise SmoothingError(f"d must be a finite distance > 0 m, got {d!r}")
     c1, _, c3, _ = _const(c2)
     gamma, sigma, d, phi1, phi2 = _corner_frame(w1, w2, w3, kappa_max, c2, d)
     Bl, El = _spiral_local(gamma, sigma, d, c1, c3)
@@ -232,7 +267,8 @@ def corner_distances(waypoints, kappa_max: float, c2: C2Choice | float = "exact"
     its one corner), which lowers the peak curvature to c4 sin(gamma/2) / (d cos^2(gamma/2)) and its rate.
     Raises ``UTurnError`` for a U-turn; does not check the legs (``smooth_corners`` does).
     """
-    W = np.asarray(waypoints, dtype=float)
+    W = _check_polyline(waypoints)
+    kappa_max = _check_kappa(kappa_max)
     gam = np.array([f[0] for f in _frames(W)]) if len(W) > 2 else np.zeros(0)
     return _distances(W, gam, kappa_max, c2, d_policy)
 
@@ -270,9 +306,11 @@ def smooth_corners(waypoints, kappa_max: float, c2: C2Choice | float = "exact",
     """The G2CBS corners of a polyline, after checking that every leg holds its corners (errata 7):
     d_i + d_{i+1} <= |W_i W_{i+1}| (and d <= the first and last legs), to relative tolerance ``rtol``.
 
-    Raises ``LegTooShortError`` or ``UTurnError``. Straight corners (gamma < 1e-9) are skipped.
+    Raises ``LegTooShortError`` or ``UTurnError`` (or ``SmoothingError`` for bad input: non-finite or
+    badly shaped waypoints, kappa_max not > 0). Straight corners (gamma < 1e-9) are skipped.
     """
-    W = np.asarray(waypoints, dtype=float)
+    W = _check_polyline(waypoints)
+    kappa_max = _check_kappa(kappa_max)
     frames = _frames(W)
     gam, d = _distances(W, np.array([f[0] for f in frames]), kappa_max, c2, d_policy)
     dl = [0.0, *d.tolist(), 0.0]

@@ -176,3 +176,25 @@ def test_max_fit_uses_the_legs_and_lowers_peak_curvature():
     assert p_min.max_curvature() == pytest.approx(kappa, rel=1e-9)
     assert p_fit.max_curvature() == pytest.approx(peak_curvature(math.pi / 2, 30.0), rel=1e-9)
     assert p_fit.max_curvature_rate() < p_min.max_curvature_rate()
+
+
+@pytest.mark.parametrize("bad", [
+    lambda: smooth([[0, 0], [50, 0], [50, 50]], float("nan")),
+    lambda: smooth([[0, 0], [50, 0], [50, 50]], 0.0),
+    lambda: smooth([[0, 0], [50, 0], [50, 50]], -1.0),
+    lambda: smooth([[0, 0], [50, 0], [50, 50]], "a"),
+    lambda: smooth([[0, 0], [50, float("nan")], [50, 50]], 0.5),
+    lambda: smooth([[0, 0]], 0.5),
+    lambda: smooth([[0, 0, 0], [1, 1, 1]], 0.5),
+    lambda: corner_spirals([0, 0], [50, float("nan")], [50, 50], 0.5),
+    lambda: corner_spirals([0, 0], [50, 0], [50, 50], 0.5, d=-1.0),
+    lambda: corner_d(1.0, 0.0),
+    lambda: corner_d(-0.1, 0.5),
+])
+def test_bad_input_raises_smoothing_error(bad):
+    with pytest.raises(SmoothingError):
+        bad()
+
+
+def test_corner_d_is_infinite_for_a_u_turn():
+    assert corner_d(math.pi, 0.5) == math.inf

@@ -220,3 +220,30 @@ def test_bspline_decomposition_matches_scipy():
 def test_bad_geometry_raises_typed_error(bad):
     with pytest.raises(GeometryError):
         bad()
+
+
+def test_windowed_projection_is_exact_over_the_window():
+    # the unwindowed foot point lies outside the window: the windowed minimum is elsewhere
+    arc = Arc([0, 0], 10.0, 0.0, 1.9 * math.pi)
+    q = 12 * np.array([math.cos(1.85 * math.pi), math.sin(1.85 * math.pi)])
+    L = arc.length
+    path = Path([arc])
+    s, d = path.project(q, s_min=0.05 * L, s_max=0.5 * L)
+    ss = np.linspace(0.05 * L, 0.5 * L, 200001)
+    dense = np.hypot(*(arc.point_at(ss) - q).T)
+    assert d == pytest.approx(dense.min(), abs=1e-6)
+    assert s == pytest.approx(ss[np.argmin(dense)], abs=1e-3)
+    # a Bézier window and a line window against dense sampling
+    b = CubicBezier([[0, 0], [10, 10], [20, -10], [30, 0]])
+    line = Line([30, 0], [40, 0])
+    p2 = Path([b, line])
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        lo, hi = np.sort(rng.uniform(0, p2.length, 2))
+        pt = rng.uniform(-5, 45, 2)
+        s, d = p2.project(pt, s_min=lo, s_max=hi)
+        ss = np.linspace(lo, hi, 20001)
+        dense = np.hypot(*(p2.point_at(ss) - pt).T)
+        assert lo - 1e-9 <= s <= hi + 1e-9
+        assert d <= dense.min() + 1e-9
+        assert d == pytest.approx(dense.min(), abs=(hi - lo) / 20000 * 2 + 1e-9)

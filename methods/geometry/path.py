@@ -158,8 +158,8 @@ class Path:
     def project(self, point, s_min: float = 0.0, s_max: float | None = None) -> tuple[float, float]:
         """Closest point of the continuous path to ``point``: (s, distance) in metres.
 
-        ``s_min``/``s_max`` restrict the search to a window of arc length (pieces that overlap it; the
-        result is clipped to the window), which lets a tracker follow a path that comes back near itself.
+        ``s_min``/``s_max`` restrict the search to a window of arc length (exact over the part of the path
+        inside it), which lets a tracker follow a path that comes back near itself.
         """
         p = np.asarray(point, dtype=float)
         s_max = self.length if s_max is None else s_max
@@ -173,11 +173,10 @@ class Path:
             if a >= s_min and b <= s_max:
                 s_loc, d = piece.project(p)
                 s = a + s_loc
-            else:  # piece partly outside the window: clip to it
-                s_loc, _ = piece.project(p)
-                s = float(np.clip(a + s_loc, max(a, s_min), min(b, s_max)))
-                q = piece.point_at(np.array([s - a]))[0]
-                d = float(math.hypot(q[0] - p[0], q[1] - p[1]))
+            else:  # piece partly inside the window: exact over its part in the window
+                lo, hi = max(a, s_min) - a, min(b, s_max) - a
+                s_loc, d = piece.project_window(p, lo, hi)
+                s = a + s_loc
             if d < best[1]:
                 best = (float(s), float(d))
         return best

@@ -77,6 +77,20 @@ class Piece(ABC):
         """Exact minimum distance (m) from point p to the continuous piece."""
         return self.project(p)[1]
 
+    def project_window(self, p, s_lo: float, s_hi: float) -> tuple[float, float]:
+        """Closest point to p over the part s in [s_lo, s_hi] of the piece: (s, distance), exact.
+
+        Generic form: the unrestricted projection when it falls in the window, else the nearer of the
+        window's ends and the interior stationary points (subclasses with several stationary points
+        override it)."""
+        s, d = self.project(p)
+        if s_lo <= s <= s_hi:
+            return s, d
+        q = self.point_at(np.array([s_lo, s_hi]))
+        dd = np.hypot(q[:, 0] - p[0], q[:, 1] - p[1])
+        i = int(np.argmin(dd))
+        return (s_lo, s_hi)[i], float(dd[i])
+
     @property
     def start(self) -> np.ndarray:
         return self.point_at(np.array([0.0]))[0]
@@ -264,6 +278,20 @@ class Arc(Piece):
             best_s, best_d = 0.0, self.radius
         return best_s, best_d
 
+    def project_window(self, p, s_lo: float, s_hi: float) -> tuple[float, float]:
+        """Exact over [s_lo, s_hi]: the window's ends and the foot point of p when it lies inside."""
+        px, py = float(p[0]), float(p[1])
+        q = self.point_at(np.array([s_lo, s_hi]))
+        cand = [(s_lo, math.hypot(q[0, 0] - px, q[0, 1] - py)), (s_hi, math.hypot(q[1, 0] - px, q[1, 1] - py))]
+        vx, vy = px - self.center[0], py - self.center[1]
+        rho = math.hypot(vx, vy)
+        if rho > 0.0:
+            phi = (self._sign * (math.atan2(vy, vx) - self.start_angle)) % _TWO_PI
+            s_foot = phi * self.radius
+            if s_lo <= s_foot <= s_hi and phi <= abs(self.sweep):
+                cand.append((s_foot, abs(rho - self.radius)))
+        return min(cand, key=lambda c: c[1])
+
 
 # Gauss-Legendre nodes on [0, 1] for arc-length quadrature.
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(10)
@@ -447,6 +475,8 @@ class Bezier(Piece):
         # halves (the halves are then the new panels, with their estimates kept).
         a, b = edges[:-1], edges[1:]
         whole = self._gl(a, b)
+        if not np.all(np.isfinite(whole)):
+            raise GeometryError("Bézier arc length is not finite (non-finite control points)")
         done_a, done_v = [], []
         for _ in range(40):
             m = 0.5 * (a + b)
@@ -456,7 +486,10 @@ class Bezier(Piece):
             ok = np.abs(whole - halves) <= tol
             done_a += [a[ok], m[ok]]
             done_v += [left[ok], right[ok]]
-            if ok.all():
+            if ok.all() or len(a) > 4096:  # converged, or as close as double precision allows
+                ok[:] = True
+                done_a[-2:] = [a, m]
+                done_v[-2:] = [left, right]
                 break
             bad = ~ok
             a, b = np.concatenate([a[bad], m[bad]]), np.concatenate([m[bad], b[bad]])
@@ -621,10 +654,11 @@ class Bezier(Piece):
         c = self.P.mean(axis=0)
         return c, float(np.max(np.hypot(*(self.P - c).T)))
 
-    def project_t(self, p) -> tuple[float, float]:
-        """Closest point to p over t in [0, 1]: (t, distance). Exact: the stationary points of the squared
-        distance are the real roots in [0, 1] of its derivative, a polynomial of degree 2n - 1; the chosen
-        root is polished by Newton steps (companion-matrix roots carry ~1e-8 relative error)."""
+    def project_t(self, p, t_lo: float = 0.0, t_hi: float = 1.0) -> tuple[float, float]:
+        """Closest point to p over t in [t_lo, t_hi] (default the whole curve): (t, distance). Exact: the
+        stationary points of the squared distance are the real roots of its derivative, a polynomial of
+        degree 2n - 1; the chosen root is polished by Newton steps (companion-matrix roots carry ~1e-8
+        relative error)."""
         a = self._power
         ax = a[:, 0].copy()
         ay = a[:, 1].copy()
@@ -633,20 +667,21 @@ class Bezier(Piece):
         ay[0] -= py
         sq = npoly.polyadd(npoly.polymul(ax, ax), npoly.polymul(ay, ay))
         dsq = npoly.polyder(sq)
-        tc = np.concatenate([[0.0, 1.0], np.clip(_roots_in_unit(dsq, -1e-9, 1.0 + 1e-9, 1e-6), 0.0, 1.0)])
+        roots = _roots_in_unit(dsq, t_lo - 1e-9, t_hi + 1e-9, 1e-6)
+        tc = np.concatenate([[t_lo, t_hi], np.clip(roots, t_lo, t_hi)])
         # Distances from the evaluated points, not from the expanded polynomial (which cancels badly when
         # the point is close to the curve).
         vals = npoly.polyval(tc, ax) ** 2 + npoly.polyval(tc, ay) ** 2
         i = int(np.argmin(vals))
         t_best, v_best = float(tc[i]), float(vals[i])
-        if 0.0 < t_best < 1.0:
+        if t_lo < t_best < t_hi:
             d2sq = npoly.polyder(dsq)
             t = t_best
             for _ in range(4):
                 h = npoly.polyval(t, d2sq)
                 if h <= 0:
                     break
-                t = min(max(t - npoly.polyval(t, dsq) / h, 0.0), 1.0)
+                t = min(max(t - npoly.polyval(t, dsq) / h, t_lo), t_hi)
             v = float(npoly.polyval(t, ax) ** 2 + npoly.polyval(t, ay) ** 2)
             if v < v_best:
                 t_best, v_best = t, v
@@ -663,6 +698,11 @@ class Bezier(Piece):
     def project(self, p) -> tuple[float, float]:
         t, d = self.project_t(p)
         return float(self.arclength_t(t)[0]), d
+
+    def project_window(self, p, s_lo: float, s_hi: float) -> tuple[float, float]:
+        t_lo, t_hi = (float(x) for x in self.t_at(np.array([s_lo, s_hi])))
+        t, d = self.project_t(p, t_lo, t_hi)
+        return float(np.clip(self.arclength_t(t)[0], s_lo, s_hi)), d
 
     def split(self, t: float) -> tuple[Bezier, Bezier]:
         """De Casteljau split at parameter t into two Béziers of the same degree."""
