@@ -94,6 +94,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Any, ClassVar
 
 import numpy as np
@@ -102,8 +103,8 @@ from scenarios import Scenario
 
 from .base import Method, Param, PlanResult
 from .g2cbs import SmoothingError, smooth
-from .geometry import Bezier, Line, Path, bspline_to_path, clamped_knots, derivative_control_points
-from .geometry.bspline import basis_matrix
+from .geometry import Bezier, CubicBezier, Line, Path, clamped_knots, derivative_control_points
+from .geometry.bspline import basis_matrix, bezier_control_points
 from .spline_window import Window, WindowError, assemble, choose_window, end_condition_controls
 
 __all__ = ["ConvexBSpline", "ConvexProgram", "Guide", "SpanParameters", "WindowSolution", "bezier_curvature_bound",
@@ -189,23 +190,42 @@ class ConvexProgram:
         self.problem = cp.Problem(cp.Minimize(obj), cons)
         assert self.problem.is_dcp(dpp=True)
         self._cp = cp
+        self._direct: _Direct | None = None
+        self.a_value: np.ndarray | None = None
 
     def compile(self) -> None:
-        """Canonicalise the parametrised problem now (otherwise the first solve does it)."""
-        self.problem.get_problem_data(self._cp.CLARABEL)
+        """Canonicalise the parametrised problem now (otherwise the first solve does it) and prepare the
+        direct Clarabel path (``_Direct``)."""
+        if self._direct is None:
+            self._direct = _Direct(self)
 
-    def solve(self, ends, normals, offsets, tdir, vmin, smax) -> tuple[np.ndarray | None, str, float]:
+    def solve(self, ends, normals, offsets, tdir, vmin, smax, backend: str = "direct"
+              ) -> tuple[np.ndarray | None, str, float]:
         """(control points or None, solver status, solve wall time in s). ``ends`` = (head, tail) for fixed
-        ends, (e0, t0, e1, t1) for free ones; then ``self.a.value`` holds the ray offsets."""
-        cp = self._cp
+        ends, (e0, t0, e1, t1) for free ones; then ``self.a_value`` holds the ray offsets.
+
+        ``backend="direct"``: the parameter values go through CVXPY's compiled parameter-to-data map
+        (``_Direct``) into one persistent Clarabel solver whose data are updated in place; "cvxpy":
+        ``problem.solve(solver=CLARABEL)`` (the same program and solver, with CVXPY's per-solve overhead)."""
         if self.ends == "fixed":
-            self.head.value, self.tail.value = ends
+            values = dict(zip((self.head, self.tail), ends, strict=True))
         else:
-            self.e0.value, self.t0.value, self.e1.value, self.t1.value = ends
+            values = dict(zip((self.e0, self.t0, self.e1, self.t1), ends, strict=True))
         for o in range(self.n_obs):
-            self.normals[o].value, self.offsets[o].value = normals[o], offsets[o]
-        self.tdir.value, self.vmin.value, self.smax.value = tdir, vmin, smax
+            values[self.normals[o]], values[self.offsets[o]] = normals[o], offsets[o]
+        values[self.tdir], values[self.vmin], values[self.smax] = tdir, vmin, smax
         t0 = time.perf_counter()
+        if backend == "direct":
+            self.compile()
+            x, status = self._direct.solve(values)
+            dt = time.perf_counter() - t0
+            if x is None:
+                return None, f"convex program {status}", dt
+            self.a_value = x[self._direct.a_cols] if self.ends != "fixed" else None
+            return x[self._direct.z_cols].reshape(2, -1).T.copy(), "optimal", dt
+        cp = self._cp
+        for par, val in values.items():
+            par.value = val
         try:
             self.problem.solve(solver=cp.CLARABEL)
         except cp.error.SolverError as e:
@@ -214,7 +234,84 @@ class ConvexProgram:
         status = self.problem.status
         if status != cp.OPTIMAL or self.z.value is None:
             return None, f"convex program {status}", dt
+        self.a_value = np.asarray(self.a.value, dtype=float) if self.ends != "fixed" else None
         return np.array(self.z.value).reshape(2, -1).T.copy(), str(status), dt
+
+
+class _Direct:
+    """Re-solve path of a ``ConvexProgram`` without CVXPY's per-solve work (parameter validation, sparse
+    re-assembly, solution unpacking: ~1.5 ms of a 3 ms re-solve).
+
+    CVXPY compiles the DPP problem once (``get_problem_data``); its conic form is min 1/2 x'Px + q'x subject
+    to A x + s = b, s in the cones, with P and q constant here and the non-zeros of [A | b] a linear map
+    (CVXPY's reduced parameter tensor T) of the parameter vector. A fixed sparsity pattern (explicit zeros
+    kept) lets one Clarabel solver be built on the first solve and updated in place (``update(A=, b=)``,
+    presolve off) for every later one: no re-allocation, no new symbolic factorisation. The problem solved
+    is exactly the one ``problem.solve(solver=CLARABEL)`` solves (same data, same solver; Clarabel keeps
+    the first data's equilibration scaling, which changes the iterates, not the problem)."""
+
+    def __init__(self, prog: ConvexProgram):
+        import clarabel
+        import scipy.sparse as sp
+        from cvxpy.reductions.solvers.conic_solvers.clarabel_conif import CLARABEL, dims_to_solver_cones
+
+        cp = prog._cp
+        data, _, _ = prog.problem.get_problem_data(cp.CLARABEL)
+        pp = data["param_prob"]
+        nvar = pp.x.size
+        ra = pp.reduced_A
+        ra.cache(keep_zeros=True)
+        indices, indptr, (m, ncol) = ra.problem_data_index
+        if ncol != nvar + 1 or pp.reduced_P.matrix_data[:, :-1].count_nonzero() or \
+                pp.q[:, :-1].count_nonzero():
+            raise RuntimeError("unexpected conic form: P and q must not depend on the parameters")
+        self.T = sp.csr_matrix(ra.reduced_mat)
+        self.nnz_a = int(indptr[nvar])
+        self.A_index = (np.asarray(indices[:self.nnz_a]), np.asarray(indptr[:nvar + 1]), (m, nvar))
+        self.b_rows = np.asarray(indices[self.nnz_a:])
+        self.m = m
+        self.layout = [(par, pp.param_id_to_col[par.id], pp.param_id_to_size[par.id])
+                       for par in prog.problem.parameters()]
+        self.vec = np.zeros(pp.total_param_size + 1)
+        self.vec[pp.param_id_to_col[-1]] = 1.0  # the constant column (CVXPY's CONSTANT_ID = -1)
+        P, q, _, _, _ = pp.apply_parameters(quad_obj=True)
+        self.P, self.q = sp.triu(sp.csc_matrix(P)).tocsc(), np.asarray(q, dtype=float)
+        self.cones = dims_to_solver_cones(data["dims"])
+        cols = {v.id: (pp.var_id_to_col[v.id], v.size) for v in pp.variables}
+        z0, nz = cols[prog.z.id]
+        self.z_cols = np.arange(z0, z0 + nz)
+        a_cols = [c for v in pp.variables if v.name() == "a" for c in [cols[v.id]]]
+        self.a_cols = np.arange(a_cols[0][0], a_cols[0][0] + a_cols[0][1]) if a_cols else None
+        settings = clarabel.DefaultSettings()
+        settings.verbose = False
+        settings.presolve_enable = False  # data updates need the unreduced problem
+        # no iterative refinement of the KKT solves: halves the solve time (0.75 vs 1.3 ms median on
+        # 'single'), same 193 ok and the same lengths there; the certificate is re-checked on the result
+        settings.iterative_refinement_enable = False
+        self.settings, self._clarabel, self.solver = settings, clarabel, None
+        self.status_map = dict(CLARABEL.STATUS_MAP)
+
+    def solve(self, values: dict) -> tuple[np.ndarray | None, str]:
+        """(primal x or None, Clarabel's status) for the parameter ``values`` ({Parameter: array})."""
+        vec = self.vec
+        for par, col, size in self.layout:
+            vec[col:col + size] = np.asarray(values[par], dtype=float).ravel(order="F")
+        flat = self.T @ vec
+        a_data = -flat[:self.nnz_a]  # CVXPY's form is A x + b in K; Clarabel's A x + s = b: A -> -A
+        b = np.zeros(self.m)
+        b[self.b_rows] = flat[self.nnz_a:]
+        if self.solver is None:
+            import scipy.sparse as sp
+
+            A = sp.csc_matrix((a_data, *self.A_index[:2]), shape=self.A_index[2])
+            self.solver = self._clarabel.DefaultSolver(self.P, self.q, A, b, self.cones, self.settings)
+        else:
+            self.solver.update(A=a_data, b=b)
+        sol = self.solver.solve()
+        status = self.status_map.get(str(sol.status), "solver_error")  # CVXPY's names, as problem.status
+        if status != "optimal":
+            return None, status
+        return np.asarray(sol.x, dtype=float), status
 
 
 @dataclass
@@ -280,12 +377,12 @@ def certificate_bound(ctrl: np.ndarray, degree: int, tdir: np.ndarray) -> np.nda
     Q, k1 = derivative_control_points(knots, degree, ctrl)
     S, _ = derivative_control_points(k1, degree - 1, Q)
     ns = n - degree
-    out = np.empty(ns)
-    for j in range(ns):
-        speed = float(np.min(Q[j:j + degree] @ tdir[j]))
-        acc = float(np.max(np.linalg.norm(S[j:j + degree - 1], axis=1)))
-        out[j] = acc / speed**2 if speed > 0 else math.inf
-    return out
+    # speed_j = min_{i<p} Q_{j+i} . t_j; acc_j = max_{i<p-1} ||S_{j+i}||
+    speed = np.min(np.stack([np.einsum("ij,ij->i", Q[i:i + ns], tdir) for i in range(degree)]), axis=0)
+    sn = np.hypot(S[:, 0], S[:, 1])
+    acc = np.max(np.stack([sn[i:i + ns] for i in range(degree - 1)]), axis=0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(speed > 0, acc / np.where(speed > 0, speed, 1.0) ** 2, np.inf)
 
 
 def _clearance_margin(ctrl: np.ndarray, degree: int, params: SpanParameters) -> float:
@@ -317,24 +414,47 @@ class WindowSolution:
     def path(self) -> Path | None:
         """The spline's exact Bézier ``Path`` (built on first use: its arc lengths are not free)."""
         if self._path is None and self.ctrl is not None:
-            self._path = bspline_to_path(clamped_knots(len(self.ctrl), self.degree), self.degree, self.ctrl)
+            self._path = spline_path(self.ctrl, self.degree)
         return self._path
+
+
+def spline_path(ctrl: np.ndarray, degree: int) -> Path:
+    """The clamped B-spline's exact Bézier ``Path`` (the pieces of ``bspline_to_path``, by the cached span
+    maps of ``bezier_control_points``; arc lengths are computed only if asked for)."""
+    B = bezier_control_points(clamped_knots(len(ctrl), degree), degree, ctrl)
+    cls = CubicBezier if degree == 3 else Bezier
+    return Path([cls._trusted(b - b[0], b[0].copy(), 0.0) for b in B])
+
+
+@lru_cache(maxsize=64)
+def _length_quadrature(n: int, degree: int, per_span: int) -> tuple[np.ndarray, np.ndarray]:
+    """(basis matrix of r' at the Gauss-Legendre nodes (k, n), weights (k,)) of ``spline_length_estimate``."""
+    x, w = np.polynomial.legendre.leggauss(8)
+    edges = np.linspace(0.0, 1.0, (n - degree) * per_span + 1)
+    h = np.diff(edges)
+    u = (edges[:-1, None] + 0.5 * h[:, None] * (x[None, :] + 1.0)).ravel()
+    D = basis_matrix(clamped_knots(n, degree), degree, u, 1)
+    W = (0.5 * h[:, None] * w[None, :]).ravel()
+    D.flags.writeable = W.flags.writeable = False
+    return D, W
 
 
 def spline_length_estimate(ctrl: np.ndarray, degree: int, per_span: int = 4) -> float:
     """Length (m) of the clamped B-spline by Gauss-Legendre quadrature (8 nodes on each of ``per_span``
     panels per span) of |r'(u)|: only to compare candidate splines cheaply."""
-    from scipy.interpolate import BSpline
+    D, W = _length_quadrature(len(ctrl), degree, per_span)
+    d = D @ ctrl
+    return float(np.hypot(d[:, 0], d[:, 1]) @ W)
 
-    n = len(ctrl)
-    knots = clamped_knots(n, degree)
-    x, w = np.polynomial.legendre.leggauss(8)
-    edges = np.linspace(0.0, 1.0, (n - degree) * per_span + 1)
-    h = np.diff(edges)
-    u = (edges[:-1, None] + 0.5 * h[:, None] * (x[None, :] + 1.0)).ravel()
-    d = BSpline(knots, ctrl, degree).derivative()(u)
-    speed = np.hypot(d[:, 0], d[:, 1]).reshape(len(h), -1)
-    return float(np.sum(0.5 * h * (speed @ w)))
+
+@lru_cache(maxsize=16)
+def _bernstein(degree: int, per_piece: int) -> np.ndarray:
+    """Bernstein basis of ``degree`` at t = 0, 1/per_piece, ..., 1: (per_piece + 1, degree + 1)."""
+    t = np.linspace(0.0, 1.0, per_piece + 1)[:, None]
+    k = np.arange(degree + 1)[None, :]
+    B = np.array([math.comb(degree, j) for j in range(degree + 1)]) * t**k * (1.0 - t) ** (degree - k)
+    B.flags.writeable = False
+    return B
 
 
 class Guide:
@@ -356,21 +476,28 @@ class Guide:
         return g
 
     def __init__(self, path: Path, per_piece: int = 48):
-        pts, tan = [], []
-        for piece in path.pieces:
+        pts: list = [None] * len(path.pieces)
+        tan: list = [None] * len(path.pieces)
+        beziers: dict[int, list[int]] = {}
+        for i, piece in enumerate(path.pieces):
             if isinstance(piece, Bezier):
-                t = np.linspace(0.0, 1.0, per_piece + 1)
-                pts.append(piece.point_t(t))
-                tan.append(_unit(piece.d1_t(t)))
+                beziers.setdefault(piece.degree, []).append(i)
             elif isinstance(piece, Line):
-                pts.append(np.array([piece.start, piece.end]))
+                pts[i] = np.array([piece.start, piece.end])
                 d = _unit(piece.end - piece.start)
-                tan.append(np.array([d, d]))
+                tan[i] = np.array([d, d])
             else:
                 sl = np.linspace(0.0, piece.length, per_piece + 1)
-                pts.append(piece.point_at(sl))
+                pts[i] = piece.point_at(sl)
                 h = piece.heading_at(sl)
-                tan.append(np.stack([np.cos(h), np.sin(h)], axis=1))
+                tan[i] = np.stack([np.cos(h), np.sin(h)], axis=1)
+        for deg, idx in beziers.items():  # all pieces of one degree at once, in their own parameter t
+            P = np.stack([path.pieces[i].P for i in idx])  # (k, deg+1, 2)
+            B0, B1 = _bernstein(deg, per_piece), _bernstein(deg - 1, per_piece)
+            xy = np.einsum("tj,kjc->ktc", B0, P)
+            d1 = np.einsum("tj,kjc->ktc", B1, np.diff(P, axis=1))
+            for k, i in enumerate(idx):
+                pts[i], tan[i] = xy[k], _unit(d1[k])
         P, T = np.concatenate(pts), np.concatenate(tan)
         keep = np.concatenate([[True], np.hypot(*np.diff(P, axis=0).T) > 1e-12])
         self.pts, self.tan = P[keep], T[keep]
@@ -422,8 +549,9 @@ def _mirror(points: np.ndarray, tangents: np.ndarray, a: np.ndarray, b: np.ndarr
 class _Solver:
     """The per-shape program cache of one ConvexBSpline instance."""
 
-    def __init__(self, degree: int, weights: tuple[float, float, float], tighten: float, ends: str = "free"):
-        self.degree, self.weights, self.tighten, self.ends = degree, weights, tighten, ends
+    def __init__(self, degree: int, weights: tuple[float, float, float], tighten: float, ends: str = "free",
+                 backend: str = "direct"):
+        self.degree, self.weights, self.tighten, self.ends, self.backend = degree, weights, tighten, ends, backend
         self.programs: dict[tuple[int, int], ConvexProgram] = {}
 
     def program(self, n_ctrl: int, n_obs: int) -> ConvexProgram:
@@ -459,14 +587,15 @@ class _Solver:
             offsets.append(b + eps * (np.abs(b) + 1.0))
         vmin = params.vmin / V
         smax = _s_bounds(vmin, n_ctrl, p, kappa_max * V) * (1 - eps)
-        X, status, dt = prog.solve(ends, list(normals), offsets, params.tdir, vmin * (1 + eps), smax)
+        X, status, dt = prog.solve(ends, list(normals), offsets, params.tdir, vmin * (1 + eps), smax,
+                                   backend=self.backend)
         if X is None:
             return None, status, dt
         ctrl = o + V * X
         if self.ends == "fixed":
             ctrl[:3], ctrl[-3:] = head, tail  # the end conditions exactly
         else:  # exactly on the entry/exit rays
-            a = np.maximum(np.asarray(prog.a.value, dtype=float), 0.0) * V
+            a = np.maximum(prog.a_value, 0.0) * V
             ctrl[0], ctrl[1], ctrl[2] = window.entry, window.entry + a[0] * te, window.entry + (a[0] + a[1]) * te
             ctrl[-1], ctrl[-2] = window.exit, window.exit - a[2] * tx
             ctrl[-3] = window.exit - (a[2] + a[3]) * tx
@@ -574,14 +703,19 @@ def bezier_curvature_bound(piece: Bezier) -> float:
     return float(bezier_curvature_bounds(piece.P[None])[0])
 
 
-def verify_path(path: Path, obstacles, kappa_max: float) -> tuple[bool, float, float]:
+def verify_path(path: Path, obstacles, kappa_max: float,
+                normals: dict[int, np.ndarray] | None = None) -> tuple[bool, float, float]:
     """Rigorous check of the exact path, piece by piece: curvature <= kappa_max (1 + 1e-9) and clearance >=
     -1e-9 m. A Bézier piece passes on ``bezier_curvature_bounds`` when that bound holds, otherwise on its
-    exact maximum (``max_abs_curvature``); lines and arcs on their exact curvature. Clearance: a Bézier piece
-    passes when the disc holding its control points is outside the circle, otherwise on its exact distance
-    (``min_distance``); lines and arcs on their exact distance. Returns (ok, an upper bound on the max
-    curvature, a lower bound on the clearance); both are exact values where the exact computation was
-    needed."""
+    exact maximum (``max_abs_curvature``); lines and arcs on their exact curvature. Clearance of a Bézier
+    piece from obstacle o (centre c, safety radius R), first proof that holds: (1) a half-plane
+    a . (x - c) >= R holding all its control points, for a unit normal a among ``normals[o]`` (k, 2)
+    (candidates, e.g. the convex program's half-plane normals; any unit vector is a valid candidate, the
+    check is what proves it) and the direction from c to the nearest control point; the half-plane excludes
+    the disc and holds the curve's convex hull; (2) the disc holding its control points is outside the
+    circle; (3) its exact distance (``min_distance``). Lines and arcs on their exact distance. Returns (ok,
+    an upper bound on the max curvature, a lower bound on the clearance); both are exact values where the
+    exact computation was needed."""
     k_lim = kappa_max * (1 + KAPPA_RTOL)
     kmax, clear = 0.0, math.inf
     groups: dict[int, list] = {}
@@ -600,9 +734,19 @@ def verify_path(path: Path, obstacles, kappa_max: float) -> tuple[bool, float, f
         kmax = max(kmax, float(np.max(kb)))
         cen = P.mean(axis=1)
         rad = np.max(np.hypot(*(P - cen[:, None, :]).transpose(2, 0, 1)), axis=1)
-        for ob in obstacles:
+        for o, ob in enumerate(obstacles):
             R = ob.safety_radius
-            lb = np.hypot(*(cen - ob.center).T) - rad - R
+            c = np.asarray(ob.center, dtype=float)
+            rel = P - c  # (m, deg+1, 2)
+            dist = np.hypot(rel[..., 0], rel[..., 1])
+            near = rel[np.arange(len(P)), np.argmin(dist, axis=1)]
+            cand = [_unit(near)[:, None, :]]  # (m, 1, 2)
+            if normals is not None and o in normals and len(normals[o]):
+                cand.append(np.broadcast_to(_unit(np.asarray(normals[o], float))[None], (len(P), len(normals[o]), 2)))
+            A = np.concatenate(cand, axis=1)  # (m, k, 2) candidate unit normals per piece
+            # half-plane margin per (piece, candidate): min over control points of a . (P - c) - R
+            hp = np.min(np.einsum("mkc,mjc->mkj", A, rel), axis=2).max(axis=1) - R
+            lb = np.maximum(hp, np.hypot(*(cen - c).T) - rad - R)
             for i in np.nonzero(lb < -CLEARANCE_ATOL)[0]:
                 lb[i] = pieces[i].min_distance(ob.center) - R
             clear = min(clear, float(np.min(lb)))
@@ -677,7 +821,8 @@ def solve_window(window: Window, kappa_max: float, reference: Path | Guide, solv
                         return WindowSolution("failed", message=f"certificate violated after refinement: "
                                               f"bound {kb2:.9g}, clearance margin {cm2:.3g} m", info=info)
                     ctrl, params, kb, cm = c2, new, kb2, cm2
-                info.update(side=side, n_ctrl=n, alpha=a, certified_kappa=kb, certified_clearance=cm)
+                info.update(side=side, n_ctrl=n, alpha=a, certified_kappa=kb, certified_clearance=cm,
+                            normals=params.normals)
                 info["length_estimate"] = spline_length_estimate(ctrl, p)
                 return WindowSolution("ok", ctrl, None, info=info, degree=p)
     return WindowSolution("infeasible", message=f"no certified spline in the retry schedule; last: {last}",
@@ -763,11 +908,15 @@ class ConvexBSpline(Method):
                         "max_curvature() and min_distance() of the whole path; 'certificate' = only the "
                         "program's certificate inequalities", choices=("bound", "exact", "certificate")),
         "c2": Param("exact", "G2CBS constant c2 for prefix/suffix/reference", choices=("exact", "paper")),
+        "backend": Param("direct", "re-solve path: 'direct' = CVXPY's compiled parameter-to-data map into one "
+                         "persistent Clarabel solver updated in place; 'cvxpy' = problem.solve(solver=CLARABEL) "
+                         "(same program and solver, ~1.5 ms more per solve)", choices=("direct", "cvxpy")),
     }
 
     def setup(self) -> None:
         p = self.params
-        self._solver = _Solver(p["degree"], (p["w_length"], p["w_accel"], p["w_jerk"]), p["tighten"], p["ends"])
+        self._solver = _Solver(p["degree"], (p["w_length"], p["w_accel"], p["w_jerk"]), p["tighten"], p["ends"],
+                              p["backend"])
         t0 = time.perf_counter()
         # build and compile (CVXPY canonicalises a DPP problem once, on its first data request) the
         # one-obstacle shapes a plan most likely needs: n_ctrl and the multiples of 4 up to setup_shapes_max
@@ -833,6 +982,9 @@ class ConvexBSpline(Method):
         oks = [s for s in sols if s.status == "ok"]
         failed = [s for s in sols if s.status == "failed"]
         sol = min(oks, key=lambda s: s.info["length_estimate"]) if oks else (failed or sols)[-1]
+        normals = sol.info.get("normals")
+        for s_ in sols:  # arrays kept out of the result's info
+            s_.info.pop("normals", None)
         info = dict(sol.info, reference_time=t_ref, window=(window.entry_s, window.exit_s),
                     solve_times=[t for s in sols for t in s.info.get("solve_times", [])],
                     guides={s.info["reference"]: (s.status, s.info.get("length_estimate")) for s in sols},
@@ -845,14 +997,21 @@ class ConvexBSpline(Method):
         except SmoothingError as e:
             return PlanResult("infeasible", None, f"prefix/suffix cannot be smoothed: {e}", info)
         info["ctrl"] = sol.ctrl
-        return self._checked(full, scenario, info)
+        # the program's half-plane normals as candidates for the clearance proof of the spline's pieces
+        hints = {k: normals[o] for o, wob in enumerate(window.obstacles)
+                 for k, ob in enumerate(scenario.obstacles) if ob is wob or ob == wob} if normals is not None else None
+        return self._checked(full, scenario, info, hints=hints)
 
-    def _checked(self, path: Path, scenario: Scenario, info: dict, message: str = "") -> PlanResult:
-        """``path`` as an ok result once verified (``verify``), else "failed" with the numbers."""
+    def _checked(self, path: Path, scenario: Scenario, info: dict, message: str = "",
+                 hints: dict[int, np.ndarray] | None = None) -> PlanResult:
+        """``path`` as an ok result once verified (``verify``), else "failed" with the numbers (``hints``:
+        candidate half-plane normals per obstacle index for ``verify_path``)."""
         mode = self.params["verify"]
         if mode != "certificate":
-            check = verify_path if mode == "bound" else _verify
-            ok, kmax, clear = check(path, scenario.obstacles, scenario.kappa_max)
+            if mode == "bound":
+                ok, kmax, clear = verify_path(path, scenario.obstacles, scenario.kappa_max, hints)
+            else:
+                ok, kmax, clear = _verify(path, scenario.obstacles, scenario.kappa_max)
             info.update(verified_max_curvature=kmax, verified_clearance=clear, verify=mode)
             if not ok:  # a bug if it ever happens: the certificate should have held
                 return PlanResult("failed", None, f"verification ({mode}) failed: max curvature {kmax:.12g} "

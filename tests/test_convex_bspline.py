@@ -352,3 +352,58 @@ def test_generated_single_family_results_are_certified(method, seed):
         else:
             assert res.message
     assert n_ok >= 6  # measured: 193 of 200 ok on seed 0; a collapse would be a regression
+
+
+# -- the fast paths against their slow references --------------------------------------------------------
+def test_direct_clarabel_backend_solves_the_same_program_as_cvxpy():
+    """The direct re-solve (CVXPY's compiled parameter map into one persistent Clarabel solver) and
+    ``problem.solve(solver=CLARABEL)`` give the same spline, scenario after scenario (the persistent
+    solver's data are really replaced each time)."""
+    from scenarios.generators import generate
+
+    a = get_method("convex-bspline", backend="direct", setup_shapes_max=0)
+    b = get_method("convex-bspline", backend="cvxpy", setup_shapes_max=0)
+    n_ok = 0
+    for sc in generate("single", 6, 5):
+        ra, rb = a.plan(sc), b.plan(sc)
+        assert ra.status == rb.status, (ra.message, rb.message)
+        if ra.status == "ok":
+            n_ok += 1
+            assert ra.info["ctrl"].shape == rb.info["ctrl"].shape
+            scale = np.max(np.abs(rb.info["ctrl"]))
+            assert np.max(np.abs(ra.info["ctrl"] - rb.info["ctrl"])) <= 1e-5 * scale
+            assert ra.path.length == pytest.approx(rb.path.length, rel=1e-7)
+    assert n_ok >= 4
+
+
+@pytest.mark.parametrize("n, degree, seed", [(7, 3, 0), (36, 3, 1), (12, 4, 2), (9, 5, 3)])
+def test_spline_path_pieces_equal_bspline_to_path(n, degree, seed):
+    """The cached span maps give the Bézier control points of ``bspline_to_path`` (rounding aside), and
+    the pieces join (to the rounding of storing a piece relative to its first point)."""
+    from methods.convex_bspline import spline_path
+    from methods.geometry import bspline_to_path
+
+    ctrl = np.random.default_rng(seed).normal(size=(n, 2)) * 30.0
+    fast = spline_path(ctrl, degree)
+    slow = bspline_to_path(clamped_knots(n, degree), degree, ctrl)
+    assert len(fast.pieces) == len(slow.pieces) == n - degree
+    for pf, ps in zip(fast.pieces, slow.pieces, strict=True):
+        assert np.max(np.abs(pf.P - ps.P)) <= 1e-12 * 30.0 * n
+    for p, q in zip(fast.pieces[:-1], fast.pieces[1:], strict=True):
+        assert np.max(np.abs(p.P[-1] - q.P[0])) <= 1e-13 * 30.0 * n
+    assert np.array_equal(fast.pieces[0].P[0], ctrl[0])
+    assert np.max(np.abs(fast.pieces[-1].P[-1] - ctrl[-1])) <= 1e-13 * 30.0 * n
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.floats(-math.pi, math.pi), st.floats(-math.pi, math.pi), st.floats(0.1, 3.0))
+def test_verify_path_normal_hints_cannot_pass_a_crossing_curve(ang1, ang2, r):
+    """Whatever candidate normals are offered, a curve entering the safety circle fails verify_path, and a
+    hint never changes the verdict of the exact check."""
+    path = Path([CubicBezier([[-4, 0.2], [-1, 0.2], [1, 0.2], [4, 0.2]])])  # passes 0.2 m from (0, 0)
+    ob = Obstacle([0.0, 0.0], r, 0.0)
+    hints = {0: np.array([[math.cos(ang1), math.sin(ang1)], [math.cos(ang2), math.sin(ang2)], [0.0, 1.0]])}
+    exact_ok = _verify(path, (ob,), 1.0)[0]
+    ok, _, clear = verify_path(path, (ob,), 1.0, hints)
+    assert ok == exact_ok == (r <= 0.2)
+    assert clear <= path.min_distance(ob.center) - r + 1e-12

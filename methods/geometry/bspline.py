@@ -8,6 +8,8 @@ each converted exactly (to rounding) to one ``Bezier`` piece, so every metric of
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 from scipy.interpolate import BSpline as _SciBSpline
 from scipy.special import comb
@@ -15,7 +17,8 @@ from scipy.special import comb
 from .path import Path
 from .pieces import Bezier, CubicBezier, GeometryError
 
-__all__ = ["clamped_knots", "basis_matrix", "derivative_control_points", "bspline_to_path", "BSplineCurve"]
+__all__ = ["clamped_knots", "basis_matrix", "derivative_control_points", "bspline_to_path", "bezier_control_points",
+           "BSplineCurve"]
 
 
 def clamped_knots(n_ctrl: int, degree: int) -> np.ndarray:
@@ -76,6 +79,39 @@ def bspline_to_path(knots: np.ndarray, degree: int, ctrl: np.ndarray) -> Path:
         coeffs[0], coeffs[-1] = vals[0], vals[-1]
         pieces.append(cls(coeffs))
     return Path(pieces)
+
+
+@lru_cache(maxsize=128)
+def _bezier_maps(knots_key: bytes, degree: int) -> np.ndarray:
+    """K (spans * (p+1), n_ctrl) with K @ ctrl = the stacked Bernstein coefficients of every non-empty span
+    (the same interpolation as ``bspline_to_path``, done once on the identity; end rows are the basis rows
+    at the breaks themselves)."""
+    knots = np.frombuffer(knots_key, dtype=float)
+    breaks = np.unique(knots[degree:-degree])
+    tau = np.linspace(0.0, 1.0, degree + 1)
+    M = _bernstein_matrix(degree, tau)
+    rows = []
+    for a, b in zip(breaks[:-1], breaks[1:], strict=True):
+        vals = basis_matrix(knots, degree, a + (b - a) * tau)  # (p+1, n_ctrl)
+        C = np.linalg.solve(M, vals)
+        C[0], C[-1] = vals[0], vals[-1]
+        rows.append(C)
+    K = np.vstack(rows)
+    K.flags.writeable = False
+    return K
+
+
+def bezier_control_points(knots: np.ndarray, degree: int, ctrl: np.ndarray) -> np.ndarray:
+    """Bernstein control points (spans, p+1, 2), m, of the non-empty knot spans of the B-spline: the pieces
+    of ``bspline_to_path`` without building them, by one cached linear map per knot vector (so a caller
+    converting many splines of one shape pays the interpolation once). Consecutive spans share their
+    joining point exactly."""
+    knots = np.ascontiguousarray(knots, dtype=float)
+    ctrl = np.asarray(ctrl, dtype=float)
+    K = _bezier_maps(knots.tobytes(), int(degree))
+    B = (K @ ctrl).reshape(-1, degree + 1, ctrl.shape[1])
+    B[1:, 0] = B[:-1, -1]
+    return B
 
 
 class BSplineCurve:
