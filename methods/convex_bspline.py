@@ -896,6 +896,10 @@ class ConvexBSpline(Method):
         "chord_if_longer": Param(1.02, "the chord guide is tried only when the G2CBS stretch is longer than this "
                                  "times the chord guide (measured: skips ~70% of second solves on 'single' for "
                                  "at most 0.6% of spline length; 0 = always)", low=0.0, high=100.0),
+        "chord_if_spline_longer": Param(1.03, "the chord guide is tried only when the G2CBS-guided spline (solved "
+                                        "first) is longer than this times the chord guide (0 = always; measured "
+                                        "on 'single': skips 18 of 52 second solves, at most 1.4% of spline "
+                                        "length, in 8 scenarios)", low=0.0, high=100.0),
         "ends": Param("free", "end conditions: 'free' = P1, P2 on the entry ray (P_{n-2}, P_{n-3} on the exit ray) "
                       "at optimised offsets, as casadi-bspline; 'fixed' = end_condition_controls with spacing "
                       "V h / p and ratio 2 (r'' = 0 at the ends)", choices=("free", "fixed")),
@@ -975,6 +979,9 @@ class ConvexBSpline(Method):
             guides.append((kind, g, None))
         sols = []
         for kind, g, stretch in guides:
+            if kind == "chord" and sols and sols[0].status == "ok" and \
+                    sols[0].info["length_estimate"] <= p["chord_if_spline_longer"] * g.length:
+                continue  # the G2CBS-guided spline is about as short as the chord guide: it rarely loses
             sol = solve_window(window, scenario.kappa_max, g, self._solver, p["n_ctrl"], p["alpha"], p["refine"],
                                density=p["ctrl_density"], n_max=p["n_ctrl_max"], stretch=stretch)
             sol.info["reference"] = kind
