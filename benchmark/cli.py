@@ -139,11 +139,17 @@ def _case(args) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as e:  # argparse exits 2 on a usage error; 2 means "some jobs failed" here
+        return 0 if e.code in (0, None) else 1
     try:
         return {"list": _list, "run": _run, "report": _report, "case": _case}[args.verb](args)
     except KeyboardInterrupt:
         print("uuvbench: interrupted; rerun with --resume to continue", file=sys.stderr)
+        return 1
+    except ValueError as e:  # bad configuration or scenario input (ConfigError, ScenarioError, ...)
+        print(f"uuvbench: {type(e).__name__}: {e}", file=sys.stderr)
         return 1
     except Exception as e:  # noqa: BLE001 - exit code 1: the harness itself failed
         traceback.print_exc()

@@ -237,21 +237,22 @@ def path_metrics(path: Path, scenario: Scenario, step: float = 0.25, kappa_rtol:
     mk = path.max_curvature()
     out["max_kappa"] = mk
     out["kappa_ratio"] = mk / kmax
-    out["kappa_violation"] = bool(mk > kmax * (1.0 + kappa_rtol))
+    out["kappa_violation"] = not bool(mk <= kmax * (1.0 + kappa_rtol))  # a NaN maximum is a violation
     out["kappa_excess_length"] = kappa_excess_length(path, kmax, kappa_rtol) if out["kappa_violation"] else 0.0
     joints = path.joints()
     out["max_kappa_jump"] = max((abs(j.curvature_jump) for j in joints), default=0.0)
     out["max_heading_jump"] = max((abs(j.heading_jump) for j in joints), default=0.0)
     out["max_position_gap"] = max((j.position_gap for j in joints), default=0.0)
     out["max_kappa_rate"] = path.max_curvature_rate()
-    cs, co = math.inf, math.inf
-    for ob in scenario.obstacles:
-        d = path.min_distance(ob.center)
-        cs = min(cs, d - ob.safety_radius)
-        co = min(co, d - ob.radius)
     if scenario.obstacles:
+        dist = np.array([path.min_distance(ob.center) for ob in scenario.obstacles], dtype=float)
+        # np.min propagates NaN (Python's min would drop it)
+        cs = float(np.min(dist - [ob.safety_radius for ob in scenario.obstacles]))
+        co = float(np.min(dist - [ob.radius for ob in scenario.obstacles]))
         out["clearance_safety"], out["clearance_obstacle"] = cs, co
-        out["collision"], out["safety_violation"] = bool(co < -clearance_tol), bool(cs < -clearance_tol)
+        # written as "not clear" so that a NaN distance counts as a violation, never as a pass
+        out["collision"] = not bool(co >= -clearance_tol)
+        out["safety_violation"] = not bool(cs >= -clearance_tol)
     else:
         out["clearance_safety"] = out["clearance_obstacle"] = math.nan
         out["collision"] = out["safety_violation"] = False

@@ -42,6 +42,25 @@ def _stat(values: pd.Series, fn) -> tuple[float, int]:
     return (float(fn(v)) if len(v) else math.nan), miss
 
 
+#: an ok path is *valid* when the harness finds nothing wrong with it: curvature within kappa_max, outside
+#: every safety circle, no fold, and starting and ending on the route's end points with its headings
+VALID_END_TOLERANCE = (1e-3, 1e-3)  # m, rad
+
+
+def valid_mask(df: pd.DataFrame) -> pd.Series:
+    """Rows whose method said ok *and* whose path passed the harness's checks (a NaN flag fails)."""
+    ok = df["status"] == "ok"
+    for col in ("kappa_violation", "safety_violation", "collision", "folds"):
+        if col in df:
+            ok &= df[col].astype("float").eq(0.0)
+    pos, head = VALID_END_TOLERANCE
+    for col, tol in (("start_pos_error", pos), ("end_pos_error", pos), ("start_heading_error", head),
+                     ("end_heading_error", head)):
+        if col in df:
+            ok &= pd.to_numeric(df[col], errors="coerce").le(tol)
+    return ok
+
+
 def method_table(df: pd.DataFrame) -> pd.DataFrame:
     rows = []
     for (label, fam, k), g in df.groupby(["method_label", "family", "kappa_max"], sort=True):
@@ -49,6 +68,7 @@ def method_table(df: pd.DataFrame) -> pd.DataFrame:
         r = {"method": label, "family": fam, "kappa_max": k, "n": len(g)}
         for s in STATUSES:
             r[f"{s}_pct"] = 100.0 * float((g["status"] == s).mean())
+        r["valid_pct"] = 100.0 * float(valid_mask(g).mean())
         r["plan_time_median"], r["plan_time_median_missing"] = _stat(g["plan_time"], np.median)
         r["plan_time_p95"], r["plan_time_p95_missing"] = _stat(g["plan_time"], lambda v: np.percentile(v, 95))
         miss_ok = len(g) - len(ok)
@@ -198,17 +218,20 @@ def _summary_md(df, mt, pt, dt, man, figs, track_note, stt=None) -> str:
                                                        for s in man["skipped"]))
         lines.append("")
     lines += ["## Methods by family and kappa_max", "",
-              "Shares in % of the group's rows. Plan time: median and 95th percentile of the per-job median "
+              "Shares in % of the group's rows. `ok %` is the method's own verdict; `valid %` counts the ok "
+              "paths that also pass the harness's checks (max κ within κmax, outside every safety circle, no "
+              "fold, on the route's end points and headings within 1e-3 m / rad): the success rate to trust. "
+              "Plan time: median and 95th percentile of the per-job median "
               "over timed calls (ms). Length ratio: path length / route length. Counts over ok rows. "
               "A number in parentheses is how many rows of the group the statistic could not use "
               "(rows not ok, or no obstacle for the clearance).", ""]
-    hdr = ["method", "family", "κmax", "n", "ok %", "infeas. %", "failed %", "error %", "timeout %",
+    hdr = ["method", "family", "κmax", "n", "ok %", "valid %", "infeas. %", "failed %", "error %", "timeout %",
            "plan median (ms)", "plan p95 (ms)", "length ratio", "worst κ/κmax", "κ violations", "collisions",
            "in safety circle", "folds", "min clearance (m)"]
     rows = []
     for _, r in mt.iterrows():
         rows.append([r["method"], r["family"], _fmt(r["kappa_max"]), r["n"], _fmt(r["ok_pct"]),
-                     _fmt(r["infeasible_pct"]), _fmt(r["failed_pct"]), _fmt(r["error_pct"]),
+                     _fmt(r["valid_pct"]), _fmt(r["infeasible_pct"]), _fmt(r["failed_pct"]), _fmt(r["error_pct"]),
                      _fmt(r["timeout_pct"]), _with_missing(r, "plan_time_median", 3, 1e3),
                      _with_missing(r, "plan_time_p95", 3, 1e3), _with_missing(r, "length_ratio_median", 4),
                      _with_missing(r, "worst_kappa_ratio", 4), _with_missing(r, "curvature_violations"),

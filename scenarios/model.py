@@ -21,6 +21,8 @@ class ScenarioError(ValueError):
 
 
 def _finite_number(value: Any, what: str) -> float:
+    if isinstance(value, bool):
+        raise ScenarioError(f"{what} must be a real number, got {value!r}")
     try:
         x = float(value)
     except (TypeError, ValueError):
@@ -209,12 +211,17 @@ class Scenario:
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> Scenario:
+        if not isinstance(d, Mapping):
+            raise ScenarioError(f"a scenario description must be a mapping, got {type(d).__name__}")
         try:
             obs = [Obstacle(o["center"], o["radius"], o.get("margin", 0.0)) for o in d.get("obstacles", [])]
             return cls(d["waypoints"], obs, d["kappa_max"], d.get("name", ""), d.get("speed", 1.67),
                        d.get("meta"))
         except KeyError as e:
             raise ScenarioError(f"scenario description lacks the field {e.args[0]!r}") from None
+        except (TypeError, AttributeError):
+            raise ScenarioError("each obstacle must be a mapping with 'center', 'radius' and optional "
+                                "'margin'") from None
 
 
 def _rebuild_scenario(w, obs, k, name, speed, meta):

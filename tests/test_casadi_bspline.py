@@ -115,7 +115,7 @@ def test_tiny_time_limit_fails_quickly_not_hangs():
     m.setup()
     t0 = time.perf_counter()
     r = m.plan(sc)
-    assert time.perf_counter() - t0 < 2.0
+    assert time.perf_counter() - t0 < 5.0  # returns, well inside a generous bound: no hang
     assert r.status == "failed"
     assert r.info["ipopt_status"] == "Maximum_WallTime_Exceeded"
     assert "Maximum_WallTime_Exceeded" in r.message

@@ -62,7 +62,9 @@ def test_exit_codes(tmp_path, capsys):
     assert main([*base, "--methods", hm.POLYLINE, hm.RAISES, "--out", str(tmp_path / "some")]) == 2
     assert "error or timeout" in capsys.readouterr().err
     assert main(["run", "--config", str(tmp_path / "missing.toml"), "--out", str(tmp_path / "x")]) == 1
-    assert "harness failure" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "missing.toml" in err and "Traceback" not in err  # a clear message, not a traceback
+    assert main(["run", "--no-such-flag"]) == 1  # usage errors are exit 1, never 2 ("some jobs failed")
     assert main(["report", str(tmp_path / "some")]) == 0
     assert (tmp_path / "some" / "summary.md").exists()
     assert main(["report", str(tmp_path / "nothing-here")]) == 1

@@ -5,7 +5,6 @@ independently by dense sampling, the infeasible cases, and the wiring to the sha
 
 from __future__ import annotations
 
-import importlib.util
 import math
 import pickle
 import sys
@@ -286,10 +285,8 @@ def test_missing_avoidance_module_is_failed_not_a_crash(monkeypatch, name):
     assert res.status == "failed" and "g2cbs_corrected" in res.message
 
 
-HAS_CORRECTED = importlib.util.find_spec("methods.g2cbs_corrected") is not None
 
 
-@pytest.mark.skipif(not HAS_CORRECTED, reason="methods.g2cbs_corrected (issue 4) not written yet")
 @pytest.mark.parametrize("name", METHODS)
 @pytest.mark.parametrize("case", ["paper-I", "paper-II", "paper-III", "paper-IV", "paper-V"])
 def test_paper_cases_with_the_real_avoidance_waypoints(name, case):
@@ -304,10 +301,8 @@ def test_paper_cases_with_the_real_avoidance_waypoints(name, case):
         assert res.message
 
 
-HAS_GENERATORS = importlib.util.find_spec("scenarios.generators") is not None
 
 
-@pytest.mark.skipif(not (HAS_CORRECTED and HAS_GENERATORS), reason="g2cbs_corrected or generators missing")
 @pytest.mark.parametrize("family, n", [("single", 12), ("multi", 8), ("lawnmower", 4), ("degenerate", None)])
 def test_generated_scenarios_ok_with_valid_geometry_or_a_reason(family, n):
     from scenarios.generators import generate

@@ -168,3 +168,27 @@ def _brute_intersects(P):
 def test_self_intersection_matches_brute_force_on_random_walks(seed, n):
     P = np.cumsum(np.random.default_rng(seed).normal(size=(n, 2)), axis=0)
     assert polyline_self_intersects(P) == _brute_intersects(P)
+
+
+def test_valid_share_excludes_ok_paths_that_fail_the_harness_checks():
+    import pandas as pd
+
+    from benchmark.report import valid_mask
+
+    base = {"status": "ok", "kappa_violation": False, "safety_violation": False, "collision": False,
+            "folds": False, "start_pos_error": 0.0, "end_pos_error": 0.0, "start_heading_error": 0.0,
+            "end_heading_error": 0.0}
+    rows = [dict(base), dict(base, safety_violation=True), dict(base, collision=True),
+            dict(base, folds=True), dict(base, kappa_violation=True), dict(base, end_pos_error=0.5),
+            dict(base, status="infeasible"), dict(base, folds=None)]
+    assert valid_mask(pd.DataFrame(rows)).tolist() == [True] + [False] * 7
+
+
+def test_nan_distances_count_as_violations():
+    path = Path([Line([0, 0], [10, 0])])
+    s = Scenario([[0, 0], [10, 0]], [Obstacle([5, 1], 0.5, 0.1)], 0.5)
+    m = path_metrics(path, s)
+    assert not m["collision"] and not m["safety_violation"]
+    path.min_distance = lambda c: float("nan")  # a broken distance must not pass as clear
+    m = path_metrics(path, s)
+    assert m["collision"] and m["safety_violation"]

@@ -52,9 +52,25 @@ def test_paper_claims_beside_outcomes():
 
 
 def test_rounded_c2_option_reproduces_printed_gap():
+    from methods.g2cbs import C2_EXACT, C2_PAPER, smooth_corners
+
     s = load_case("paper-I")
     r = get_method("g2cbs-paper", c2="paper").plan(s)
-    gaps = [j.position_gap for j in r.path.joints()]
-    # the joints between the two spirals of each corner carry the 1.9e-4 d cos(gamma/2) gap
-    assert max(gaps) > 1e-5
+    corners = smooth_corners(r.info["waypoints"], s.kappa_max, c2="paper")
+    # each corner's two spirals are consecutive pieces; their joint carries the printed gap, in closed form
+    # 2 d cos(gamma/2) (c2p - c2) / (c2p + 6) ~ 1.9e-4 d cos(gamma/2); every other joint is closed
+    expected = sorted(2 * c.d * np.cos(c.gamma / 2) * (C2_PAPER - C2_EXACT) / (C2_PAPER + 6) for c in corners)
+    gaps = sorted(j.position_gap for j in r.path.joints())
+    spiral_gaps = gaps[-len(corners):]
+    assert spiral_gaps == pytest.approx(expected, rel=1e-6)
+    assert all(g < 1e-9 for g in gaps[:-len(corners)])
     assert r.path.max_curvature() <= s.kappa_max * (1 + 1e-3)
+
+
+def test_case_figure_is_drawn(tmp_path):
+    from benchmark.casefig import plot_case
+
+    out = tmp_path / "paper-I.png"
+    res = plot_case("paper-I", out, methods=["g2cbs-paper", "g2cbs"])
+    assert res["g2cbs-paper"].status == "ok" and res["g2cbs"].status == "ok"
+    assert out.stat().st_size > 20_000  # a real two-panel PNG, not an empty canvas

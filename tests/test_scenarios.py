@@ -22,6 +22,7 @@ ROUTE = [[0, 0], [50, 0], [50, 50]]
     (dict(kappa_max=-1.0), "kappa_max must be > 0"),
     (dict(kappa_max=float("nan")), "finite"),
     (dict(kappa_max="x"), "real number"),
+    (dict(kappa_max=True), "real number"),
     (dict(speed=0.0), "speed must be > 0"),
     (dict(obstacles=[object()]), "Obstacle objects"),
     (dict(obstacles=3), "iterable"),
@@ -92,3 +93,12 @@ def test_paper_cases_load():
     assert len(load_case("paper-III").waypoints) >= 5  # the lawnmower
     with pytest.raises(ScenarioError, match="no case named"):
         load_case("paper-VI")
+
+
+def test_from_dict_rejects_malformed_descriptions():
+    with pytest.raises(ScenarioError, match="mapping"):
+        Scenario.from_dict([1, 2])
+    with pytest.raises(ScenarioError, match="obstacle"):
+        Scenario.from_dict({"waypoints": ROUTE, "kappa_max": 0.5, "obstacles": [3]})
+    with pytest.raises(ScenarioError, match="lacks the field"):
+        Scenario.from_dict({"waypoints": ROUTE})
