@@ -23,7 +23,7 @@ import numpy as np
 import pandas as pd
 
 from . import manifest as mf
-from .config import normalise
+from .config import ConfigError, normalise
 from .jobs import Job, build_jobs, import_modules, resolve_methods
 from .shards import ShardWriter, assemble, finished_ids
 from .timing import THREAD_ENV, TimingSettings
@@ -164,6 +164,22 @@ def _fix_lists(df: pd.DataFrame) -> pd.DataFrame:
     return df
 
 
+#: config keys that change what a row contains; a resumed run must agree with the first on all of them
+_ROW_KEYS = ("seed", "replicates", "track", "timing", "metrics", "tracking", "paths", "time_limit")
+
+
+def _check_resumable(manifest_path, cfg) -> None:
+    """Refuse to resume into a run made with a different row-shaping config (rows would mix silently)."""
+    if not manifest_path.exists():
+        return
+    old = json.loads(manifest_path.read_text(encoding="utf-8")).get("config", {})
+    diff = [k for k in _ROW_KEYS if k in old and json.dumps(old.get(k), sort_keys=True, default=str)
+            != json.dumps(cfg.get(k), sort_keys=True, default=str)]
+    if diff:
+        raise ConfigError(f"--resume: the config differs from the run being resumed in {diff}; rows would "
+                          "mix; resume with the same config or write to a new --out directory")
+
+
 def run(cfg: dict, out_dir: str | os.PathLike, resume: bool = False, retry: tuple[str, ...] = (),
         progress: bool = True, argv: list[str] | None = None) -> RunSummary:
     """Run ``cfg`` into ``out_dir``. Without ``resume`` an earlier run there is removed first; with it,
@@ -189,6 +205,8 @@ def run(cfg: dict, out_dir: str | os.PathLike, resume: bool = False, retry: tupl
     all_ids = {j.job_id for j in jobs}
     if len(all_ids) != len(jobs):
         raise RuntimeError("duplicate job ids: two jobs have the same identity")
+    if resume:
+        _check_resumable(out / "manifest.json", cfg)
     done = finished_ids(shard_dir, retry) if resume else set()
     # rows from a watchdog that fired after the last shard was written
     writer = ShardWriter(shard_dir)

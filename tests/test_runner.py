@@ -222,3 +222,17 @@ def test_report_writes_tables_figures_and_degenerate_outcomes(tmp_path):
     both = pt[(pt["family"] == "single") & (pt["A"] == "g2cbs-paper") & (pt["B"] == hm.POLYLINE)]
     assert len(both) == 1
     assert both["n_both_ok"].iloc[0] + both["n_missing"].iloc[0] == 5
+
+
+def test_resume_refuses_a_different_row_config(tmp_path):
+    from benchmark.config import ConfigError, normalise
+    from benchmark.runner import run
+
+    cfg = normalise({"methods": [hm.POLYLINE], "imports": ["helpers_methods"], "backend": "serial",
+                     "families": {"single": {"n": 2}}, "track": False})
+    out = tmp_path / "r"
+    assert run(cfg, out, progress=False).exit_code == 0
+    changed = normalise({**{k: cfg[k] for k in ("methods", "imports", "backend", "families")}, "track": True})
+    with pytest.raises(ConfigError, match="track"):
+        run(changed, out, resume=True, progress=False)
+    assert run(cfg, out, resume=True, progress=False).exit_code == 0  # the same config resumes
