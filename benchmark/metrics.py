@@ -17,6 +17,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from methods.geometry import Arc, Bezier, Line, Path, wrap_angle
+from methods.geometry.polyline import project_to_polyline
 from scenarios import Scenario
 
 __all__ = ["METRIC_COLUMNS", "path_metrics", "kappa_excess_length", "total_turning", "route_deviation",
@@ -128,20 +129,9 @@ def sample_points(path: Path, step: float) -> np.ndarray:
     return np.concatenate(chunks)
 
 
-def _point_segment_distance(pts: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Distances (N, M) from N points to M segments a[j]-b[j]."""
-    ab = b - a
-    L2 = np.einsum("ij,ij->i", ab, ab)
-    ap = pts[:, None, :] - a[None, :, :]
-    t = np.clip(np.einsum("nmj,mj->nm", ap, ab) / L2, 0.0, 1.0)
-    q = a[None] + t[..., None] * ab[None]
-    return np.hypot(*(pts[:, None, :] - q).transpose(2, 0, 1))
-
-
 def route_deviation(points: np.ndarray, waypoints: np.ndarray) -> float:
     """Max over the points of the distance (m) to the route polyline."""
-    W = np.asarray(waypoints, dtype=float)
-    return float(_point_segment_distance(points, W[:-1], W[1:]).min(axis=1).max())
+    return float(project_to_polyline(waypoints, points)[1].max())
 
 
 def polyline_self_intersects(pts: np.ndarray, tol: float = 1e-9) -> bool:

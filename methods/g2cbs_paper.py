@@ -38,6 +38,7 @@ from scenarios import Obstacle, Scenario
 
 from .base import Method, Param, PlanResult
 from .g2cbs import SmoothingError, constants, corner_d, path_from_corners, smooth_corners
+from .geometry.polyline import segment_distances
 
 __all__ = ["G2CBSPaper", "PrintedSteps", "printed_steps", "crossed_leg"]
 
@@ -49,12 +50,8 @@ def _angle_between(a: np.ndarray, b: np.ndarray) -> float:
 
 def crossed_leg(waypoints: np.ndarray, obstacle: Obstacle) -> int | None:
     """Index of the first route leg whose segment comes closer than the safety radius to the centre."""
-    c, R = obstacle.center, obstacle.safety_radius
-    a = waypoints[:-1]
-    ab = waypoints[1:] - a
-    t = np.clip(np.einsum("ij,ij->i", c - a, ab) / np.einsum("ij,ij->i", ab, ab), 0.0, 1.0)
-    near = a + t[:, None] * ab - c
-    hit = np.nonzero(np.einsum("ij,ij->i", near, near) < R * R)[0]
+    dist, _ = segment_distances(obstacle.center, waypoints[:-1], waypoints[1:])
+    hit = np.nonzero(dist[0] < obstacle.safety_radius)[0]
     return int(hit[0]) if len(hit) else None
 
 

@@ -41,6 +41,7 @@ from scenarios import Obstacle, Scenario
 
 from .g2cbs import GAMMA_STRAIGHT, C2Choice, corner_d, deflection, smooth
 from .geometry import Line, Path
+from .geometry.polyline import project_to_polyline
 
 __all__ = ["Window", "WindowError", "assemble", "assemble_windows", "between", "choose_window", "choose_windows",
            "end_condition_controls", "route_stations", "point_at_station", "project_to_route",
@@ -122,19 +123,8 @@ def point_at_station(waypoints, s: float, prefer: str = "after") -> tuple[np.nda
 
 def project_to_route(waypoints, points) -> tuple[np.ndarray, np.ndarray]:
     """Closest points of the route polyline to ``points`` (n, 2): (stations (m), distances (m))."""
-    W = np.asarray(waypoints, dtype=float)
-    P = np.atleast_2d(np.asarray(points, dtype=float))
-    A, B = W[:-1], W[1:]
-    D = B - A
-    L2 = np.einsum("ij,ij->i", D, D)
-    rel = P[:, None, :] - A[None, :, :]
-    t = np.clip(np.einsum("nij,ij->ni", rel, D) / L2, 0.0, 1.0)
-    Q = A[None] + t[..., None] * D[None]
-    dist = np.hypot(*(P[:, None, :] - Q).transpose(2, 0, 1))
-    k = np.argmin(dist, axis=1)
-    cum = route_stations(W)
-    rows = np.arange(len(P))
-    return cum[k] + t[rows, k] * np.sqrt(L2[k]), dist[rows, k]
+    stations, dist, _ = project_to_polyline(waypoints, points)
+    return stations, dist
 
 
 def obstacle_interval(waypoints, center, radius: float) -> tuple[float, float] | None:
