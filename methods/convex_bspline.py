@@ -45,10 +45,12 @@ Q_j..Q_{j+p-1}, and r'' one of S_j..S_{j+p-2} (B-spline bases are non-negative a
 Every constraint is tightened by ``tighten`` (relative) so that the solver's feasibility tolerance cannot
 break the certificate; after the solve the fixed control points are set exactly, the certificate's
 inequalities are re-checked on the final numbers, and then the assembled exact path (the spline's exact
-Bézier pieces from ``bspline_to_path`` plus the G2CBS prefix/suffix) is checked for curvature <= kappa_max
-(1 + 1e-9) and clearance >= -1e-9 m (``verify``: "bound" proves each Bézier piece by the same argument
-applied to its own control points and falls back to the exact ``max_abs_curvature`` / ``min_distance`` of
-the piece where that bound is not enough, e.g. the G2CBS spirals that reach kappa_max; "exact" computes
+Bézier pieces, ``spline_path``, the pieces of ``bspline_to_path`` by cached span maps, plus the G2CBS
+prefix/suffix) is checked for curvature <= kappa_max (1 + 1e-9) and clearance >= -1e-9 m (``verify``:
+"bound" proves each Bézier piece by the same argument applied to its own control points (curvature) and
+by a half-plane holding its control points, the program's own half-plane normals among the candidates, or
+the disc holding them (clearance), and falls back to the exact ``max_abs_curvature`` / ``min_distance`` of
+the piece where that is not enough, e.g. the G2CBS spirals that reach kappa_max; "exact" computes
 ``Path.max_curvature()`` and ``Path.min_distance`` of the whole path; both are rigorous, "bound" is ~5x
 cheaper). A violation is reported as "failed" (it would be a bug), never as ok.
 
@@ -56,7 +58,12 @@ The program is built once per shape (n_ctrl, degree, number of obstacles) as a p
 problem (normals, offsets, directions, speeds, curvature bounds and the entry/exit points and tangents are
 ``cp.Parameter``s) and re-solved with Clarabel. Its conic form has only the 2n control-point coordinates and
 the 4 end offsets as variables: sparse derivative maps, the objective as one constant quadratic form, the
-second-order cones built directly on D2 P. ``setup()`` builds and compiles the one-obstacle shapes n_ctrl
+second-order cones built directly on D2 P. Re-solve (``backend="direct"``, the default): CVXPY's compiled
+parameter-to-data map (its reduced DPP tensor, from ``get_problem_data`` once per shape) gives the new
+values of A and b as one sparse product, which update one persistent Clarabel solver per shape in place
+(``update(A=, b=)``: no re-allocation, no new symbolic factorisation; presolve and iterative refinement
+off); ``backend="cvxpy"`` calls ``problem.solve(solver=CLARABEL)`` on the same program (tested to give
+the same splines). ``setup()`` builds and compiles the one-obstacle shapes n_ctrl
 and 4k <= ``setup_shapes_max`` (other shapes are built and cached on first use); setup and plan are timed
 apart by the harness. The number of control points of a window is ``shape_for``: at least ``n_ctrl`` and
 ``ctrl_density`` spans per turning radius 1/kappa_max of the guide stretch, rounded up to a multiple of 4.
@@ -85,8 +92,18 @@ guide's turns, so a G2CBS path with wide detours gives a long spline; measured o
 scenarios against ``casadi-bspline``: with the G2CBS guide alone the length ratio is median 1.0008, mean
 1.0040, max 1.148; adding the chord guide gives median 1.0004, mean 0.9995, max 1.024, for about twice the
 solves ("g2cbs" alone is the faster option). The chord guide is skipped when the G2CBS stretch is at most
-``chord_if_longer`` (1.02) times as long as the chord guide, where it rarely helps. The certificate holds
-for any guide; only the length and the feasibility depend on it.
+``chord_if_longer`` (1.02) times as long as the chord guide, or when the G2CBS-guided spline (solved first)
+is at most ``chord_if_spline_longer`` (1.03) times as long as it, where it rarely helps (measured on
+``single``: the second rule skips 18 of 52 chord solves and lengthens 8 full paths, by 0.49% at most). The
+certificate holds for any guide; only the length and the feasibility depend on it.
+
+Speed (``benchmark/bench_convex.py``, 200 ``single`` scenarios, seed 0, one BLAS thread, 5 timed calls per
+scenario after a warm-up, on 2 cores shared with other agents, load ~1.1-1.3): plan median 4.8 ms (IQR
+3.9-5.9 ms), re-solve of a cached shape median 0.71 ms (IQR 0.49-1.07 ms); before the direct re-solve and
+the cheaper conversion/verification the plan median was 9.7-12 ms and a re-solve 1.7-3 ms. The rest of a
+one-solve plan (~4.4 ms median) goes (cProfile shares, approximate) to the G2CBS reference and the window
+choice (~1.2 ms), the solve (~0.8 ms), the exact curvature maxima of the G2CBS spirals in the
+prefix/suffix (~0.6 ms) and the guide, certificate, conversion and assembly.
 """
 
 from __future__ import annotations
