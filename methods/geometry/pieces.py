@@ -597,9 +597,13 @@ class Bezier(Piece):
         cache = self.__dict__.setdefault("_sample_cache", {})
         if which not in cache:
             t = np.concatenate([np.linspace(0.0, 1.0, samples + 1), self._speed_minima])
+            # clusters where the speed is small against its mean: interior minima, and an end only when
+            # it is nearly a cusp (elsewhere the uniform grid resolves the curvature)
+            sp = self.speed_t(np.array([0.0, 0.5, 1.0]))
+            near_cusp_ends = [r for r, v in ((0.0, sp[0]), (1.0, sp[2])) if v < 0.1 * max(sp.max(), 1e-300)]
             off = np.geomspace(1e-7, 0.05, 24)
-            t = np.concatenate([t] + [np.clip(r + sgn * off, 0.0, 1.0) for r in (0.0, 1.0, *self._speed_minima)
-                                      for sgn in (-1.0, 1.0)])
+            t = np.concatenate([t] + [np.clip(r + sgn * off, 0.0, 1.0)
+                                      for r in (*near_cusp_ends, *self._speed_minima) for sgn in (-1.0, 1.0)])
             t = np.unique(t)
             cache[which] = (t, np.abs(getattr(self, which)(t)))
         return cache[which]
