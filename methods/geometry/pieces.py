@@ -298,6 +298,7 @@ _GL_X, _GL_W = np.polynomial.legendre.leggauss(10)
 _GL_X = 0.5 * (_GL_X + 1.0)
 _GL_W = 0.5 * _GL_W
 _N_PANELS = 8
+_SCAN = np.linspace(0.0, 1.0, 33)
 
 
 def _roots_in_unit(c: np.ndarray, lo: float = 0.0, hi: float = 1.0, imag_tol: float = 1e-7) -> np.ndarray:
@@ -480,7 +481,8 @@ class Bezier(Piece):
         done_a, done_v = [], []
         for _ in range(40):
             m = 0.5 * (a + b)
-            left, right = self._gl(a, m), self._gl(m, b)
+            both = self._gl(np.concatenate([a, m]), np.concatenate([m, b]))  # one evaluation for both halves
+            left, right = both[: len(a)], both[len(a):]
             halves = left + right
             tol = 1e-13 * max(float(np.sum(halves)), 1e-300) / len(halves)
             ok = np.abs(whole - halves) <= tol
@@ -509,7 +511,13 @@ class Bezier(Piece):
             return np.zeros(0)
         d1 = self._c1
         sp2 = npoly.polyadd(npoly.polymul(d1[:, 0], d1[:, 0]), npoly.polymul(d1[:, 1], d1[:, 1]))
-        return _roots_in_unit(npoly.polyder(sp2), 1e-9, 1.0 - 1e-9, imag_tol=1e-9)
+        der = npoly.polyder(sp2)
+        # a speed minimum is a - to + sign change of d|B'|^2/dt: skip the companion-matrix roots when a
+        # 33-point scan finds no sign change at all (the common case of a curve far from any cusp)
+        scan = npoly.polyval(_SCAN, der)
+        if np.all(scan > 0) or np.all(scan < 0):
+            return np.zeros(0)
+        return _roots_in_unit(der, 1e-9, 1.0 - 1e-9, imag_tol=1e-9)
 
     def _gl(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Gauss-Legendre estimate of the arc length over each [a_k, b_k]."""
