@@ -44,10 +44,12 @@ def provenance() -> dict[str, Any]:
             versions[p] = metadata.version(p)
         except metadata.PackageNotFoundError:
             versions[p] = None
-    status = _git("status", "--porcelain")
+    # the run's own outputs under results/ do not make the code dirty; anything else does, and is listed
+    status = _git("status", "--porcelain", "--", ".", ":(exclude)results")
     return {
         "git_sha": _git("rev-parse", "HEAD") or None,
         "git_dirty": bool(status),
+        "git_dirty_files": [line.split(maxsplit=1)[-1] for line in (status or "").splitlines()][:50],
         "packages": versions,
         "python": sys.version.split()[0],
         "platform": platform.platform(),
