@@ -611,7 +611,34 @@ def connection_clearance(dp: DubinsPath, scenario: Scenario) -> tuple[float, int
 CLEARANCE_TOL = 1e-9
 
 
-class DubinsMethod(Method):
+_WAYPOINTS_PARAM = Param("avoidance", "polyline to follow: 'avoidance' = the corrected G2CBS strategy's "
+                         "avoidance waypoints (shared code), 'route' = the scenario's own waypoints",
+                         choices=("avoidance", "route"))
+
+
+class WaypointFollower(Method):
+    """Base of the methods that follow the shared avoidance polyline (``dubins``, ``dubins-fillet``): it
+    fetches the polyline and turns the strategy's failures into statuses; subclasses implement ``follow``."""
+
+    parameters = {"waypoints": _WAYPOINTS_PARAM}
+    handles_multiple_obstacles = True
+    endpoint_tolerance = (1e-6, 1e-6)
+
+    def _plan(self, scenario: Scenario) -> PlanResult:
+        try:
+            poly, winfo = avoidance_polyline(scenario, self.params["waypoints"])
+        except WaypointsInfeasible as e:
+            return PlanResult("infeasible", None, f"no avoidance waypoints: {e}",
+                              {"stage": "waypoints", "reason": str(e)})
+        except WaypointsUnavailable as e:
+            return PlanResult("failed", None, str(e), {"stage": "waypoints"})
+        return self.follow(scenario, poly, winfo)
+
+    def follow(self, scenario: Scenario, poly: np.ndarray, winfo: dict | None = None) -> PlanResult:
+        raise NotImplementedError  # pragma: no cover - abstract
+
+
+class DubinsMethod(WaypointFollower):
     """Dubins paths of radius 1/κmax through the avoidance waypoints, headings along the leg bisectors.
 
     Poses: the polyline's points, the first and last with the route's start/end headings, each interior one
@@ -634,23 +661,12 @@ class DubinsMethod(Method):
 
     name = "dubins"
     parameters = {
-        "waypoints": Param("avoidance", "polyline to follow: 'avoidance' = the corrected G2CBS strategy's "
-                           "avoidance waypoints (shared code), 'route' = the scenario's own waypoints",
-                           choices=("avoidance", "route")),
+        "waypoints": _WAYPOINTS_PARAM,
         "alternatives": Param(True, "when the shortest word of a connection enters a safety circle, try the "
                               "other Dubins paths of that pair in order of length", choices=(True, False)),
     }
-    handles_multiple_obstacles = True
-    endpoint_tolerance = (1e-6, 1e-6)
 
-    def _plan(self, scenario: Scenario) -> PlanResult:
-        try:
-            poly, winfo = avoidance_polyline(scenario, self.params["waypoints"])
-        except WaypointsInfeasible as e:
-            return PlanResult("infeasible", None, f"no avoidance waypoints: {e}",
-                              {"stage": "waypoints", "reason": str(e)})
-        except WaypointsUnavailable as e:
-            return PlanResult("failed", None, str(e), {"stage": "waypoints"})
+    def follow(self, scenario: Scenario, poly: np.ndarray, winfo: dict | None = None) -> PlanResult:
         return self.connect(scenario, poly, winfo)
 
     def connect(self, scenario: Scenario, poly: np.ndarray, winfo: dict | None = None) -> PlanResult:

@@ -29,8 +29,8 @@ import numpy as np
 
 from scenarios import Scenario
 
-from .base import Method, Param, PlanResult
-from .dubins import CLEARANCE_TOL, WaypointsInfeasible, WaypointsUnavailable, avoidance_polyline
+from .base import PlanResult
+from .dubins import CLEARANCE_TOL, WaypointFollower
 from .geometry import Arc, Line, Path
 
 __all__ = ["DubinsFillet", "FilletCorner", "fillet_corners", "fillet_path", "FilletError", "GAMMA_STRAIGHT"]
@@ -119,7 +119,7 @@ def fillet_path(polyline, radius: float, corners: list[FilletCorner] | None = No
     return Path(pieces)
 
 
-class DubinsFillet(Method):
+class DubinsFillet(WaypointFollower):
     """The avoidance polyline with each corner filleted by an arc of radius 1/κmax tangent to both legs.
 
     Statuses: ``ok``; ``infeasible`` when the shared strategy places no waypoints, a corner is a U-turn, a leg
@@ -132,22 +132,8 @@ class DubinsFillet(Method):
     """
 
     name = "dubins-fillet"
-    parameters = {
-        "waypoints": Param("avoidance", "polyline to follow: 'avoidance' = the corrected G2CBS strategy's "
-                           "avoidance waypoints (shared code), 'route' = the scenario's own waypoints",
-                           choices=("avoidance", "route")),
-    }
-    handles_multiple_obstacles = True
-    endpoint_tolerance = (1e-6, 1e-6)
 
-    def _plan(self, scenario: Scenario) -> PlanResult:
-        try:
-            poly, winfo = avoidance_polyline(scenario, self.params["waypoints"])
-        except WaypointsInfeasible as e:
-            return PlanResult("infeasible", None, f"no avoidance waypoints: {e}",
-                              {"stage": "waypoints", "reason": str(e)})
-        except WaypointsUnavailable as e:
-            return PlanResult("failed", None, str(e), {"stage": "waypoints"})
+    def follow(self, scenario: Scenario, poly: np.ndarray, winfo: dict | None = None) -> PlanResult:
         return self.fillet(scenario, poly, winfo)
 
     def fillet(self, scenario: Scenario, poly: np.ndarray, winfo: dict | None = None) -> PlanResult:
