@@ -54,6 +54,7 @@ from .g2cbs import (
     smooth_corners,
 )
 from .geometry import CubicBezier, Path
+from .geometry.polyline import first_crossing
 
 __all__ = ["AvoidanceInfeasible", "G2CBSCorrected", "avoidance_waypoints", "plan_avoidance", "Avoidance"]
 
@@ -570,6 +571,16 @@ def _solve_groups(W, groups, frames, circles, d_r, gam_r, tab, kappa, c2, side_m
             raise _GroupUnfit(g)
     for _ in range(2 * MAX_CANDIDATES * max(1, len(groups)) + 2):
         Wp, owners = _assemble(W, frames, groups)
+        # no crossing waypoints (issue 4): a detour whose legs cross another leg is rejected and its group
+        # tries its next candidate (a route that crosses itself is the route's own, and is let through)
+        if groups and (cross := first_crossing(Wp)) is not None:
+            blame = [b for b in (_owner_of(owners, cross[0]), _owner_of(owners, cross[0] + 1),
+                                 _owner_of(owners, cross[1]), _owner_of(owners, cross[1] + 1)) if b is not None]
+            if blame:
+                groups[blame[0]].last_fail = f"its last candidate made legs {cross[0]} and {cross[1]} cross"
+                if not _advance(groups[blame[0]]):
+                    raise _GroupUnfit(groups[blame[0]])
+                continue
         gam = _vertex_angles(Wp)
         uturn = [i for i, g in enumerate(gam.tolist()) if g > math.pi - UTURN_MARGIN]
         if uturn:

@@ -378,3 +378,18 @@ def test_length_estimate_matches_the_exact_length(kappa, off, r):
     g = res.info["groups"][0]
     d_scale = max(res.info["d"])
     assert res.path.length - L == pytest.approx(g["length_estimate"], abs=1e-4 * d_scale + 1e-6)
+
+
+def test_detour_waypoints_never_cross_on_generated_families():
+    # issue 4: obstacles whose detours would overlap are handled together "rather than producing crossing
+    # waypoints"; multi-00037 (seed 20261212) produced a self-crossing polyline before the check existed
+    from methods.geometry.polyline import first_crossing
+    from scenarios.generators import generate, make_scenario
+
+    m = get_method("g2cbs")
+    scenarios = [make_scenario("multi", 20261212, 37)] + generate("multi", 60, 7) + generate("lawnmower", 20, 7)
+    for s in scenarios:
+        r = m.plan(s)
+        if r.status != "ok" or first_crossing(s.waypoints) is not None:
+            continue
+        assert first_crossing(np.asarray(r.info["waypoints"])) is None, s.name

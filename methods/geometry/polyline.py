@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["segment_distances", "project_to_polyline"]
+__all__ = ["segment_distances", "project_to_polyline", "first_crossing"]
 
 
 def segment_distances(points, a, b) -> tuple[np.ndarray, np.ndarray]:
@@ -32,3 +32,43 @@ def project_to_polyline(waypoints, points) -> tuple[np.ndarray, np.ndarray, np.n
     cum = np.concatenate([[0.0], np.cumsum(legs)])
     rows = np.arange(dist.shape[0])
     return cum[k] + t[rows, k] * legs[k], dist[rows, k], k
+
+
+def first_crossing(waypoints) -> tuple[int, int] | None:
+    """The first pair of non-adjacent legs (i, j), i < j, of the polyline that cross or touch, else None.
+
+    Proper crossings and touching (an end point on the other segment, to 1e-12 of the coordinates' scale)
+    both count; consecutive legs share a waypoint and are not compared. Plain floats with a bounding-box
+    test first: planners call this on every candidate polyline (a few dozen legs at most)."""
+    P = [(float(x), float(y)) for x, y in np.asarray(waypoints, dtype=float).tolist()]
+    n = len(P) - 1
+    if n < 3:
+        return None
+    scale = max(max(abs(x), abs(y)) for x, y in P) or 1.0
+    tol = 1e-12 * scale
+    area_tol = tol * scale
+    boxes = [(min(P[k][0], P[k + 1][0]) - tol, max(P[k][0], P[k + 1][0]) + tol,
+              min(P[k][1], P[k + 1][1]) - tol, max(P[k][1], P[k + 1][1]) + tol) for k in range(n)]
+
+    def orient(p, q, r) -> float:
+        return (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0])
+
+    def within(box, r) -> bool:
+        return box[0] <= r[0] <= box[1] and box[2] <= r[1] <= box[3]
+
+    for i in range(n - 2):
+        bi = boxes[i]
+        a, b = P[i], P[i + 1]
+        for j in range(i + 2, n):
+            bj = boxes[j]
+            if bi[1] < bj[0] or bj[1] < bi[0] or bi[3] < bj[2] or bj[3] < bi[2]:
+                continue
+            c, d = P[j], P[j + 1]
+            o1, o2, o3, o4 = orient(a, b, c), orient(a, b, d), orient(c, d, a), orient(c, d, b)
+            if ((o1 > area_tol and o2 < -area_tol) or (o1 < -area_tol and o2 > area_tol)) and \
+                    ((o3 > area_tol and o4 < -area_tol) or (o3 < -area_tol and o4 > area_tol)):
+                return i, j
+            if (abs(o1) <= area_tol and within(bi, c)) or (abs(o2) <= area_tol and within(bi, d)) or \
+                    (abs(o3) <= area_tol and within(bj, a)) or (abs(o4) <= area_tol and within(bj, b)):
+                return i, j
+    return None
