@@ -206,112 +206,61 @@ class DubinsPath:
 
 
 # -- closed-form core (normalised: radius 1, q0 at the origin, goal on +x at distance d) -------------------
-def _words(alpha: float, beta: float, d: float) -> list[tuple[float, float, float] | None]:
-    """Normalised segments (t, p, q) of each word in ``WORDS`` order (None where the word does not exist);
-    for LRL/RLR the shorter of the two middle circles."""
-    sa, ca, sb, cb = math.sin(alpha), math.cos(alpha), math.sin(beta), math.cos(beta)
-    out: list[tuple[float, float, float] | None] = [None] * 6
+def _snap(a: float) -> float:
+    """An angle reduced to [0, 2 pi), with values within SNAP of 0 or 2 pi set to 0 (no false 2 pi loops)."""
+    m = a % _TWO_PI
+    return 0.0 if (m > _SNAP_HI or m < SNAP) else m
+
+
+def _left_words(alpha: float, beta: float, sa: float, ca: float, sb: float, cb: float, d: float) -> tuple:
+    """Normalised segments (t, p, q) of LSL, LSR and LRL (None where the word does not exist; for LRL the
+    shorter of the two middle circles); sa, ca, sb, cb are sin/cos of alpha and beta. The right-turn words
+    are these of the mirrored problem. Angles are snapped as in ``_snap``, written inline (hot path)."""
+    T, HI, LO = _TWO_PI, _SNAP_HI, SNAP
     # LSL (and LRL): left centres c0 = (-sa, ca), c1 = (d - sb, cb)
     vx, vy = d - sb + sa, cb - ca
     D2 = vx * vx + vy * vy
     if D2 < SNAP * SNAP:
-        t = (beta - alpha) % _TWO_PI
-        if t > _SNAP_HI or t < SNAP:
-            t = 0.0
-        out[0] = (t, 0.0, 0.0)
+        t = (beta - alpha) % T
+        lsl = (0.0 if (t > HI or t < LO) else t, 0.0, 0.0)
         w_l = 0.0
     else:
         w_l = math.atan2(vy, vx)
-        t = (w_l - alpha) % _TWO_PI
-        if t > _SNAP_HI or t < SNAP:
-            t = 0.0
-        q = (beta - w_l) % _TWO_PI
-        if q > _SNAP_HI or q < SNAP:
-            q = 0.0
-        out[0] = (t, math.sqrt(D2), q)
+        t, q = (w_l - alpha) % T, (beta - w_l) % T
+        lsl = (0.0 if (t > HI or t < LO) else t, math.sqrt(D2), 0.0 if (q > HI or q < LO) else q)
+    lrl = None
     if D2 <= 16.0 * (1.0 + SNAP):
         c = math.sqrt(D2) * 0.25
         delta = math.acos(c) if c < 1.0 else 0.0
-        best = None
         for sg in (1.0, -1.0):
             psi1 = w_l + sg * delta + _HALF_PI
             psi2 = w_l - sg * delta - _HALF_PI
-            t = (psi1 - alpha) % _TWO_PI
-            if t > _SNAP_HI or t < SNAP:
-                t = 0.0
-            p = (psi1 - psi2) % _TWO_PI
-            if p > _SNAP_HI or p < SNAP:
-                p = 0.0
-            q = (beta - psi2) % _TWO_PI
-            if q > _SNAP_HI or q < SNAP:
-                q = 0.0
-            if best is None or t + p + q < best[0] + best[1] + best[2]:
-                best = (t, p, q)
-        out[5] = best
-    # RSR (and RLR): right centres c0 = (sa, -ca), c1 = (d + sb, -cb)
-    vx, vy = d + sb - sa, ca - cb
-    D2 = vx * vx + vy * vy
-    if D2 < SNAP * SNAP:
-        t = (alpha - beta) % _TWO_PI
-        if t > _SNAP_HI or t < SNAP:
-            t = 0.0
-        out[1] = (t, 0.0, 0.0)
-        w_r = 0.0
-    else:
-        w_r = math.atan2(vy, vx)
-        t = (alpha - w_r) % _TWO_PI
-        if t > _SNAP_HI or t < SNAP:
-            t = 0.0
-        q = (w_r - beta) % _TWO_PI
-        if q > _SNAP_HI or q < SNAP:
-            q = 0.0
-        out[1] = (t, math.sqrt(D2), q)
-    if D2 <= 16.0 * (1.0 + SNAP):
-        c = math.sqrt(D2) * 0.25
-        delta = math.acos(c) if c < 1.0 else 0.0
-        best = None
-        for sg in (1.0, -1.0):
-            psi1 = w_r + sg * delta - _HALF_PI
-            psi2 = w_r - sg * delta + _HALF_PI
-            t = (alpha - psi1) % _TWO_PI
-            if t > _SNAP_HI or t < SNAP:
-                t = 0.0
-            p = (psi2 - psi1) % _TWO_PI
-            if p > _SNAP_HI or p < SNAP:
-                p = 0.0
-            q = (psi2 - beta) % _TWO_PI
-            if q > _SNAP_HI or q < SNAP:
-                q = 0.0
-            if best is None or t + p + q < best[0] + best[1] + best[2]:
-                best = (t, p, q)
-        out[4] = best
+            t, p, q = (psi1 - alpha) % T, (psi1 - psi2) % T, (beta - psi2) % T
+            cand = (0.0 if (t > HI or t < LO) else t, 0.0 if (p > HI or p < LO) else p,
+                    0.0 if (q > HI or q < LO) else q)
+            if lrl is None or cand[0] + cand[1] + cand[2] < lrl[0] + lrl[1] + lrl[2]:
+                lrl = cand
     # LSR: c0 = (-sa, ca) left, c1 = (d + sb, -cb) right; inner tangent
     vx, vy = d + sb + sa, -cb - ca
     D2 = vx * vx + vy * vy - 4.0
+    lsr = None
     if D2 >= -SNAP:
         p = math.sqrt(D2) if D2 > 0.0 else 0.0
         psi = math.atan2(vy, vx) + math.atan2(2.0, p)
-        t = (psi - alpha) % _TWO_PI
-        if t > _SNAP_HI or t < SNAP:
-            t = 0.0
-        q = (psi - beta) % _TWO_PI
-        if q > _SNAP_HI or q < SNAP:
-            q = 0.0
-        out[2] = (t, p, q)
-    # RSL: c0 = (sa, -ca) right, c1 = (d - sb, cb) left
-    vx, vy = d - sb - sa, cb + ca
-    D2 = vx * vx + vy * vy - 4.0
-    if D2 >= -SNAP:
-        p = math.sqrt(D2) if D2 > 0.0 else 0.0
-        psi = math.atan2(vy, vx) - math.atan2(2.0, p)
-        t = (alpha - psi) % _TWO_PI
-        if t > _SNAP_HI or t < SNAP:
-            t = 0.0
-        q = (beta - psi) % _TWO_PI
-        if q > _SNAP_HI or q < SNAP:
-            q = 0.0
-        out[3] = (t, p, q)
-    return out
+        t, q = (psi - alpha) % T, (psi - beta) % T
+        lsr = (0.0 if (t > HI or t < LO) else t, p, 0.0 if (q > HI or q < LO) else q)
+    return lsl, lsr, lrl
+
+
+def _words(alpha: float, beta: float, d: float) -> list[tuple[float, float, float] | None]:
+    """Normalised segments (t, p, q) of each word in ``WORDS`` order (None where the word does not exist).
+
+    Mirroring the plane (y -> -y) maps alpha, beta to -alpha, -beta and swaps L and R, so RSR, RSL and RLR
+    are LSL, LSR and LRL of the mirrored problem (same segment lengths, bit for bit)."""
+    sa, ca, sb, cb = math.sin(alpha), math.cos(alpha), math.sin(beta), math.cos(beta)
+    lsl, lsr, lrl = _left_words(alpha, beta, sa, ca, sb, cb, d)
+    rsr, rsl, rlr = _left_words(-alpha, -beta, -sa, ca, -sb, cb, d)
+    return [lsl, rsr, lsr, rsl, rlr, lrl]
 
 
 def _ccc_branches(alpha: float, beta: float, d: float, word: str) -> list[tuple[float, float, float]]:
@@ -329,11 +278,7 @@ def _ccc_branches(alpha: float, beta: float, d: float, word: str) -> list[tuple[
     for sg in (1.0, -1.0):
         psi1 = w + sg * delta + s * _HALF_PI
         psi2 = w - sg * delta - s * _HALF_PI
-        seg = []
-        for a in (s * (psi1 - alpha), -s * (psi2 - psi1), s * (beta - psi2)):
-            m = a % _TWO_PI
-            seg.append(0.0 if (m > _SNAP_HI or m < SNAP) else m)
-        out.append(tuple(seg))
+        out.append(tuple(_snap(a) for a in (s * (psi1 - alpha), -s * (psi2 - psi1), s * (beta - psi2))))
     return out
 
 
