@@ -135,13 +135,15 @@ def _legs_cross(W: np.ndarray) -> bool:
     return False
 
 
-def _route(rng: np.random.Generator, p: dict) -> np.ndarray:
+def _route(rng: np.random.Generator, p: dict, notes: list[str]) -> np.ndarray:
     """A random polyline: legs in ``leg_length``, deflections in ``turn_deg`` with random sign; drawn
-    again (up to 100 times) while two legs cross, unless ``allow_crossing``."""
+    again (up to 100 times) while two legs cross, unless ``allow_crossing``. If every draw crosses, the
+    last one is kept and ``notes`` says so (it ends up in ``meta["relaxed"]``)."""
     for _ in range(100):
         W = _route_once(rng, p)
         if p["allow_crossing"] or not _legs_cross(W):
             return W
+    notes.append("route legs cross (100 draws)")
     return W
 
 
@@ -177,7 +179,8 @@ def _lawnmower_route(rng: np.random.Generator, p: dict) -> np.ndarray:
     return np.array(pts) @ np.array([[c, s], [-s, c]])
 
 
-def _obstacle_on_leg(rng: np.random.Generator, W: np.ndarray, leg: int, R: float, clearance: float):
+def _obstacle_on_leg(rng: np.random.Generator, W: np.ndarray, leg: int, R: float, clearance: float,
+                     notes: list[str]):
     """Centre on leg ``leg`` at a uniform along-track position, lateral offset uniform in (-R, R); the
     centre keeps ``clearance`` from every waypoint (rejection, then the leg's middle as a fallback)."""
     a, b = W[leg], W[leg + 1]
@@ -190,6 +193,7 @@ def _obstacle_on_leg(rng: np.random.Generator, W: np.ndarray, leg: int, R: float
         c = a + t * u + off * n
         if np.min(np.hypot(*(W - c).T)) >= clearance:
             return c, t, off, L
+    notes.append(f"obstacle centred mid-leg: no position {clearance:g} m clear of the waypoints (200 draws)")
     t, off = 0.5 * L, 0.0
     return a + t * u, t, off, L
 
@@ -223,7 +227,7 @@ def _strata(t: float, off: float, L: float, R: float, kappa: float) -> dict[str,
     }
 
 
-def _place(rng, W, p, count: int, kappa: float, min_gap: float | None):
+def _place(rng, W, p, count: int, kappa: float, min_gap: float | None, notes: list[str]):
     R = float(p["radius"]) + float(p["margin"])
     clearance = R if p["end_clearance"] is None else float(p["end_clearance"])
     obstacles, strata = [], None
@@ -231,10 +235,14 @@ def _place(rng, W, p, count: int, kappa: float, min_gap: float | None):
     for k in range(count):
         for _ in range(100):
             leg = int(rng.integers(legs))
-            c, t, off, L = _obstacle_on_leg(rng, W, leg, R, clearance)
+            attempt: list[str] = []  # only the kept draw's fallbacks are reported
+            c, t, off, L = _obstacle_on_leg(rng, W, leg, R, clearance, attempt)
             if min_gap is None or all(np.hypot(*(c - o.center)) >= R + o.safety_radius + min_gap
                                       for o in obstacles):
                 break
+        else:
+            attempt.append(f"obstacle {k} closer than min_gap to another (100 draws)")
+        notes += attempt
         obstacles.append(Obstacle(c, p["radius"], p["margin"]))
         if k == 0:
             strata = {"obstacle_leg": leg, **_strata(t, off, L, R, kappa)}
@@ -242,10 +250,12 @@ def _place(rng, W, p, count: int, kappa: float, min_gap: float | None):
 
 
 def _single(rng, p, name, meta):
-    W = _route(rng, p)
+    notes: list[str] = []
+    W = _route(rng, p, notes)
     kappa = _kappa(rng, p["kappa_set"])
-    obstacles, strata = _place(rng, W, p, 1, kappa, None)
-    return Scenario(W, obstacles, kappa, name=name, speed=p["speed"], meta={**meta, **strata})
+    obstacles, strata = _place(rng, W, p, 1, kappa, None, notes)
+    return Scenario(W, obstacles, kappa, name=name, speed=p["speed"],
+                    meta={**meta, **strata, "relaxed": "; ".join(notes)})
 
 
 def _lawnmower(rng, p, name, meta):
@@ -254,24 +264,27 @@ def _lawnmower(rng, p, name, meta):
     count = _draw(rng, p["n_obstacles"], integer=True)
     # obstacles go on the lanes (even legs), not on the short transits
     lanes = W.reshape(-1, 2, 2)
-    obstacles, strata = [], {}
+    obstacles, strata, notes = [], {}, []
     R = float(p["radius"]) + float(p["margin"])
     clearance = R if p["end_clearance"] is None else float(p["end_clearance"])
     for k in range(count):
         lane = int(rng.integers(len(lanes)))
-        c, t, off, L = _obstacle_on_leg(rng, lanes[lane], 0, R, clearance)
+        c, t, off, L = _obstacle_on_leg(rng, lanes[lane], 0, R, clearance, notes)
         obstacles.append(Obstacle(c, p["radius"], p["margin"]))
         if k == 0:
             strata = {"obstacle_leg": 2 * lane, **_strata(t, off, L, R, kappa)}
-    return Scenario(W, obstacles, kappa, name=name, speed=p["speed"], meta={**meta, **strata})
+    return Scenario(W, obstacles, kappa, name=name, speed=p["speed"],
+                    meta={**meta, **strata, "relaxed": "; ".join(notes)})
 
 
 def _multi(rng, p, name, meta):
-    W = _route(rng, p)
+    notes: list[str] = []
+    W = _route(rng, p, notes)
     kappa = _kappa(rng, p["kappa_set"])
     count = _draw(rng, p["n_obstacles"], integer=True)
-    obstacles, strata = _place(rng, W, p, count, kappa, float(p["min_gap"]))
-    return Scenario(W, obstacles, kappa, name=name, speed=p["speed"], meta={**meta, **strata})
+    obstacles, strata = _place(rng, W, p, count, kappa, float(p["min_gap"]), notes)
+    return Scenario(W, obstacles, kappa, name=name, speed=p["speed"],
+                    meta={**meta, **strata, "relaxed": "; ".join(notes)})
 
 
 _BUILDERS: dict[str, Callable] = {"single": _single, "lawnmower": _lawnmower, "multi": _multi}

@@ -157,3 +157,14 @@ def test_fixed_families():
     assert set(FAMILIES) == {"paper", "single", "lawnmower", "multi", "degenerate"}
     with pytest.raises(ScenarioError):
         generate("single")  # a random family needs n
+
+
+def test_relaxed_constraints_are_labelled_not_silent():
+    from scenarios.generators import generate
+
+    # ordinary draws relax nothing
+    for fam in ("single", "lawnmower", "multi"):
+        assert all(s.meta["relaxed"] == "" for s in generate(fam, 30, 5))
+    # legs far too long to keep a 1 km end clearance: the obstacle falls back to mid-leg, and says so
+    s = generate("single", 1, 5, end_clearance=1e4)[0]
+    assert "mid-leg" in s.meta["relaxed"]
