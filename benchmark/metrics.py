@@ -52,8 +52,9 @@ def _bezier_excess(b: Bezier, kmax: float, samples: int = 128) -> float:
         # a peak between samples may still poke above: refine the sampled maxima
         if b.max_abs_curvature() <= kmax:
             return 0.0
-        samples *= 8
-        t = np.linspace(0.0, 1.0, samples + 1)
+        # the geometry's own dense grid (clustered at near-cusps) joined to a finer uniform one; an excess
+        # narrower than both is below this measure's resolution and counts as 0
+        t = np.unique(np.concatenate([np.linspace(0.0, 1.0, 8 * samples + 1), b._samples_abs("curvature_t")[0]]))
         f = np.abs(b.curvature_t(t)) - kmax
 
     def g(x: float) -> float:
