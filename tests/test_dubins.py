@@ -65,17 +65,18 @@ def rk4_endpoint(q0, word: str, segments, r: float, steps_per_radius: int = 40):
 
 
 def forward(q0, word: str, segments, r: float):
-    """End pose of a word driven with given segment lengths, by the closed-form arc/line step."""
+    """End pose of a word driven with given segment lengths, through the geometry home's pieces
+    (``Arc.from_pose`` works from the turning centre: a different computation from the solver's own step)."""
     x, y, th = map(float, q0)
     for ch, s in zip(word, segments, strict=True):
         u = TURN[ch]
+        if s <= 0.0:
+            continue
         if u == 0:
             x, y = x + s * math.cos(th), y + s * math.sin(th)
         else:
-            th1 = th + u * s / r
-            x += u * r * (math.sin(th1) - math.sin(th))
-            y -= u * r * (math.cos(th1) - math.cos(th))
-            th = th1
+            arc = Arc.from_pose((x, y), th, u / r, s)
+            (x, y), th = arc.end, th + u * s / r
     return x, y, th
 
 
