@@ -89,8 +89,7 @@ def run(n: int, seed: int, repeats: int, setup_repeats: int, params: dict | None
             lengths[i] = res.path.length
             n_ctrl.append(res.info["n_ctrl"])
             kmax = res.path.max_curvature()
-            clear = min((res.path.min_distance(o.center) - o.safety_radius for o in sc.obstacles),
-                        default=math.inf)
+            clear = res.path.clearance(sc.obstacles)
             if kmax > sc.kappa_max * (1 + KAPPA_RTOL) or clear < -CLEARANCE_ATOL:
                 violations += 1
         else:

@@ -4,7 +4,6 @@ with the +/- kappa_max limits."""
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from pathlib import Path as FsPath
 
@@ -51,8 +50,7 @@ def plot_scenario(scenario: Scenario, file: str | FsPath, methods: Sequence[str]
         path = res.path
         ds = step or max(path.length / 4000.0, 1e-3)
         pts = path.sample(ds)
-        clearance = min((path.min_distance(o.center) - o.safety_radius for o in scenario.obstacles),
-                        default=math.inf)
+        clearance = path.clearance(scenario.obstacles)
         ax.plot(pts[:, 0], pts[:, 1], color=colour, lw=1.6,
                 label=f"{name}: {res.status}, clearance {clearance:+.2f} m")
         s = path.stations(ds)

@@ -236,7 +236,7 @@ def path_metrics(path: Path, scenario: Scenario, step: float = 0.25, kappa_rtol:
     out["max_position_gap"] = max((j.position_gap for j in joints), default=0.0)
     out["max_kappa_rate"] = path.max_curvature_rate()
     if scenario.obstacles:
-        dist = np.array([path.min_distance(ob.center) for ob in scenario.obstacles], dtype=float)
+        dist = path.obstacle_distances(scenario.obstacles)
         # np.min propagates NaN (Python's min would drop it)
         cs = float(np.min(dist - [ob.safety_radius for ob in scenario.obstacles]))
         co = float(np.min(dist - [ob.radius for ob in scenario.obstacles]))

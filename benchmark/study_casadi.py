@@ -36,7 +36,7 @@ GRID_COLLOC = (5, 8, 12)
 def verify(scenario, path) -> tuple[float, float]:
     """(max curvature excess ratio - 1, min clearance in m) of a path, exact."""
     k = path.max_curvature() / scenario.kappa_max - 1.0
-    c = min((path.min_distance(o.center) - o.safety_radius for o in scenario.obstacles), default=np.inf)
+    c = path.clearance(scenario.obstacles)
     return float(k), float(c)
 
 

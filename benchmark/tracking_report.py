@@ -216,8 +216,7 @@ def _case_runs(scenario: Scenario, methods: list[tuple[str, str, dict]], cfg: Tr
             continue
         res = simulate(path, cfg, speed=scenario.speed, obstacles=scenario.obstacles, record=True)
         runs.append((label, path, res))
-        planned = min((path.min_distance(o.center) - o.safety_radius for o in scenario.obstacles),
-                      default=math.inf)
+        planned = path.clearance(scenario.obstacles)
         extra = {"planned_clearance": planned,
                  "kappa_jump": max((abs(j.curvature_jump) for j in path.joints()), default=0.0),
                  "kappa_rate": path.max_curvature_rate()}

@@ -302,7 +302,7 @@ class CasadiBSpline(Method):
     # -- verification ----------------------------------------------------------------------------------
     @staticmethod
     def _clearance(path: Path, obstacles) -> float:
-        return min((path.min_distance(o.center) - o.safety_radius for o in obstacles), default=math.inf)
+        return path.clearance(obstacles)
 
     # -- planning --------------------------------------------------------------------------------------
     def _plan(self, scenario: Scenario) -> PlanResult:

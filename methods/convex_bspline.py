@@ -694,7 +694,7 @@ def _refined(ctrl: np.ndarray, degree: int, old: SpanParameters, obstacles, kapp
 def _verify(path: Path, obstacles, kappa_max: float) -> tuple[bool, float, float]:
     """Exact max curvature (1/m) and exact clearance (m) of ``path``; ok when within the issue's bounds."""
     kmax = path.max_curvature()
-    clear = min((path.min_distance(ob.center) - ob.safety_radius for ob in obstacles), default=math.inf)
+    clear = path.clearance(obstacles)
     return (kmax <= kappa_max * (1 + KAPPA_RTOL) and clear >= -CLEARANCE_ATOL), kmax, clear
 
 

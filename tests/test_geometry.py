@@ -247,3 +247,15 @@ def test_windowed_projection_is_exact_over_the_window():
         assert lo - 1e-9 <= s <= hi + 1e-9
         assert d <= dense.min() + 1e-9
         assert d == pytest.approx(dense.min(), abs=(hi - lo) / 20000 * 2 + 1e-9)
+
+
+def test_clearance_to_obstacles():
+    from scenarios import Obstacle
+
+    path = Path.from_polyline([[0, 0], [10, 0]])
+    obs = [Obstacle([5, 3], 1.0, 0.5), Obstacle([12, 0], 1.0)]
+    assert path.obstacle_distances(obs) == pytest.approx([3.0, 2.0])
+    assert path.clearance(obs) == pytest.approx(1.0)  # min(3 - 1.5, 2 - 1)
+    assert path.clearance(obs, physical=True) == pytest.approx(1.0)
+    assert path.clearance([Obstacle([5, 0.5], 1.0, 1.0)]) == pytest.approx(-1.5)
+    assert path.clearance([]) == math.inf

@@ -191,6 +191,20 @@ class Path:
             best = min(best, piece.min_distance(p))
         return best
 
+    def obstacle_distances(self, obstacles) -> np.ndarray:
+        """Exact minimum distance (m) from the continuous path to each obstacle's centre (objects with a
+        ``center``; e.g. ``scenarios.Obstacle``)."""
+        return np.array([self.min_distance(o.center) for o in obstacles], dtype=float)
+
+    def clearance(self, obstacles, physical: bool = False) -> float:
+        """Exact clearance (m): the least distance from the continuous path to any obstacle's safety circle
+        (``safety_radius``), or to its physical circle (``radius``) with ``physical=True``; negative inside,
+        +inf without obstacles, NaN if a distance is NaN (never silently dropped)."""
+        if not obstacles:
+            return math.inf
+        radii = [o.radius if physical else o.safety_radius for o in obstacles]
+        return float(np.min(self.obstacle_distances(obstacles) - radii))
+
     def joints(self) -> list[Joint]:
         """Position gap (m), heading jump (rad) and curvature jump (1/m) at every joint between pieces."""
         out = []
