@@ -362,8 +362,7 @@ def path_from_corners(waypoints, corners: list[Corner]) -> Path:
     for c in corners + [None]:
         if c is not None:
             # B0 = W + d (cos phi1, sin phi1): the same floats as the first spiral's P0
-            ca, sa = math.cos(c.phi1), math.sin(c.phi1)
-            tx, ty = float(c.W[0]) + (ca * c.d - sa * 0.0), float(c.W[1]) + (sa * c.d + ca * 0.0)
+            tx, ty = float(c.W[0]) + c.d * math.cos(c.phi1), float(c.W[1]) + c.d * math.sin(c.phi1)
             j = c.index - 1  # the leg into the corner
         else:
             tx, ty = float(W[-1][0]), float(W[-1][1])
@@ -379,6 +378,6 @@ def path_from_corners(waypoints, corners: list[Corner]) -> Path:
             pieces.append(Line._trusted(np.array((cx, cy)), run, (ux, uy)))
         if c is not None:
             pieces += corner_pieces(c)
-            cb, sb = math.cos(c.phi2), math.sin(c.phi2)
-            cx, cy = float(c.W[0]) + (cb * c.d - sb * 0.0), float(c.W[1]) + (sb * c.d + cb * 0.0)
+            # E0 = W + d (cos phi2, sin phi2): where the second spiral ends
+            cx, cy = float(c.W[0]) + c.d * math.cos(c.phi2), float(c.W[1]) + c.d * math.sin(c.phi2)
     return Path(pieces)
