@@ -175,18 +175,23 @@ class DubinsPath:
         return out
 
     def _build(self, state: tuple[int, float, float, float, float]) -> Arc | Line:
+        # the pieces' trusted builders: a state holds finite floats and a length > SNAP radii, so the checks
+        # of Line / Arc.from_pose cannot fail; the arithmetic is Arc.from_pose's, written on floats
         turn, s, x, y, h = state
         if turn == 0:
-            return Line((x, y), (x + s * math.cos(h), y + s * math.sin(h)))
-        return Arc.from_pose((x, y), h, turn / self.radius, s)
+            return Line._trusted(np.array((x, y)), s, (math.cos(h), math.sin(h)))
+        r = self.radius
+        sh, ch = math.sin(h), math.cos(h)
+        return Arc._trusted(x - turn * r * sh, y + turn * r * ch, r, h - turn * _HALF_PI, turn * s / r)
 
     def piece(self, j: int) -> Arc | Line:
         """Piece ``j`` of ``pieces()`` (built alone, or taken from the built path)."""
+        states = self._states if self._states is not None else self.states()
         if self._pieces is None:
-            self._pieces = [None] * len(self.states())
+            self._pieces = [None] * len(states)
         p = self._pieces[j]
         if p is None:
-            p = self._pieces[j] = self._build(self.states()[j])
+            p = self._pieces[j] = self._build(states[j])
         return p
 
     def pieces(self, min_length: float | None = None) -> list[Arc | Line]:
@@ -194,7 +199,12 @@ class DubinsPath:
         chained from ``q0`` (each starts at the closed-form end of the previous: joints meet to rounding)."""
         if min_length is not None:
             return [self._build(st) for st in self.states(min_length)]
-        return [self.piece(j) for j in range(len(self.states()))]
+        states = self._states if self._states is not None else self.states()
+        if self._pieces is None:
+            self._pieces = [self._build(st) for st in states]
+        elif None in self._pieces:
+            self._pieces = [self._build(st) if p is None else p for p, st in zip(self._pieces, states, strict=True)]
+        return list(self._pieces)
 
     @property
     def path(self) -> Path | None:
@@ -308,6 +318,18 @@ def shortest_path(q0: Sequence[float], q1: Sequence[float], radius: float) -> Du
     ``radius`` (m). Ties go to the first of LSL, RSR, LSR, RSL, RLR, LRL within ``TIE_RTOL``. Raises
     ``DubinsError`` for non-finite poses or a radius that is not > 0."""
     p0, p1, r, alpha, beta, d = _normalise(q0, q1, radius)
+    return _shortest(p0, p1, r, alpha, beta, d)
+
+
+def _shortest_checked_poses(p0: tuple[float, float, float], p1: tuple[float, float, float], r: float) -> DubinsPath:
+    """``shortest_path`` for poses already known to be tuples of three finite floats and a radius > 0 (the
+    method's own poses): the same arithmetic without the input checks."""
+    dx, dy = p1[0] - p0[0], p1[1] - p0[1]
+    phi = math.atan2(dy, dx)
+    return _shortest(p0, p1, r, p0[2] - phi, p1[2] - phi, math.hypot(dx, dy) / r)
+
+
+def _shortest(p0, p1, r: float, alpha: float, beta: float, d: float) -> DubinsPath:
     cands = _words(alpha, beta, d)
     i = _pick(cands)
     t, p, q = cands[i]  # type: ignore[misc]
@@ -487,26 +509,35 @@ def interior_headings(polyline: np.ndarray, start_heading: float, end_heading: f
     """Heading (rad) at every point of the polyline: ``start_heading``/``end_heading`` at the ends, the
     bisector of the two legs at each interior point, θ_in + δ/2 with δ = atan2(cross, dot) the signed
     deflection in (−π, π] (for a U-turn, δ = π: the heading turns left by π/2)."""
-    W = np.asarray(polyline, dtype=float)
-    h = np.empty(W.shape[0])
-    h[0], h[-1] = start_heading, end_heading
-    for i in range(1, W.shape[0] - 1):
-        a, b = W[i] - W[i - 1], W[i + 1] - W[i]
-        th_in = math.atan2(a[1], a[0])
-        delta = math.atan2(a[0] * b[1] - a[1] * b[0], a[0] * b[0] + a[1] * b[1])
+    W = np.asarray(polyline, dtype=float).tolist()  # plain floats: a few points, scalar arithmetic
+    h = [float(start_heading)]
+    for (x0, y0), (x1, y1), (x2, y2) in zip(W, W[1:], W[2:], strict=False):
+        ax, ay, bx, by = x1 - x0, y1 - y0, x2 - x1, y2 - y1
+        th_in = math.atan2(ay, ax)
+        delta = math.atan2(ax * by - ay * bx, ax * bx + ay * by)
         if delta == -math.pi:  # exact U-turn with a negative zero cross product: keep the rule "left"
             delta = math.pi
-        h[i] = th_in + 0.5 * delta
-    return h
+        h.append(th_in + 0.5 * delta)
+    if len(W) > 1:
+        h.append(float(end_heading))
+    else:
+        h[0] = float(end_heading)
+    return np.array(h)
 
 
 def route_poses(polyline: np.ndarray, start_heading: float, end_heading: float) -> list[tuple[float, float, float]]:
     """Poses (x m, y m, heading rad) at the polyline's points, with ``interior_headings``."""
-    h = interior_headings(polyline, start_heading, end_heading)
-    return [(float(p[0]), float(p[1]), float(t)) for p, t in zip(polyline, h, strict=True)]
+    h = interior_headings(polyline, start_heading, end_heading).tolist()
+    P = np.asarray(polyline, dtype=float).tolist()
+    return [(x, y, t) for (x, y), t in zip(P, h, strict=True)]
 
 
-def connection_clearance(dp: DubinsPath, scenario: Scenario) -> tuple[float, int]:
+def _circles(scenario: Scenario) -> list[tuple[float, float, float, np.ndarray]]:
+    """(x m, y m, safety radius m, centre array) of every obstacle, as plain floats."""
+    return [(float(o.center[0]), float(o.center[1]), float(o.safety_radius), o.center) for o in scenario.obstacles]
+
+
+def connection_clearance(dp: DubinsPath, scenario: Scenario, circles: list | None = None) -> tuple[float, int]:
     """Clearance (m) of the Dubins path ``dp`` to the scenario's safety circles and the index of the obstacle
     that sets it (-1 without obstacles).
 
@@ -515,17 +546,18 @@ def connection_clearance(dp: DubinsPath, scenario: Scenario) -> tuple[float, int
     distance to the arc's full circle, a line no closer than to its infinite line. Every piece whose bound is
     inside the safety circle is measured exactly (``Piece.min_distance`` of the geometry home). So a negative
     value is the exact (most negative) clearance of the path, and a non-negative value is a lower bound on
-    it: the clear / not-clear verdict is exact.
+    it: the clear / not-clear verdict is exact. ``circles``: ``_circles(scenario)``, when the caller checks
+    many connections against one scenario.
     """
     best, which = math.inf, -1
-    if not scenario.obstacles:
+    if circles is None:
+        circles = _circles(scenario)
+    if not circles:
         return best, which
     sx, sy = dp.q0[0], dp.q0[1]
     r = dp.radius
     states = None
-    for k, o in enumerate(scenario.obstacles):
-        cx, cy = float(o.center[0]), float(o.center[1])
-        R = o.safety_radius
+    for k, (cx, cy, R, center) in enumerate(circles):
         reach = math.hypot(cx - sx, cy - sy) - dp.length - R
         if reach >= best:
             continue
@@ -546,7 +578,7 @@ def connection_clearance(dp: DubinsPath, scenario: Scenario) -> tuple[float, int
                 if lb >= R:
                     c = lb - R
                 else:
-                    c = min(c, dp.piece(j).min_distance(o.center) - R)
+                    c = min(c, dp.piece(j).min_distance(center) - R)
         if c < best:
             best, which = c, k
     return best, which
@@ -620,6 +652,7 @@ class DubinsMethod(WaypointFollower):
         winfo = {} if winfo is None else winfo
         radius = 1.0 / scenario.kappa_max
         poses = route_poses(poly, scenario.start_heading, scenario.end_heading)
+        circles = _circles(scenario)
         pieces: list = []
         words: list[str] = []
         segments: list[tuple[float, float, float]] = []
@@ -627,7 +660,7 @@ class DubinsMethod(WaypointFollower):
         alternatives_used = 0
         for i in range(len(poses) - 1):
             q0, q1 = poses[i], poses[i + 1]
-            first = shortest_path(q0, q1, radius)
+            first = _shortest_checked_poses(q0, q1, radius)  # poses of floats; the scenario is validated
             if not first.states():  # repeated pose in the polyline: nothing to join
                 words.append(first.word)
                 segments.append(first.segments)
@@ -639,7 +672,7 @@ class DubinsMethod(WaypointFollower):
             k = 0
             while k < len(options):
                 cand = options[k]
-                c, which = connection_clearance(cand, scenario)
+                c, which = connection_clearance(cand, scenario, circles)
                 if c >= -CLEARANCE_TOL:
                     chosen = (cand, c)
                     break

@@ -189,10 +189,13 @@ class Line(Piece):
         return 0.0
 
     def project(self, p) -> tuple[float, float]:
-        p = np.asarray(p, dtype=float)
-        s = float(np.clip(np.dot(p - self.p0, self._u), 0.0, self._length))
-        q = self.p0 + s * self._u
-        return s, float(math.hypot(p[0] - q[0], p[1] - q[1]))
+        # scalar arithmetic, as in Arc.project: called per obstacle and per piece by every clearance check
+        px, py = float(p[0]), float(p[1])
+        x0, y0 = float(self.p0[0]), float(self.p0[1])
+        ux, uy = float(self._u[0]), float(self._u[1])
+        s = (px - x0) * ux + (py - y0) * uy
+        s = 0.0 if s < 0.0 else (self._length if s > self._length else s)
+        return s, math.hypot(px - (x0 + s * ux), py - (y0 + s * uy))
 
 
 class Arc(Piece):
@@ -210,6 +213,18 @@ class Arc(Piece):
         self.start_angle = float(start_angle)
         self.sweep = float(sweep)
         self._sign = 1.0 if sweep > 0 else -1.0
+
+    @classmethod
+    def _trusted(cls, cx: float, cy: float, radius: float, start_angle: float, sweep: float) -> Arc:
+        """Builder for callers that already hold finite floats, radius > 0 and a non-zero sweep (skips
+        validation; used on planners' hot paths)."""
+        self = cls.__new__(cls)
+        self.center = np.array((cx, cy))
+        self.radius = radius
+        self.start_angle = start_angle
+        self.sweep = sweep
+        self._sign = 1.0 if sweep > 0 else -1.0
+        return self
 
     @classmethod
     def from_pose(cls, point, heading: float, curvature: float, length: float) -> Arc:
