@@ -9,7 +9,7 @@ export OMP_NUM_THREADS=1
 export MKL_NUM_THREADS=1
 export MPLBACKEND=Agg
 
-.PHONY: bench test lint venv clean-venv
+.PHONY: bench test test-explore lint venv clean-venv
 
 # The venv is (re)built when missing or older than pyproject.toml.
 $(STAMP): pyproject.toml
@@ -27,7 +27,11 @@ bench: $(STAMP)
 	$(VENV)/bin/uuvbench report results/default
 
 test: $(STAMP)
-	$(PY) -m pytest -q -n 2 --timeout=600
+	$(PY) -m pytest -q -n 2 --timeout=600 --hypothesis-profile=ci
+
+# random examples instead of the fixed ones (slower; for looking for counter-examples, not for CI)
+test-explore: $(STAMP)
+	$(PY) -m pytest -q -n 2 --timeout=600 --hypothesis-profile=explore
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

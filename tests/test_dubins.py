@@ -16,7 +16,7 @@ import pickle
 
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 from scipy.optimize import brentq
 
@@ -114,7 +114,7 @@ def dense_csc_length(q0, q1, r: float, word: str, n: int = 4000) -> float:
             line = float(np.dot(c1 - p, u))
             if line < -1e-9:
                 continue
-            q = (s3 * (q1[2] - th)) % (2 * math.pi)
+            q = wrap_turn(s3 * (q1[2] - th))
             best = min(best, r * a + max(line, 0.0) + r * q)
     return best
 
@@ -142,9 +142,9 @@ def dense_ccc_length(q0, q1, r: float, word: str, n: int = 4000) -> float:
             psi1 = w + s * math.pi / 2  # heading at the first tangency (position angle w on circle c0)
             e = m - c1
             psi2 = math.atan2(e[1], e[0]) + s * math.pi / 2  # heading at the second tangency, on circle c1
-            t = (s * (psi1 - q0[2])) % (2 * math.pi)
-            p = (-s * (psi2 - psi1)) % (2 * math.pi)
-            q = (s * (q1[2] - psi2)) % (2 * math.pi)
+            t = wrap_turn(s * (psi1 - q0[2]))
+            p = wrap_turn(-s * (psi2 - psi1))
+            q = wrap_turn(s * (q1[2] - psi2))
             best = min(best, r * (t + p + q))
     return best
 
@@ -159,6 +159,13 @@ def degenerate(q0, q1, r, eps=1e-6) -> bool:
             if min(abs(D), abs(D - 2.0), abs(D - 4.0)) < eps:
                 return True
     return False
+
+
+def wrap_turn(a: float) -> float:
+    """A turn angle in [0, 2 pi), with a full turn lost to rounding (a -> 2 pi within 1e-10 rad, e.g. a
+    heading of 1e-285 rad) counted as no turn: the module's documented convention, else a 2 pi loop."""
+    m = a % (2 * math.pi)
+    return 0.0 if m > 2 * math.pi - 1e-10 else m
 
 
 def dense_length(q0, q1, r, word):
@@ -357,6 +364,7 @@ def test_shortest_is_min_over_words_with_tie_rule(q0, q1, r):
 
 @settings(max_examples=12, deadline=None)
 @given(pose, pose, st.floats(0.5, 5.0))
+@example((-1.0, 0.0, 6.50810217785734e-285), (0.0, 0.0, 0.0), 1.0)  # heading 1e-285: no 2 pi loop
 def test_each_word_matches_a_dense_search(q0, q1, r):
     assume(not degenerate(q0, q1, r))
     for w in WORDS:

@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from scipy.integrate import quad
 from scipy.interpolate import BSpline
@@ -90,6 +90,7 @@ bez_pts = st.lists(point, min_size=4, max_size=4).map(np.array)
 
 
 @given(bez_pts)
+@example(np.array([(1.0, 1.0), (8.0, 0.0), (0.0, 1.0), (0.0, 1.0)]))  # P2 = P3: speed 0 at t = 1
 @settings(max_examples=60, deadline=None)
 def test_bezier_length_against_adaptive_quadrature(P):
     b = CubicBezier(P)
@@ -101,8 +102,10 @@ def test_bezier_length_against_adaptive_quadrature(P):
     d = 3 * (1 - t)[:, None] ** 2 * (P[1] - P[0]) + 6 * (t * (1 - t))[:, None] * (P[2] - P[1]) \
         + 3 * (t ** 2)[:, None] * (P[3] - P[2])
     quartic = np.polynomial.Polynomial.fit(t, (d ** 2).sum(axis=1), 4, domain=[0, 1], window=[0, 1])
-    pts = [r.real for r in quartic.deriv().roots() if abs(r.imag) < 1e-9 and 0 < r.real < 1]
-    ref = quad(lambda x: b.speed_t(x)[0], 0, 1, epsabs=1e-13, epsrel=1e-13, limit=400, points=pts or None)[0]
+    # (a stationary point at an end, e.g. P2 = P3, is one already: a break 1e-15 inside it starves quad)
+    pts = [r.real for r in quartic.deriv().roots() if abs(r.imag) < 1e-9 and 1e-6 < r.real < 1 - 1e-6]
+    ref, err = quad(lambda x: b.speed_t(x)[0], 0, 1, epsabs=1e-13, epsrel=1e-13, limit=400, points=pts or None)
+    assert err <= 1e-9 * max(ref, 1.0)  # the reference itself is converged
     assert b.length == pytest.approx(ref, rel=1e-8)
     # and the polyline through dense points is never longer than the curve
     chord = np.hypot(*np.diff(b.point_t(np.linspace(0, 1, 20001)), axis=0).T).sum()
