@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from methods.g2cbs import (
@@ -14,10 +14,12 @@ from methods.g2cbs import (
     constants,
     corner_d,
     corner_distances,
+    corner_pieces,
     corner_spirals,
     gamma_max,
     peak_curvature,
     smooth,
+    smooth_corners,
 )
 from methods.geometry import CubicBezier
 
@@ -43,22 +45,29 @@ corner_args = st.tuples(
 
 
 @given(corner_args)
+@example((1e-06, 2.960867327297724, -2.4973031834737505, 1.0))  # world-frame noise 1.02e-9 relative
 @settings(max_examples=300, deadline=None)
 def test_peak_curvature_is_kappa_max_at_the_joint_and_monotone(args):
     gamma, kappa, heading, turn = args
     d = corner_d(gamma, kappa)
     w1, w2, w3 = corner(turn * gamma, heading, 2 * d + 1.0, 2 * d + 1.0)
     B, E = corner_spirals(w1, w2, w3, kappa)
+    # the guarantee, on the pieces a path is made of (spirals in their own frames): strict
+    (corner_,) = smooth_corners(np.array([w1, w2, w3]), kappa)
+    for piece in corner_pieces(corner_):
+        kmax = piece.max_abs_curvature()
+        assert kappa * (1 - 1e-6) <= kmax <= kappa * (1 + 1e-9)
+    # rounding noise of a curvature computed from points d apart grows like eps/gamma relative to kappa
+    noise = kappa * (1e-9 + 1e-13 / gamma)
+    # the world control points that corner_spirals returns carry that noise (1e-9 relative at gamma = 1e-6)
     first, second = CubicBezier(B), CubicBezier(E[::-1])
     for piece in (first, second):
         kmax = piece.max_abs_curvature()
-        assert kmax <= kappa * (1 + 1e-9)
+        assert kmax <= kappa + noise
         assert kmax >= kappa * (1 - 1e-6)
     # curvature rises monotonically from 0 at B0 to kappa_max at the joint, and falls back to 0 at E0
     k1 = np.abs(dense_curvature(B))
     k2 = np.abs(dense_curvature(E))  # E0 -> E3: also rising towards the joint
-    # rounding noise of a curvature computed from points d apart grows like eps/gamma relative to kappa
-    noise = kappa * (1e-9 + 1e-13 / gamma)
     for k in (k1, k2):
         assert k[0] == pytest.approx(0.0, abs=noise)
         assert np.all(np.diff(k) >= -noise)
