@@ -179,7 +179,7 @@ class DubinsPath:
         # of Line / Arc.from_pose cannot fail; the arithmetic is Arc.from_pose's, written on floats
         turn, s, x, y, h = state
         if turn == 0:
-            return Line._trusted(np.array((x, y)), s, (math.cos(h), math.sin(h)))
+            return Line._trusted(x, y, s, math.cos(h), math.sin(h))
         r = self.radius
         sh, ch = math.sin(h), math.cos(h)
         return Arc._trusted(x - turn * r * sh, y + turn * r * ch, r, h - turn * _HALF_PI, turn * s / r)
@@ -509,7 +509,11 @@ def interior_headings(polyline: np.ndarray, start_heading: float, end_heading: f
     """Heading (rad) at every point of the polyline: ``start_heading``/``end_heading`` at the ends, the
     bisector of the two legs at each interior point, θ_in + δ/2 with δ = atan2(cross, dot) the signed
     deflection in (−π, π] (for a U-turn, δ = π: the heading turns left by π/2)."""
-    W = np.asarray(polyline, dtype=float).tolist()  # plain floats: a few points, scalar arithmetic
+    return np.array(_headings(np.asarray(polyline, dtype=float).tolist(), start_heading, end_heading))
+
+
+def _headings(W: list, start_heading: float, end_heading: float) -> list[float]:
+    """``interior_headings`` on a list of [x, y] floats (plain floats: a few points, scalar arithmetic)."""
     h = [float(start_heading)]
     for (x0, y0), (x1, y1), (x2, y2) in zip(W, W[1:], W[2:], strict=False):
         ax, ay, bx, by = x1 - x0, y1 - y0, x2 - x1, y2 - y1
@@ -522,13 +526,13 @@ def interior_headings(polyline: np.ndarray, start_heading: float, end_heading: f
         h.append(float(end_heading))
     else:
         h[0] = float(end_heading)
-    return np.array(h)
+    return h
 
 
 def route_poses(polyline: np.ndarray, start_heading: float, end_heading: float) -> list[tuple[float, float, float]]:
     """Poses (x m, y m, heading rad) at the polyline's points, with ``interior_headings``."""
-    h = interior_headings(polyline, start_heading, end_heading).tolist()
     P = np.asarray(polyline, dtype=float).tolist()
+    h = _headings(P, start_heading, end_heading)
     return [(x, y, t) for (x, y), t in zip(P, h, strict=True)]
 
 

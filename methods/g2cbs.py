@@ -375,7 +375,7 @@ def path_from_corners(waypoints, corners: list[Corner]) -> Path:
         # a leg holding its corners only to the tolerance of smooth_corners leaves no line (or a tiny
         # overlap, ax u < 0): the spirals then meet directly
         if run > eps and ax * ux + ay * uy > 0.0:
-            pieces.append(Line._trusted(np.array((cx, cy)), run, (ux, uy)))
+            pieces.append(Line._trusted(cx, cy, run, ux, uy))
         if c is not None:
             pieces += corner_pieces(c)
             # E0 = W + d (cos phi2, sin phi2): where the second spiral ends

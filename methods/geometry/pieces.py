@@ -146,15 +146,16 @@ class Line(Piece):
         self._heading = math.atan2(self._u[1], self._u[0])
 
     @classmethod
-    def _trusted(cls, p0: np.ndarray, length: float, u: tuple[float, float]) -> Line:
-        """Builder for callers that already hold a valid start point (2,) float array, a length > 0 and a
-        unit direction (skips validation; used on planners' hot paths)."""
+    def _trusted(cls, x0: float, y0: float, length: float, ux: float, uy: float) -> Line:
+        """Builder for callers that already hold a finite start point (x0, y0), a length > 0 and a unit
+        direction (ux, uy), as floats (skips validation; used on planners' hot paths). The end point is
+        p0 + length u, as the validated constructor computes it with a ``direction``."""
         self = cls.__new__(cls)
-        self.p0 = p0
+        self.p0 = np.array((x0, y0))
         self._length = length
-        self._u = np.array(u)
-        self.p1 = p0 + length * self._u
-        self._heading = math.atan2(u[1], u[0])
+        self._u = np.array((ux, uy))
+        self.p1 = np.array((x0 + length * ux, y0 + length * uy))
+        self._heading = math.atan2(uy, ux)
         return self
 
     def __repr__(self) -> str:
