@@ -23,17 +23,22 @@ __all__ = [
 ]
 
 
-@dataclass(frozen=True)
 class LegFrame:
-    """Local frame of the leg A -> B: origin A (m), unit direction u, unit left normal v, length L (m)."""
+    """Local frame of the leg A -> B: origin A (m), unit direction u, unit left normal v, length L (m).
 
-    A: np.ndarray
-    u: np.ndarray
-    v: np.ndarray
-    L: float
+    ``_f`` = (Ax, Ay, ux, uy) as floats, for the scalar fast paths; the arrays ``A``, ``u``, ``v`` are
+    built on first use (planners mostly need the floats). Treat it as immutable."""
 
-    def __post_init__(self):
-        object.__setattr__(self, "_f", (float(self.A[0]), float(self.A[1]), float(self.u[0]), float(self.u[1])))
+    __slots__ = ("_f", "L", "_arrays")
+
+    def __init__(self, A, u, v, L: float):
+        self._f = (float(A[0]), float(A[1]), float(u[0]), float(u[1]))
+        self.L = float(L)
+        self._arrays = (np.asarray(A, dtype=float), np.asarray(u, dtype=float), np.asarray(v, dtype=float))
+
+    def __repr__(self) -> str:
+        ax, ay, ux, uy = self._f
+        return f"LegFrame(A=({ax}, {ay}), u=({ux}, {uy}), L={self.L})"
 
     @classmethod
     def of(cls, A, B) -> LegFrame:
@@ -42,8 +47,29 @@ class LegFrame:
         L = math.hypot(dx, dy)
         if L <= 0.0:
             raise ValueError("a leg frame needs two distinct waypoints")
-        ux, uy = dx / L, dy / L
-        return cls(np.array((ax, ay)), np.array((ux, uy)), np.array((-uy, ux)), L)
+        self = cls.__new__(cls)
+        self._f = (ax, ay, dx / L, dy / L)
+        self.L = L
+        self._arrays = None
+        return self
+
+    def _arr(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        if self._arrays is None:
+            ax, ay, ux, uy = self._f
+            self._arrays = (np.array((ax, ay)), np.array((ux, uy)), np.array((-uy, ux)))
+        return self._arrays
+
+    @property
+    def A(self) -> np.ndarray:
+        return self._arr()[0]
+
+    @property
+    def u(self) -> np.ndarray:
+        return self._arr()[1]
+
+    @property
+    def v(self) -> np.ndarray:
+        return self._arr()[2]
 
     def local_xy(self, p) -> tuple[float, float]:
         """(x, y) in the leg frame of one world point p (m), as floats (fast path)."""

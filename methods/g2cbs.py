@@ -219,14 +219,14 @@ def _spiral_local(gamma: float, sigma: float, d: float, c1: float, c3: float) ->
     k = 6.0 * c3 * math.cos(0.5 * gamma) * d / (c1 + 4.0)  # eq. (14), with cos(gamma/2) (errata 1)
     r = d - g - h  # |B2 - W2| = |E2 - W2|
     ch, sh = math.cos(0.5 * gamma), math.sin(0.5 * gamma)
-    B = np.array([[d, 0.0],  # eq. (1)
-                  [d - g, 0.0],  # eq. (2)
-                  [r, 0.0],  # eq. (3)
-                  [r - k * ch, sigma * k * sh]])  # eq. (4): B2 + k u_d
-    E = np.array([[d, 0.0],  # eq. (5)
-                  [d - g, 0.0],  # eq. (6)
-                  [r, 0.0],  # eq. (7)
-                  [r - k * ch, -sigma * k * sh]])  # eq. (8): E2 - k u_d (errata 2)
+    B, E = np.array([[[d, 0.0],  # eq. (1)
+                      [d - g, 0.0],  # eq. (2)
+                      [r, 0.0],  # eq. (3)
+                      [r - k * ch, sigma * k * sh]],  # eq. (4): B2 + k u_d
+                     [[d, 0.0],  # eq. (5)
+                      [d - g, 0.0],  # eq. (6)
+                      [r, 0.0],  # eq. (7)
+                      [r - k * ch, -sigma * k * sh]]])  # eq. (8): E2 - k u_d (errata 2)
     return B, E
 
 
@@ -309,25 +309,43 @@ def smooth_corners(waypoints, kappa_max: float, c2: C2Choice | float = "exact",
     Raises ``LegTooShortError`` or ``UTurnError`` (or ``SmoothingError`` for bad input: non-finite or
     badly shaped waypoints, kappa_max not > 0). Straight corners (gamma < 1e-9) are skipped.
     """
-    W = _check_polyline(waypoints)
-    kappa_max = _check_kappa(kappa_max)
-    frames = _frames(W)
-    gam, d = _distances(W, np.array([f[0] for f in frames]), kappa_max, c2, d_policy)
-    dl = [0.0, *d.tolist(), 0.0]
-    Wl = W.tolist()
-    for j in range(len(W) - 1):
+    return _smooth_corners(_check_polyline(waypoints), _check_kappa(kappa_max), c2, d_policy, rtol)
+
+
+def _smooth_corners(W: np.ndarray, kappa_max: float, c2, d_policy: str = "min", rtol: float = 1e-9) -> list[Corner]:
+    """``smooth_corners`` on inputs already checked (W a finite (N, 2) float array, kappa_max a float > 0):
+    planners that build their own polylines call this on every candidate."""
+    Wl = W.tolist()  # plain floats: a few corners, scalar arithmetic
+    frames = [_gamma(Wl[i], Wl[i + 1], Wl[i + 2]) for i in range(len(Wl) - 2)]
+    if d_policy == "min":  # eq. (19) per corner, the arithmetic of corner_d
+        c4 = _const(c2)[3]
+        dl = [0.0]
+        for i, f in enumerate(frames):
+            g = f[0]
+            if g > math.pi - UTURN_MARGIN:
+                raise UTurnError(f"waypoint {i + 1} is a U-turn (gamma = {g:.12g} rad): no finite d smooths it")
+            if g >= GAMMA_STRAIGHT:
+                half = 0.5 * g
+                dl.append(c4 * math.tan(half) / (kappa_max * math.cos(half)))
+            else:
+                dl.append(0.0)
+        dl.append(0.0)
+    else:
+        _, d = _distances(W, np.array([f[0] for f in frames]), kappa_max, c2, d_policy)
+        dl = [0.0, *d.tolist(), 0.0]
+    for j in range(len(Wl) - 1):
         leg = math.hypot(Wl[j + 1][0] - Wl[j][0], Wl[j + 1][1] - Wl[j][1])
         need = dl[j] + dl[j + 1]
         if leg <= 0.0 or need > leg * (1.0 + rtol):
             raise LegTooShortError(j, need, leg)
     c1, _, c3, _ = _const(c2)
     out = []
-    for i, (g, di) in enumerate(zip(gam.tolist(), dl[1:-1], strict=True)):
-        if g < GAMMA_STRAIGHT:
+    for i, (gamma, cross, phi1, phi2) in enumerate(frames):
+        if gamma < GAMMA_STRAIGHT:
             continue
-        gamma, cross, phi1, phi2 = frames[i]
+        di = dl[i + 1]
         Bl, El = _spiral_local(gamma, 1.0 if cross >= 0.0 else -1.0, di, c1, c3)
-        out.append(Corner(i + 1, W[i + 1].copy(), gamma, di, phi1, phi2, Bl, El))
+        out.append(Corner(i + 1, np.array(Wl[i + 1]), gamma, di, phi1, phi2, Bl, El))
     return out
 
 

@@ -48,10 +48,10 @@ from .g2cbs import (
     SmoothingError,
     _const,
     _gamma,
+    _smooth_corners,
     corner_d,
     path_from_corners,
     peak_curvature,
-    smooth_corners,
 )
 from .geometry import CubicBezier, Path
 from .geometry.polyline import first_crossing
@@ -102,10 +102,10 @@ class _Smoothed:
 
 
 def _smooth_polyline(W: np.ndarray, kappa: float, c2: str, policy: str, gam: np.ndarray) -> _Smoothed:
-    """G2CBS corners of the polyline (the shared ``g2cbs.smooth_corners``, which checks that every leg holds
-    its corners)."""
+    """G2CBS corners of the polyline (the shared ``g2cbs.smooth_corners`` core, which checks that every leg
+    holds its corners)."""
     try:
-        corners = smooth_corners(W, kappa, c2, policy)
+        corners = _smooth_corners(W, kappa, c2, policy)  # W: this module's finite polyline
     except LegTooShortError as e:
         raise AvoidanceInfeasible(f"leg {e.leg} ({e.length:.4g} m) cannot hold its corners ({e.needed:.4g} m)"
                                   ) from None
@@ -591,7 +591,7 @@ def _solve_groups(W, groups, frames, circles, d_r, gam_r, tab, kappa, c2, side_m
                 raise _GroupUnfit(groups[bad])
             continue
         try:
-            corners = smooth_corners(Wp, kappa, c2, "min")
+            corners = _smooth_corners(Wp, kappa, c2, "min")  # Wp: assembled here, finite
         except LegTooShortError as e:  # a detour's leg cannot hold its corners: blame its group
             j = e.leg
             bad = _owner_of(owners, j)
