@@ -151,37 +151,39 @@ class DubinsPath:
         k = 1.0 / self.radius
         return tuple(s * k for s in _TURNS[self.word])  # type: ignore[return-value]
 
-    def states(self, min_length: float | None = None) -> list[tuple[int, float, float, float, float]]:
-        """(turn, length m, x m, y m, heading rad) at the start of each segment longer than ``min_length``
-        (m; default ``SNAP`` radii), chained from ``q0`` by the closed-form arc and line steps."""
+    def states(self, min_length: float | None = None) -> list[tuple[int, float, float, float, float, float, float]]:
+        """(turn, length m, x m, y m, heading rad, sin heading, cos heading) at the start of each segment
+        longer than ``min_length`` (m; default ``SNAP`` radii), chained from ``q0`` by the closed-form arc and
+        line steps (the sine and cosine ride along: the pieces and the clearance bounds reuse them)."""
         if min_length is None:
             if self._states is None:
                 self._states = self.states(SNAP * self.radius)
             return self._states
         x, y, h = self.q0
+        sh, ch = math.sin(h), math.cos(h)
         r = self.radius
         out = []
         for turn, s in zip(_TURNS[self.word], self.segments, strict=True):
             if s <= min_length:
                 continue
-            out.append((turn, s, x, y, h))
+            out.append((turn, s, x, y, h, sh, ch))
             if turn == 0:
-                x, y = x + s * math.cos(h), y + s * math.sin(h)
+                x, y = x + s * ch, y + s * sh
             else:
                 h1 = h + turn * s / r
-                x += turn * r * (math.sin(h1) - math.sin(h))
-                y -= turn * r * (math.cos(h1) - math.cos(h))
-                h = h1
+                sh1, ch1 = math.sin(h1), math.cos(h1)
+                x += turn * r * (sh1 - sh)
+                y -= turn * r * (ch1 - ch)
+                h, sh, ch = h1, sh1, ch1
         return out
 
-    def _build(self, state: tuple[int, float, float, float, float]) -> Arc | Line:
+    def _build(self, state: tuple[int, float, float, float, float, float, float]) -> Arc | Line:
         # the pieces' trusted builders: a state holds finite floats and a length > SNAP radii, so the checks
         # of Line / Arc.from_pose cannot fail; the arithmetic is Arc.from_pose's, written on floats
-        turn, s, x, y, h = state
+        turn, s, x, y, h, sh, ch = state
         if turn == 0:
-            return Line._trusted(x, y, s, math.cos(h), math.sin(h))
+            return Line._trusted(x, y, s, ch, sh)
         r = self.radius
-        sh, ch = math.sin(h), math.cos(h)
         return Arc._trusted(x - turn * r * sh, y + turn * r * ch, r, h - turn * _HALF_PI, turn * s / r)
 
     def piece(self, j: int) -> Arc | Line:
@@ -571,11 +573,11 @@ def connection_clearance(dp: DubinsPath, scenario: Scenario, circles: list | Non
             if states is None:
                 states = dp.states()
             c = math.inf
-            for j, (turn, _s, x, y, h) in enumerate(states):
+            for j, (turn, _s, x, y, _h, sh, ch) in enumerate(states):
                 if turn == 0:  # distance to the infinite line through (x, y) along h
-                    lb = abs((cx - x) * math.sin(h) - (cy - y) * math.cos(h))
+                    lb = abs((cx - x) * sh - (cy - y) * ch)
                 else:
-                    ax, ay = x - turn * r * math.sin(h), y + turn * r * math.cos(h)
+                    ax, ay = x - turn * r * sh, y + turn * r * ch
                     lb = abs(math.hypot(cx - ax, cy - ay) - r)
                 if lb - R >= c:
                     continue
