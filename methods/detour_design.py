@@ -113,6 +113,32 @@ def _tail(tab, i0: int):
     return t
 
 
+_SCACHE: dict = {}
+
+
+def _slices(tab, kappa: float, i0: int) -> tuple:
+    """The table at kappa from angle index i0 on, as design_candidates reads it: (tail table, d, d s,
+    -2 d s, 2 d sin theta, d off^T, 1/sin beta^T, cot beta^T, 1/den^T, theta list, cot list, d list,
+    -cot theta) (views), cached per (table, kappa, i0): plans at one kappa_max revisit a few i0."""
+    key = (id(tab), kappa, i0)
+    hit = _SCACHE.get(key)
+    if hit is not None and hit[0] is tab:
+        return hit[1]
+    isbT, cbT, idT, thl, cot = _edge_first(tab)
+    d, ds, mds2, need_sin, doffT, dl = _per_kappa(tab, kappa)
+    t = tab
+    if i0 > 0:
+        t = _tail(tab, i0)
+        d, ds, mds2, need_sin = d[i0:], ds[i0:], mds2[i0:], need_sin[i0:]
+        doffT, isbT, cbT, idT = doffT[:, i0:], isbT[:, i0:], cbT[:, i0:], idT[:, i0:]
+        thl, cot, dl = thl[i0:], cot[i0:], dl[i0:]
+    val = (t, d, ds, mds2, need_sin, doffT, isbT, cbT, idT, thl, cot, dl, -t.cot)  # -cot: exact negation
+    if len(_SCACHE) > 512:
+        _SCACHE.clear()
+    _SCACHE[key] = (tab, val)
+    return val
+
+
 def design_candidates(tab, kappa: float, c2: str, circles: np.ndarray, xlo: float, xhi: float,
                        L: float, left_merge: dict | None, right_merge: dict | None) -> CandidateList:
     """Candidate detours, best estimate first, for circles (nc, 3) = (xc, yc, R) in the normalised leg frame
@@ -132,20 +158,19 @@ def design_candidates(tab, kappa: float, c2: str, circles: np.ndarray, xlo: floa
     h (tan(theta1/2) + tan(theta2/2)) minus what the corners save over their polyline.
     """
     rows_c = circles.tolist() if isinstance(circles, np.ndarray) else circles
-    xcl = [float(c[0]) for c in rows_c]
-    ycl = [float(c[1]) for c in rows_c]
-    Rl = [float(c[2]) + DESIGN_MARGIN for c in rows_c]
-    nc = len(Rl)
-    h_top = max(max(y + r for y, r in zip(ycl, Rl, strict=True)), 1e-9)
+    nc = len(rows_c)
+    if nc == 1:
+        c0 = rows_c[0]
+        xcl, ycl, Rl = [float(c0[0])], [float(c0[1])], [float(c0[2]) + DESIGN_MARGIN]
+        h_top = max(ycl[0] + Rl[0], 1e-9)
+    else:
+        xcl = [float(c[0]) for c in rows_c]
+        ycl = [float(c[1]) for c in rows_c]
+        Rl = [float(c[2]) + DESIGN_MARGIN for c in rows_c]
+        h_top = max(max(y + r for y, r in zip(ycl, Rl, strict=True)), 1e-9)
     # a climb or descent shallower than atan(h_top / leg length) cannot fit: drop those angles (pruning only)
-    isbT, cbT, idT, thl, cot = _edge_first(tab)
-    i0 = max(bisect_left(thl, math.atan2(h_top, max(L, 1e-9))) - 1, 0)  # = np.searchsorted
-    d, ds, mds2, need_sin, doffT, dl = _per_kappa(tab, kappa)
-    if i0 > 0:
-        tab = _tail(tab, i0)
-        d, ds, mds2, need_sin = d[i0:], ds[i0:], mds2[i0:], need_sin[i0:]
-        doffT, isbT, cbT, idT = doffT[:, i0:], isbT[:, i0:], cbT[:, i0:], idT[:, i0:]
-        thl, cot, dl = thl[i0:], cot[i0:], dl[i0:]
+    i0 = max(bisect_left(_edge_first(tab)[3], math.atan2(h_top, max(L, 1e-9))) - 1, 0)  # = np.searchsorted
+    tab, d, ds, mds2, need_sin, doffT, isbT, cbT, idT, thl, cot, dl, neg_cot = _slices(tab, kappa, i0)
     th = tab.theta
     N = len(th)
     # variants (rows): 0 = W0/W1 side, 1 = W2/W3 side (mirrored), then the merged W0 / W3 variants.
@@ -153,62 +178,61 @@ def design_candidates(tab, kappa: float, c2: str, circles: np.ndarray, xlo: floa
     # length estimate's change from the side's end corner (W0's saving, or the merged waypoint's change)
     # rows ordered [W0/W1 side, its merged variant?, W2/W3 side (mirrored), its merged variant?] so that
     # the left and the right variants are contiguous blocks
+    nl = 2 if left_merge is not None else 1
+    V = nl + (2 if right_merge is not None else 1)
     rows = [(False, None)] + ([(False, left_merge)] if left_merge is not None else []) + [(True, None)] \
         + ([(True, right_merge)] if right_merge is not None else [])
-    V = len(rows)
-    nl = 2 if left_merge is not None else 1
-    mirrored = [mir for mir, _ in rows]
-    pinned = [mg is not None for _, mg in rows]
+    mirrored = [False] * nl + [True] * (V - nl)
+    pinned = [False, True][:nl] + [False, True][:V - nl]
+    merged = ([1] if left_merge is not None else []) + ([nl + 1] if right_merge is not None else [])
     base = np.empty((V, N))
     hneed = np.empty((V, N))  # least h from the climb-leg length: need * sin(theta)
     extra = np.empty((V, N))
-    merged = [k for k, (_, mg) in enumerate(rows) if mg is not None]
-    for k, (mir, mg) in enumerate(rows):
-        if mg is None:
-            base[k] = (d - xhi) if mir else (xlo + d)
-            hneed[k] = need_sin
-            extra[k] = mds2
-        else:
-            base[k] = -L if mir else 0.0
-    if merged:  # the merged variants, vectorised over their rows
-        mgs = [rows[k][1] for k in merged]
-        phi = np.array([[mg["phi"]] for mg in mgs])
-        gam = np.abs((th - phi + math.pi) % (2.0 * math.pi) - math.pi)
-        half = 0.5 * np.minimum(gam, math.pi - 1e-6)
-        dA = (_const(c2)[3] / kappa) * np.tan(half) / np.cos(half)  # eq. (19) at the merged waypoint
-        lim = np.array([[mg["length"] * (1.0 - 1e-9) - mg["d_far"]] for mg in mgs])
-        ok = (gam < math.pi - 1e-6) & (dA <= lim)
-        old = np.array([[mg["d_old"] * mg["s_old"]] for mg in mgs])
-        ex = old - dA * save(gam, c2) - ds
-        ex[~ok] = np.inf
-        hn = (dA + d) * tab.sin
-        if len(merged) == 1:
-            extra[merged[0]] = ex[0]
-            hneed[merged[0]] = hn[0]
-        else:
-            extra[merged] = ex
-            hneed[merged] = hn
-    sgn = np.array([-1.0 if mir else 1.0 for mir in mirrored])
+    np.add(xlo, d, out=base[0])  # W0/W1 side: xlo + d
+    np.subtract(d, xhi, out=base[nl])  # W2/W3 side (mirrored): d - xhi
+    hneed[0] = hneed[nl] = need_sin
+    extra[0] = extra[nl] = mds2
+    if left_merge is not None:
+        base[1] = 0.0
+    if right_merge is not None:
+        base[nl + 1] = -L
+    if merged:  # the merged variants, one row each (1-D arithmetic: one or two rows)
+        c4k = _const(c2)[3] / kappa
+        sg, sv = _save_table(c2)
+        for k in merged:
+            mg = rows[k][1]
+            gam = np.abs((th - mg["phi"] + math.pi) % (2.0 * math.pi) - math.pi)
+            half = 0.5 * np.minimum(gam, math.pi - 1e-6)
+            dA = c4k * np.tan(half) / np.cos(half)  # eq. (19) at the merged waypoint
+            ok = (gam < math.pi - 1e-6) & (dA <= mg["length"] * (1.0 - 1e-9) - mg["d_far"])
+            ex = (mg["d_old"] * mg["s_old"]) - dA * np.interp(gam, sg, sv, left=0.0) - ds  # save(gam, c2)
+            ex[~ok] = np.inf
+            extra[k] = ex
+            np.multiply(dA + d, tab.sin, out=hneed[k])
     # chords of the W1 chain: x1 <= cot(beta) h + sgn xc + Q; W0 in the window: x1 >= base + h cot(theta);
     # so h >= (base - sgn xc - Q) / (cot(beta) - cot(theta)) for every chord and circle
     if nc == 1 and tab.all_pos:  # the common case: edge axis first, no circle axis (the same float ops)
         x0c, y0c, r0 = xcl[0], ycl[0], Rl[0]
         QT = (doffT - r0) * isbT - cbT * y0c  # (ne, N)
-        u = base - sgn[:, None] * x0c  # (V, N)
-        hreq = (u[None, :, :] - QT[:, None, :]) * idT[:, None, :]  # (ne, V, N)
-        hmin = np.maximum(hreq.max(axis=0), hneed)
-        P = -tab.cot * y0c - r0 / tab.sin  # (N,)
+        u = base.copy()  # = base - sgn xc: sgn = +1 on the left rows, -1 on the mirrored ones (exact)
+        u[:nl] -= x0c
+        u[nl:] += x0c
+        hreq = u[None, :, :] - QT[:, None, :]
+        hreq *= idT[:, None, :]  # (ne, V, N)
+        hmin = hreq.max(axis=0)
+        np.maximum(hmin, hneed, out=hmin)
+        P = neg_cot * y0c - r0 / tab.sin  # = -cot(theta) yc - R / sin(theta)  (N,)
         if -r0 < y0c < 0.0:
             w = math.sqrt(max(r0 * r0 - y0c * y0c, 0.0))
             if y0c < 0.0 and abs(y0c) < r0:
-                P = np.where(tab.cos * w + tab.sin * y0c <= 0.0, np.maximum(P, -w), P)
-        climb_bad = u > P + 1e-12  # (V, N)
-        hmin[climb_bad] = np.inf
+                np.maximum(P, -w, out=P, where=tab.cos * w + tab.sin * y0c <= 0.0)
+        hmin[u > P + 1e-12] = np.inf  # the climb line cuts the circle
 
         def x1_bounds(t):  # per circle: the climb line's and the chords' (cot beta, intercept) at angle t
             return [P[t].item()], cbT[:, t].tolist(), [[q] for q in QT[:, t].tolist()]
     else:
         xc, yc, R = np.array(xcl), np.array(ycl), np.array(Rl)
+        sgn = np.array([-1.0 if mir else 1.0 for mir in mirrored])
         Q = (d[:, None, None] * tab.off[:, :, None] - R[None, None, :]) * tab.inv_sin_beta[:, :, None] \
             - tab.cot_beta[:, :, None] * yc[None, None, :]  # (N, ne, nc)
         u = base[:, :, None] - sgn[:, None, None] * xc[None, None, :]  # (V, N, nc)
