@@ -49,7 +49,6 @@ from .g2cbs import (
     _const,
     _gamma,
     _smooth_corners,
-    corner_d,
     path_from_corners,
     peak_curvature,
 )
@@ -77,6 +76,7 @@ def _route_d(W: np.ndarray, kappa: float, c2: str) -> tuple[np.ndarray, np.ndarr
     """Deflection and minimum d at every waypoint (0 at the two ends): ``g2cbs.corner_distances(W, kappa,
     c2, "min")`` (the same per-corner ``_gamma`` and eq. 19) on plain floats."""
     Wl = W.tolist()
+    c4 = _const(c2)[3]
     gam, d = [0.0], [0.0]
     for i in range(len(Wl) - 2):
         g = _gamma(Wl[i], Wl[i + 1], Wl[i + 2])[0]
@@ -84,7 +84,8 @@ def _route_d(W: np.ndarray, kappa: float, c2: str) -> tuple[np.ndarray, np.ndarr
             raise AvoidanceInfeasible(f"the route cannot be smoothed: waypoint {i + 1} is a U-turn (gamma = "
                                       f"{g:.12g} rad): no finite d smooths it")
         gam.append(g)
-        d.append(corner_d(g, kappa, c2) if g >= GAMMA_STRAIGHT else 0.0)
+        # eq. (19), corner_d's arithmetic (kappa is the scenario's, already validated)
+        d.append(c4 * math.tan(0.5 * g) / (kappa * math.cos(0.5 * g)) if g >= GAMMA_STRAIGHT else 0.0)
     gam.append(0.0)
     d.append(0.0)
     return np.array(gam), np.array(d)

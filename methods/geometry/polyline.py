@@ -40,35 +40,35 @@ def first_crossing(waypoints) -> tuple[int, int] | None:
     Proper crossings and touching (an end point on the other segment, to 1e-12 of the coordinates' scale)
     both count; consecutive legs share a waypoint and are not compared. Plain floats with a bounding-box
     test first: planners call this on every candidate polyline (a few dozen legs at most)."""
-    P = [(float(x), float(y)) for x, y in np.asarray(waypoints, dtype=float).tolist()]
+    P = np.asarray(waypoints, dtype=float).tolist()
     n = len(P) - 1
     if n < 3:
         return None
     scale = max(max(abs(x), abs(y)) for x, y in P) or 1.0
     tol = 1e-12 * scale
     area_tol = tol * scale
-    boxes = [(min(P[k][0], P[k + 1][0]) - tol, max(P[k][0], P[k + 1][0]) + tol,
-              min(P[k][1], P[k + 1][1]) - tol, max(P[k][1], P[k + 1][1]) + tol) for k in range(n)]
-
-    def orient(p, q, r) -> float:
-        return (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0])
-
-    def within(box, r) -> bool:
-        return box[0] <= r[0] <= box[1] and box[2] <= r[1] <= box[3]
-
+    boxes = [(min(ax, bx) - tol, max(ax, bx) + tol, min(ay, by) - tol, max(ay, by) + tol)
+             for (ax, ay), (bx, by) in zip(P, P[1:], strict=False)]
     for i in range(n - 2):
-        bi = boxes[i]
-        a, b = P[i], P[i + 1]
+        xlo, xhi, ylo, yhi = boxes[i]
+        (ax, ay), (bx, by) = P[i], P[i + 1]
+        ex, ey = bx - ax, by - ay
         for j in range(i + 2, n):
             bj = boxes[j]
-            if bi[1] < bj[0] or bj[1] < bi[0] or bi[3] < bj[2] or bj[3] < bi[2]:
+            if xhi < bj[0] or bj[1] < xlo or yhi < bj[2] or bj[3] < ylo:
                 continue
-            c, d = P[j], P[j + 1]
-            o1, o2, o3, o4 = orient(a, b, c), orient(a, b, d), orient(c, d, a), orient(c, d, b)
+            (cx, cy), (dx, dy) = P[j], P[j + 1]
+            fx, fy = dx - cx, dy - cy
+            o1 = ex * (cy - ay) - ey * (cx - ax)  # orientation of c, d about a -> b; of a, b about c -> d
+            o2 = ex * (dy - ay) - ey * (dx - ax)
+            o3 = fx * (ay - cy) - fy * (ax - cx)
+            o4 = fx * (by - cy) - fy * (bx - cx)
             if ((o1 > area_tol and o2 < -area_tol) or (o1 < -area_tol and o2 > area_tol)) and \
                     ((o3 > area_tol and o4 < -area_tol) or (o3 < -area_tol and o4 > area_tol)):
                 return i, j
-            if (abs(o1) <= area_tol and within(bi, c)) or (abs(o2) <= area_tol and within(bi, d)) or \
-                    (abs(o3) <= area_tol and within(bj, a)) or (abs(o4) <= area_tol and within(bj, b)):
+            if (abs(o1) <= area_tol and xlo <= cx <= xhi and ylo <= cy <= yhi) or \
+                    (abs(o2) <= area_tol and xlo <= dx <= xhi and ylo <= dy <= yhi) or \
+                    (abs(o3) <= area_tol and bj[0] <= ax <= bj[1] and bj[2] <= ay <= bj[3]) or \
+                    (abs(o4) <= area_tol and bj[0] <= bx <= bj[1] and bj[2] <= by <= bj[3]):
                 return i, j
     return None
