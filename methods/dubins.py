@@ -208,6 +208,12 @@ class DubinsPath:
             self._pieces = [self._build(st) if p is None else p for p, st in zip(self._pieces, states, strict=True)]
         return list(self._pieces)
 
+    def _piece_list(self) -> list[Arc | Line]:
+        """``pieces()`` without the copy (the method's hot path; callers must not modify it)."""
+        if self._pieces is None or None in self._pieces:
+            self.pieces()
+        return self._pieces  # type: ignore[return-value]
+
     @property
     def path(self) -> Path | None:
         """The geometry ``Path`` (Arc/Line pieces), or None for a zero-length path."""
@@ -657,54 +663,58 @@ class DubinsMethod(WaypointFollower):
         checked against ``scenario``'s safety circles (``_plan`` = ``avoidance_polyline`` + this)."""
         winfo = {} if winfo is None else winfo
         radius = 1.0 / scenario.kappa_max
-        poses = route_poses(poly, scenario.start_heading, scenario.end_heading)
+        P = np.asarray(poly, dtype=float).tolist()
+        heads = _headings(P, scenario.start_heading, scenario.end_heading)
         circles = _circles(scenario)
         pieces: list = []
         words: list[str] = []
         segments: list[tuple[float, float, float]] = []
         clearances: list[float] = []
         alternatives_used = 0
-        for i in range(len(poses) - 1):
-            q0, q1 = poses[i], poses[i + 1]
-            first = _shortest_checked_poses(q0, q1, radius)  # poses of floats; the scenario is validated
-            if not first.states():  # repeated pose in the polyline: nothing to join
-                words.append(first.word)
-                segments.append(first.segments)
+        q1 = (P[0][0], P[0][1], heads[0])
+        for i in range(len(P) - 1):
+            q0, q1 = q1, (P[i + 1][0], P[i + 1][1], heads[i + 1])
+            cand = _shortest_checked_poses(q0, q1, radius)  # poses of floats; the scenario is validated
+            if not cand.states():  # repeated pose in the polyline: nothing to join
+                words.append(cand.word)
+                segments.append(cand.segments)
                 clearances.append(math.inf)
                 continue
-            options = [first]
-            chosen = None
-            rejected: list[str] = []
-            k = 0
-            while k < len(options):
-                cand = options[k]
-                c, which = connection_clearance(cand, scenario, circles)
-                if c >= -CLEARANCE_TOL:
-                    chosen = (cand, c)
-                    break
-                rejected.append(f"{cand.word} ({cand.length:.6g} m) enters safety circle {which} by {-c:.3g} m")
-                if k == 0 and self.params["alternatives"]:
-                    options += [p for p in all_paths(q0, q1, radius)
-                                if not (p.word == first.word and _same_segments(p, first))]
-                k += 1
-            if chosen is None:
-                return PlanResult(
-                    "infeasible", None,
-                    f"connection {i} (waypoint {i} -> {i + 1}): no Dubins path of radius {radius:.6g} m clears "
-                    f"the safety circles: " + "; ".join(rejected),
-                    {"stage": "connection", "connection": i, "waypoints": poly, "headings":
-                     [p[2] for p in poses], "words": words, "rejected": rejected, **_prefixed(winfo)})
-            cand, c = chosen
-            if k > 0:
+            c, which = connection_clearance(cand, scenario, circles)
+            if c < -CLEARANCE_TOL:  # the shortest word enters a safety circle: the other words, by length
+                rejected = [f"{cand.word} ({cand.length:.6g} m) enters safety circle {which} by {-c:.3g} m"]
+                alt = self._alternative(cand, scenario, circles, rejected) if self.params["alternatives"] else None
+                if alt is None:
+                    return PlanResult(
+                        "infeasible", None,
+                        f"connection {i} (waypoint {i} -> {i + 1}): no Dubins path of radius {radius:.6g} m clears "
+                        f"the safety circles: " + "; ".join(rejected),
+                        {"stage": "connection", "connection": i, "waypoints": poly, "headings": heads,
+                         "words": words, "rejected": rejected, **_prefixed(winfo)})
+                cand, c = alt
                 alternatives_used += 1
-            pieces.extend(cand.pieces())
+            pieces += cand._piece_list()
             words.append(cand.word)
             segments.append(cand.segments)
             clearances.append(c)
-        info = {"waypoints": poly, "headings": [p[2] for p in poses], "words": words, "segments": segments,
+        info = {"waypoints": poly, "headings": heads, "words": words, "segments": segments,
                 "connection_clearance": clearances, "alternatives_used": alternatives_used, "radius": radius,
                 **_prefixed(winfo)}
         return PlanResult("ok", Path(pieces), "", info)
+
+    @staticmethod
+    def _alternative(first: DubinsPath, scenario: Scenario, circles: list,
+                     rejected: list[str]) -> tuple[DubinsPath, float] | None:
+        """The shortest other Dubins path of ``first``'s pose pair that clears the safety circles, with its
+        clearance; each rejected word is appended to ``rejected``."""
+        for cand in all_paths(first.q0, first.q1, first.radius):
+            if cand.word == first.word and _same_segments(cand, first):
+                continue
+            c, which = connection_clearance(cand, scenario, circles)
+            if c >= -CLEARANCE_TOL:
+                return cand, c
+            rejected.append(f"{cand.word} ({cand.length:.6g} m) enters safety circle {which} by {-c:.3g} m")
+        return None
 
 
 def _same_segments(a: DubinsPath, b: DubinsPath) -> bool:

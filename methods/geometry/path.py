@@ -9,9 +9,11 @@ from functools import cached_property
 
 import numpy as np
 
-from .pieces import Bezier, GeometryError, Line, Piece, wrap_angle
+from .pieces import Arc, Bezier, CubicBezier, GeometryError, Line, Piece, wrap_angle
 
 __all__ = ["Path", "Joint"]
+
+_PIECE_TYPES = frozenset({Line, Arc, Bezier, CubicBezier})
 
 
 @dataclass(frozen=True)
@@ -41,7 +43,8 @@ class Path:
         if not self.pieces:
             raise GeometryError("a Path needs at least one piece")
         for p in self.pieces:
-            if not isinstance(p, Piece):
+            # the exact type first: ABC isinstance costs more than the rest of a planner's Path
+            if type(p) not in _PIECE_TYPES and not isinstance(p, Piece):
                 raise GeometryError(f"a Path is made of Piece objects, got {type(p).__name__}")
 
     @cached_property

@@ -125,15 +125,14 @@ class Line(Piece):
     """
 
     def __init__(self, p0, p1, direction=None):
-        self.p0 = _as_point(p0, "Line start")
-        p1 = _as_point(p1, "Line end")
-        delta = p1 - self.p0
+        a0 = _as_point(p0, "Line start")
+        a1 = _as_point(p1, "Line end")
+        delta = a1 - a0
         self._length = float(math.hypot(delta[0], delta[1]))
         if self._length <= 0.0:
             raise GeometryError("a Line needs two distinct end points")
         if direction is None:
-            self._u = delta / self._length
-            self.p1 = p1
+            u = delta / self._length
         else:
             u = _as_point(direction, "Line direction")
             n = math.hypot(u[0], u[1])
@@ -141,9 +140,10 @@ class Line(Piece):
                 raise GeometryError(f"a Line direction must be a unit vector, got norm {n}")
             if float(np.dot(u, delta)) <= 0.0:
                 raise GeometryError("a Line direction must point from p0 towards p1")
-            self._u = u
-            self.p1 = self.p0 + self._length * u
-        self._heading = math.atan2(self._u[1], self._u[0])
+            a1 = a0 + self._length * u
+        self._f = (float(a0[0]), float(a0[1]), float(a1[0]), float(a1[1]), float(u[0]), float(u[1]))
+        self._arr = (a0, a1, u)
+        self._heading = math.atan2(u[1], u[0])
 
     @classmethod
     def _trusted(cls, x0: float, y0: float, length: float, ux: float, uy: float) -> Line:
@@ -151,12 +151,32 @@ class Line(Piece):
         direction (ux, uy), as floats (skips validation; used on planners' hot paths). The end point is
         p0 + length u, as the validated constructor computes it with a ``direction``."""
         self = cls.__new__(cls)
-        self.p0 = np.array((x0, y0))
+        self._f = (x0, y0, x0 + length * ux, y0 + length * uy, ux, uy)
+        self._arr = None
         self._length = length
-        self._u = np.array((ux, uy))
-        self.p1 = np.array((x0 + length * ux, y0 + length * uy))
         self._heading = math.atan2(uy, ux)
         return self
+
+    def _arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        # the (2,) arrays p0, p1, u, built on first use: planners build many pieces, few are sampled
+        if self._arr is None:
+            x0, y0, x1, y1, ux, uy = self._f
+            self._arr = (np.array((x0, y0)), np.array((x1, y1)), np.array((ux, uy)))
+        return self._arr
+
+    @property
+    def p0(self) -> np.ndarray:
+        """Start point (2,) (m)."""
+        return self._arrays()[0]
+
+    @property
+    def p1(self) -> np.ndarray:
+        """End point (2,) (m)."""
+        return self._arrays()[1]
+
+    @property
+    def _u(self) -> np.ndarray:
+        return self._arrays()[2]
 
     def __repr__(self) -> str:
         return f"Line({self.p0.tolist()}, {self.p1.tolist()})"
@@ -192,8 +212,7 @@ class Line(Piece):
     def project(self, p) -> tuple[float, float]:
         # scalar arithmetic, as in Arc.project: called per obstacle and per piece by every clearance check
         px, py = float(p[0]), float(p[1])
-        x0, y0 = float(self.p0[0]), float(self.p0[1])
-        ux, uy = float(self._u[0]), float(self._u[1])
+        x0, y0, _, _, ux, uy = self._f
         s = (px - x0) * ux + (py - y0) * uy
         s = 0.0 if s < 0.0 else (self._length if s > self._length else s)
         return s, math.hypot(px - (x0 + s * ux), py - (y0 + s * uy))
@@ -204,7 +223,8 @@ class Arc(Piece):
     and signed sweep (rad): positive counter-clockwise (a left turn, curvature +1/radius)."""
 
     def __init__(self, center, radius: float, start_angle: float, sweep: float):
-        self.center = _as_point(center, "Arc centre")
+        self._center = _as_point(center, "Arc centre")
+        self._cx, self._cy = float(self._center[0]), float(self._center[1])
         if not (math.isfinite(radius) and radius > 0.0):
             raise GeometryError(f"Arc radius must be a finite number > 0 m, got {radius!r}")
         if not (math.isfinite(start_angle) and math.isfinite(sweep)) or sweep == 0.0:
@@ -220,12 +240,19 @@ class Arc(Piece):
         """Builder for callers that already hold finite floats, radius > 0 and a non-zero sweep (skips
         validation; used on planners' hot paths)."""
         self = cls.__new__(cls)
-        self.center = np.array((cx, cy))
+        self._cx, self._cy, self._center = cx, cy, None
         self.radius = radius
         self.start_angle = start_angle
         self.sweep = sweep
         self._sign = 1.0 if sweep > 0 else -1.0
         return self
+
+    @property
+    def center(self) -> np.ndarray:
+        """Centre (2,) (m) (built on first use for arcs from the trusted builder)."""
+        if self._center is None:
+            self._center = np.array((self._cx, self._cy))
+        return self._center
 
     @classmethod
     def from_pose(cls, point, heading: float, curvature: float, length: float) -> Arc:
@@ -273,7 +300,7 @@ class Arc(Piece):
         # Scalar arithmetic (same formulas as point_at for the two end points): this is called per obstacle
         # and per piece by every clearance check, and numpy's per-call overhead dominated it.
         px, py = float(p[0]), float(p[1])
-        cx, cy = float(self.center[0]), float(self.center[1])
+        cx, cy = self._cx, self._cy
         r = self.radius
         vx, vy = px - cx, py - cy
         rho = math.hypot(vx, vy)
@@ -299,7 +326,7 @@ class Arc(Piece):
         px, py = float(p[0]), float(p[1])
         q = self.point_at(np.array([s_lo, s_hi]))
         cand = [(s_lo, math.hypot(q[0, 0] - px, q[0, 1] - py)), (s_hi, math.hypot(q[1, 0] - px, q[1, 1] - py))]
-        vx, vy = px - self.center[0], py - self.center[1]
+        vx, vy = px - self._cx, py - self._cy
         rho = math.hypot(vx, vy)
         if rho > 0.0:
             phi = (self._sign * (math.atan2(vy, vx) - self.start_angle)) % _TWO_PI
