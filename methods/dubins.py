@@ -310,7 +310,7 @@ def _normalise(q0, q1, radius) -> tuple[tuple, tuple, float, float, float, float
     return p0, p1, r, p0[2] - phi, p1[2] - phi, d
 
 
-def _pick(cands: list[tuple[float, float, float] | None]) -> int:
+def _pick(cands) -> int:
     """Index of the shortest word under the tie rule (None entries skipped)."""
     lengths = [_INF if c is None else c[0] + c[1] + c[2] for c in cands]
     best = min(lengths)
@@ -338,7 +338,10 @@ def _shortest_checked_poses(p0: tuple[float, float, float], p1: tuple[float, flo
 
 
 def _shortest(p0, p1, r: float, alpha: float, beta: float, d: float) -> DubinsPath:
-    cands = _words(alpha, beta, d)
+    sa, ca, sb, cb = math.sin(alpha), math.cos(alpha), math.sin(beta), math.cos(beta)
+    lsl, lsr, lrl = _left_words(alpha, beta, sa, ca, sb, cb, d)
+    rsr, rsl, rlr = _left_words(-alpha, -beta, -sa, ca, -sb, cb, d)
+    cands = (lsl, rsr, lsr, rsl, rlr, lrl)  # = _words(alpha, beta, d), in WORDS order
     i = _pick(cands)
     t, p, q = cands[i]  # type: ignore[misc]
     return DubinsPath(p0, p1, r, WORDS[i], (t * r, p * r, q * r))

@@ -312,10 +312,13 @@ def smooth_corners(waypoints, kappa_max: float, c2: C2Choice | float = "exact",
     return _smooth_corners(_check_polyline(waypoints), _check_kappa(kappa_max), c2, d_policy, rtol)
 
 
-def _smooth_corners(W: np.ndarray, kappa_max: float, c2, d_policy: str = "min", rtol: float = 1e-9) -> list[Corner]:
+def _smooth_corners(W: np.ndarray, kappa_max: float, c2, d_policy: str = "min", rtol: float = 1e-9,
+                    Wl: list | None = None) -> list[Corner]:
     """``smooth_corners`` on inputs already checked (W a finite (N, 2) float array, kappa_max a float > 0):
-    planners that build their own polylines call this on every candidate."""
-    Wl = W.tolist()  # plain floats: a few corners, scalar arithmetic
+    planners that build their own polylines call this on every candidate (``Wl``: ``W.tolist()`` when the
+    caller has it)."""
+    if Wl is None:
+        Wl = W.tolist()  # plain floats: a few corners, scalar arithmetic
     frames = [_gamma(Wl[i], Wl[i + 1], Wl[i + 2]) for i in range(len(Wl) - 2)]
     if d_policy == "min":  # eq. (19) per corner, the arithmetic of corner_d
         c4 = _const(c2)[3]

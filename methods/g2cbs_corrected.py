@@ -26,7 +26,7 @@ Units: metres, radians, 1/m. Frames: world; leg frames as in ``methods.avoidance
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -72,9 +72,9 @@ class AvoidanceInfeasible(SmoothingError):
         super().__init__(reason)
 
 
-def _route_d(W: np.ndarray, kappa: float, c2: str) -> tuple[np.ndarray, np.ndarray]:
-    """Deflection and minimum d at every waypoint (0 at the two ends): ``g2cbs.corner_distances(W, kappa,
-    c2, "min")`` (the same per-corner ``_gamma`` and eq. 19) on plain floats."""
+def _route_d(W: np.ndarray, kappa: float, c2: str) -> tuple[list[float], list[float]]:
+    """Deflection and minimum d at every waypoint (0 at the two ends), as lists of floats:
+    ``g2cbs.corner_distances(W, kappa, c2, "min")`` (the same per-corner ``_gamma`` and eq. 19)."""
     Wl = W.tolist()
     c4 = _const(c2)[3]
     gam, d = [0.0], [0.0]
@@ -88,7 +88,7 @@ def _route_d(W: np.ndarray, kappa: float, c2: str) -> tuple[np.ndarray, np.ndarr
         d.append(c4 * math.tan(0.5 * g) / (kappa * math.cos(0.5 * g)) if g >= GAMMA_STRAIGHT else 0.0)
     gam.append(0.0)
     d.append(0.0)
-    return np.array(gam), np.array(d)
+    return gam, d
 
 
 # -- smoothing and certification ------------------------------------------------------------------------------
@@ -123,9 +123,10 @@ def _d_of(corners, n: int) -> np.ndarray:
     return d
 
 
-def _vertex_angles(W: np.ndarray) -> np.ndarray:
-    """Deflection (rad) at every vertex, 0 at the two ends (one arctan2 call over plain-float cross/dot)."""
-    Wl = W.tolist()
+def _vertex_angles(W) -> np.ndarray:
+    """Deflection (rad) at every vertex, 0 at the two ends (one arctan2 call over plain-float cross/dot);
+    W: (N, 2) array or list of [x, y] floats."""
+    Wl = W.tolist() if isinstance(W, np.ndarray) else W
     cr, dt = [0.0], [1.0]  # arctan2(0, 1) = 0 at the ends
     for (x0, y0), (x1, y1), (x2, y2) in zip(Wl, Wl[1:], Wl[2:], strict=False):
         ax, ay, bx, by = x1 - x0, y1 - y0, x2 - x1, y2 - y1
@@ -209,20 +210,20 @@ def _to_path(sm: _Smoothed) -> Path:
 
 # -- groups on the route --------------------------------------------------------------------------------------
 
-@dataclass
 class _Group:
-    leg: int
-    members: list[int]  # obstacle indices
-    side: int = 1
-    sides: list[int] = field(default_factory=list)
-    cands: list = field(default_factory=list)
-    pick: int = 0
-    xlo: float = 0.0
-    xhi: float = 0.0
-    design: Design | None = None
-    pending: list[int] = field(default_factory=list)
-    make: Any = None
-    last_fail: str = ""
+    """One detour on a leg: its obstacles, side, window [xlo, xhi] (m along the leg) and candidates."""
+
+    __slots__ = ("leg", "members", "side", "sides", "cands", "pick", "xlo", "xhi", "design", "pending", "make",
+                 "last_fail")
+
+    def __init__(self, leg: int, members: list[int]):
+        self.leg, self.members = leg, members  # members: obstacle indices
+        self.side, self.sides, self.cands, self.pick = 1, [], [], 0
+        self.xlo = self.xhi = 0.0
+        self.design: Design | None = None
+        self.pending: list[int] = []
+        self.make: Any = None
+        self.last_fail = ""
 
 
 @dataclass
@@ -256,7 +257,7 @@ def _plan_route(W: np.ndarray, obstacles, kappa: float, side_mode: str, d_policy
     n = len(W)
     gam_r, d_r = _route_d(W, kappa, c2)
     Wl = W.tolist()
-    dl = d_r.tolist()
+    dl = d_r
     for j in range(n - 1):
         leg = math.hypot(Wl[j + 1][0] - Wl[j][0], Wl[j + 1][1] - Wl[j][1])
         need = dl[j] + dl[j + 1]
@@ -471,9 +472,9 @@ def _advance(g: _Group) -> bool:
     return True
 
 
-def _assemble(W, frames, groups) -> tuple[np.ndarray, list]:
-    """The polyline with every group's detour inserted; owners[i] = group index of vertex i (None for a
-    route waypoint, ('r', j) records the route index)."""
+def _assemble(W, frames, groups) -> tuple[np.ndarray, list, list]:
+    """The polyline with every group's detour inserted, as an (N, 2) array and as a list of (x, y) floats;
+    owners[i] = group index of vertex i (None for a route waypoint, ('r', j) records the route index)."""
     pts: list = []
     owners: list = []
     Wl = W.tolist()
@@ -510,7 +511,7 @@ def _assemble(W, frames, groups) -> tuple[np.ndarray, list]:
                 pts.append(Wl[j + 1])
                 owners.append(("m", gi, j + 1))
                 skip_start = True
-    return np.array(pts), owners
+    return np.array(pts), owners, pts
 
 
 def _owner_of(owners, i: int):
@@ -571,10 +572,10 @@ def _solve_groups(W, groups, frames, circles, d_r, gam_r, tab, kappa, c2, side_m
         if not _advance(g):
             raise _GroupUnfit(g)
     for _ in range(2 * MAX_CANDIDATES * max(1, len(groups)) + 2):
-        Wp, owners = _assemble(W, frames, groups)
+        Wp, owners, Wpl = _assemble(W, frames, groups)
         # no crossing waypoints (issue 4): a detour whose legs cross another leg is rejected and its group
         # tries its next candidate (a route that crosses itself is the route's own, and is let through)
-        if groups and (cross := first_crossing(Wp)) is not None:
+        if groups and (cross := first_crossing(Wpl)) is not None:
             blame = [b for b in (_owner_of(owners, cross[0]), _owner_of(owners, cross[0] + 1),
                                  _owner_of(owners, cross[1]), _owner_of(owners, cross[1] + 1)) if b is not None]
             if blame:
@@ -582,7 +583,7 @@ def _solve_groups(W, groups, frames, circles, d_r, gam_r, tab, kappa, c2, side_m
                 if not _advance(groups[blame[0]]):
                     raise _GroupUnfit(groups[blame[0]])
                 continue
-        gam = _vertex_angles(Wp)
+        gam = _vertex_angles(Wpl)
         uturn = [i for i, g in enumerate(gam.tolist()) if g > math.pi - UTURN_MARGIN]
         if uturn:
             bad = _owner_of(owners, uturn[0])
@@ -592,7 +593,7 @@ def _solve_groups(W, groups, frames, circles, d_r, gam_r, tab, kappa, c2, side_m
                 raise _GroupUnfit(groups[bad])
             continue
         try:
-            corners = _smooth_corners(Wp, kappa, c2, "min")  # Wp: assembled here, finite
+            corners = _smooth_corners(Wp, kappa, c2, "min", Wl=Wpl)  # Wp: assembled here, finite
         except LegTooShortError as e:  # a detour's leg cannot hold its corners: blame its group
             j = e.leg
             bad = _owner_of(owners, j)

@@ -171,13 +171,15 @@ class Scenario:
 
     @property
     def start_heading(self) -> float:
-        d = self.waypoints[1] - self.waypoints[0]
-        return math.atan2(d[1], d[0])
+        """Heading (rad, CCW from +x) of the first leg."""
+        (x0, y0), (x1, y1) = self.waypoints[:2].tolist()  # plain floats: planners read this per plan
+        return math.atan2(y1 - y0, x1 - x0)
 
     @property
     def end_heading(self) -> float:
-        d = self.waypoints[-1] - self.waypoints[-2]
-        return math.atan2(d[1], d[0])
+        """Heading (rad, CCW from +x) of the last leg."""
+        (x0, y0), (x1, y1) = self.waypoints[-2:].tolist()
+        return math.atan2(y1 - y0, x1 - x0)
 
     def with_(self, **changes) -> Scenario:
         """A copy with some fields replaced (validated again)."""

@@ -40,7 +40,8 @@ def first_crossing(waypoints) -> tuple[int, int] | None:
     Proper crossings and touching (an end point on the other segment, to 1e-12 of the coordinates' scale)
     both count; consecutive legs share a waypoint and are not compared. Plain floats with a bounding-box
     test first: planners call this on every candidate polyline (a few dozen legs at most)."""
-    P = np.asarray(waypoints, dtype=float).tolist()
+    # (a list of (x, y) floats is used as it is: planners hold their polylines that way)
+    P = waypoints if isinstance(waypoints, list) else np.asarray(waypoints, dtype=float).tolist()
     n = len(P) - 1
     if n < 3:
         return None
