@@ -211,7 +211,8 @@ def design_candidates(tab, kappa: float, c2: str, circles: np.ndarray, xlo: floa
             np.multiply(dA + d, tab.sin, out=hneed[k])
     # chords of the W1 chain: x1 <= cot(beta) h + sgn xc + Q; W0 in the window: x1 >= base + h cot(theta);
     # so h >= (base - sgn xc - Q) / (cot(beta) - cot(theta)) for every chord and circle
-    if nc == 1 and tab.all_pos:  # the common case: edge axis first, no circle axis (the same float ops)
+    one = nc == 1 and tab.all_pos
+    if one:  # the common case: edge axis first, no circle axis (the same float ops)
         x0c, y0c, r0 = xcl[0], ycl[0], Rl[0]
         QT = (doffT - r0) * isbT - cbT * y0c  # (ne, N)
         u = base.copy()  # = base - sgn xc: sgn = +1 on the left rows, -1 on the mirrored ones (exact)
@@ -228,8 +229,8 @@ def design_candidates(tab, kappa: float, c2: str, circles: np.ndarray, xlo: floa
                 np.maximum(P, -w, out=P, where=tab.cos * w + tab.sin * y0c <= 0.0)
         hmin[u > P + 1e-12] = np.inf  # the climb line cuts the circle
 
-        def x1_bounds(t):  # per circle: the climb line's and the chords' (cot beta, intercept) at angle t
-            return [P[t].item()], cbT[:, t].tolist(), [[q] for q in QT[:, t].tolist()]
+        def x1_bounds(t):  # the climb line's and the chords' (cot beta, intercept) at angle t
+            return P[t].item(), cbT[:, t].tolist(), QT[:, t].tolist()
     else:
         xc, yc, R = np.array(xcl), np.array(ycl), np.array(Rl)
         sgn = np.array([-1.0 if mir else 1.0 for mir in mirrored])
@@ -287,9 +288,9 @@ def design_candidates(tab, kappa: float, c2: str, circles: np.ndarray, xlo: floa
         def lim_x1(v, t):  # the least upper bound on W1's x from the climb line and the chords
             sv = -1.0 if mirrored[v] else 1.0
             Pt, cb, Qt = x1_bounds(t)
-            if nc == 1:
+            if one:  # x1_bounds gives the one circle's values unwrapped (same sums as the general form)
                 sx = sv * xcl[0]
-                return min(sx + Pt[0] + h * cot[t], min(c * h + sx + q[0] for c, q in zip(cb, Qt, strict=True)))
+                return min(sx + Pt + h * cot[t], min(c * h + sx + q for c, q in zip(cb, Qt, strict=True)))
             return min(min(sv * x + p for x, p in zip(xcl, Pt, strict=True)) + h * cot[t],
                        min(c * h + sv * x + q[m] for c, q in zip(cb, Qt, strict=True) for m, x in enumerate(xcl)))
 

@@ -505,7 +505,7 @@ def avoidance_polyline(scenario: Scenario, source: str = "avoidance") -> tuple[n
         poly, info = avoidance_waypoints(scenario)
     except (AvoidanceInfeasible, SmoothingError) as e:  # e.g. a U-turn route: no G2CBS waypoints exist
         raise WaypointsInfeasible(str(e)) from e
-    return np.array(poly, dtype=float), {"source": "avoidance", **dict(info)}
+    return np.asarray(poly, dtype=float), {"source": "avoidance", **info}  # both fresh per call
 
 
 class WaypointsInfeasible(ValueError):

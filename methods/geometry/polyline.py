@@ -48,17 +48,16 @@ def first_crossing(waypoints) -> tuple[int, int] | None:
     scale = max(max(abs(x), abs(y)) for x, y in P) or 1.0
     tol = 1e-12 * scale
     area_tol = tol * scale
-    boxes = [(min(ax, bx) - tol, max(ax, bx) + tol, min(ay, by) - tol, max(ay, by) + tol)
-             for (ax, ay), (bx, by) in zip(P, P[1:], strict=False)]
+    # per leg: its end points and its bounding box grown by tol
+    legs = [(ax, ay, bx, by, min(ax, bx) - tol, max(ax, bx) + tol, min(ay, by) - tol, max(ay, by) + tol)
+            for (ax, ay), (bx, by) in zip(P, P[1:], strict=False)]
     for i in range(n - 2):
-        xlo, xhi, ylo, yhi = boxes[i]
-        (ax, ay), (bx, by) = P[i], P[i + 1]
+        ax, ay, bx, by, xlo, xhi, ylo, yhi = legs[i]
         ex, ey = bx - ax, by - ay
         for j in range(i + 2, n):
-            bj = boxes[j]
-            if xhi < bj[0] or bj[1] < xlo or yhi < bj[2] or bj[3] < ylo:
+            cx, cy, dx, dy, pxl, pxh, pyl, pyh = legs[j]
+            if xhi < pxl or pxh < xlo or yhi < pyl or pyh < ylo:
                 continue
-            (cx, cy), (dx, dy) = P[j], P[j + 1]
             fx, fy = dx - cx, dy - cy
             o1 = ex * (cy - ay) - ey * (cx - ax)  # orientation of c, d about a -> b; of a, b about c -> d
             o2 = ex * (dy - ay) - ey * (dx - ax)
@@ -69,7 +68,7 @@ def first_crossing(waypoints) -> tuple[int, int] | None:
                 return i, j
             if (abs(o1) <= area_tol and xlo <= cx <= xhi and ylo <= cy <= yhi) or \
                     (abs(o2) <= area_tol and xlo <= dx <= xhi and ylo <= dy <= yhi) or \
-                    (abs(o3) <= area_tol and bj[0] <= ax <= bj[1] and bj[2] <= ay <= bj[3]) or \
-                    (abs(o4) <= area_tol and bj[0] <= bx <= bj[1] and bj[2] <= by <= bj[3]):
+                    (abs(o3) <= area_tol and pxl <= ax <= pxh and pyl <= ay <= pyh) or \
+                    (abs(o4) <= area_tol and pxl <= bx <= pxh and pyl <= by <= pyh):
                 return i, j
     return None
