@@ -24,7 +24,7 @@ Units: metres, radians, 1/m.
 from __future__ import annotations
 
 import math
-from typing import Literal, NamedTuple
+from typing import Literal
 
 import numpy as np
 
@@ -209,40 +209,90 @@ def _to_world(local: np.ndarray, origin, phi: float) -> np.ndarray:
                             origin[1] + s * local[:, 0] + c * local[:, 1]])
 
 
-def _spiral_local(gamma: float, sigma: float, d: float, c1: float, c3: float) -> tuple[np.ndarray, np.ndarray]:
-    """Eqs. (1)-(8) in the spirals' own frames: origin at the corner W2, x axis along u1 for B and along
-    u2 for E, sigma = sign of u1 x u2. In these frames B0, B1, B2 (E0, E1, E2) lie exactly on the x axis
-    and u_d (eq. 11) is (-cos(gamma/2), sigma sin(gamma/2)) for B and (cos(gamma/2), sigma sin(gamma/2))
-    for E, so the curvature keeps full relative precision even for tiny deflections."""
+def _spiral_floats(gamma: float, sigma: float, d: float, c1: float, c3: float) -> tuple[float, ...]:
+    """Eqs. (1)-(8) in the spirals' own frames, as 16 floats: B0..B3 then E0..E3, (x, y) each.
+
+    Origin at the corner W2, x axis along u1 for B and along u2 for E, sigma = sign of u1 x u2. In these
+    frames B0, B1, B2 (E0, E1, E2) lie exactly on the x axis and u_d (eq. 11) is (-cos(gamma/2),
+    sigma sin(gamma/2)) for B and (cos(gamma/2), sigma sin(gamma/2)) for E, so the curvature keeps full
+    relative precision even for tiny deflections."""
     g = c1 * c3 * d  # eq. (12)
     h = c3 * d  # eq. (13)
     k = 6.0 * c3 * math.cos(0.5 * gamma) * d / (c1 + 4.0)  # eq. (14), with cos(gamma/2) (errata 1)
     r = d - g - h  # |B2 - W2| = |E2 - W2|
     ch, sh = math.cos(0.5 * gamma), math.sin(0.5 * gamma)
-    B, E = np.array((d, 0.0,  # eq. (1)
-                     d - g, 0.0,  # eq. (2)
-                     r, 0.0,  # eq. (3)
-                     r - k * ch, sigma * k * sh,  # eq. (4): B2 + k u_d
-                     d, 0.0,  # eq. (5)
-                     d - g, 0.0,  # eq. (6)
-                     r, 0.0,  # eq. (7)
-                     r - k * ch, -sigma * k * sh)).reshape(2, 4, 2)  # eq. (8): E2 - k u_d (errata 2)
-    return B, E  # (4, 2) each (a flat tuple converts ~2.5x faster than nested lists)
+    return (d, 0.0,  # eq. (1)
+            d - g, 0.0,  # eq. (2)
+            r, 0.0,  # eq. (3)
+            r - k * ch, sigma * k * sh,  # eq. (4): B2 + k u_d
+            d, 0.0,  # eq. (5)
+            d - g, 0.0,  # eq. (6)
+            r, 0.0,  # eq. (7)
+            r - k * ch, -sigma * k * sh)  # eq. (8): E2 - k u_d (errata 2)
 
 
-class Corner(NamedTuple):
+def _spiral_local(gamma: float, sigma: float, d: float, c1: float, c3: float) -> tuple[np.ndarray, np.ndarray]:
+    """``_spiral_floats`` as two (4, 2) arrays (B, E)."""
+    B, E = np.array(_spiral_floats(gamma, sigma, d, c1, c3)).reshape(2, 4, 2)
+    return B, E
+
+
+class Corner:
     """One smoothed corner: waypoint index, the corner point W (m), deflection gamma (rad), d (m), and the
     spirals' control points in their own frames (``B_local`` at angle ``phi1`` = direction of u1,
-    ``E_local`` at ``phi2`` = direction of u2); world control points as ``B``, ``E``."""
+    ``E_local`` at ``phi2`` = direction of u2); world control points as ``B``, ``E``.
 
-    index: int
-    W: np.ndarray
-    gamma: float
-    d: float
-    phi1: float
-    phi2: float
-    B_local: np.ndarray
-    E_local: np.ndarray
+    ``Corner(index, W, gamma, d, phi1, phi2, B_local, E_local)``. Planners build many corners and draw
+    few: ``_smooth_corners`` keeps W and the control points as floats (``Wxy``, ``local_floats``) and the
+    arrays are built on first use. Immutable by convention."""
+
+    __slots__ = ("index", "gamma", "d", "phi1", "phi2", "Wxy", "local_floats", "_W", "_BE")
+
+    def __init__(self, index: int, W, gamma: float, d: float, phi1: float, phi2: float, B_local, E_local):
+        self.index, self.gamma, self.d, self.phi1, self.phi2 = index, gamma, d, phi1, phi2
+        self._W = np.asarray(W, dtype=float)
+        self.Wxy = (float(self._W[0]), float(self._W[1]))
+        Bl, El = np.asarray(B_local, dtype=float), np.asarray(E_local, dtype=float)
+        self._BE = (Bl, El)
+        self.local_floats = tuple(np.concatenate([Bl.ravel(), El.ravel()]).tolist())
+
+    @classmethod
+    def _of(cls, index: int, wx: float, wy: float, gamma: float, d: float, phi1: float, phi2: float,
+            local_floats: tuple[float, ...]) -> Corner:
+        self = cls.__new__(cls)
+        self.index, self.gamma, self.d, self.phi1, self.phi2 = index, gamma, d, phi1, phi2
+        self.Wxy, self.local_floats, self._W, self._BE = (wx, wy), local_floats, None, None
+        return self
+
+    def __repr__(self) -> str:
+        return (f"Corner(index={self.index}, W={list(self.Wxy)}, gamma={self.gamma!r}, d={self.d!r}, "
+                f"phi1={self.phi1!r}, phi2={self.phi2!r})")
+
+    def __reduce__(self):
+        return (Corner, (self.index, self.W, self.gamma, self.d, self.phi1, self.phi2, self.B_local, self.E_local))
+
+    @property
+    def W(self) -> np.ndarray:
+        """The corner point (2,) (m)."""
+        if self._W is None:
+            self._W = np.array(self.Wxy)
+        return self._W
+
+    def _arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        if self._BE is None:
+            B, E = np.array(self.local_floats).reshape(2, 4, 2)
+            self._BE = (B, E)
+        return self._BE
+
+    @property
+    def B_local(self) -> np.ndarray:
+        """B0..B3 (4, 2) in the frame at W with x along u1 (m)."""
+        return self._arrays()[0]
+
+    @property
+    def E_local(self) -> np.ndarray:
+        """E0..E3 (4, 2) in the frame at W with x along u2 (m)."""
+        return self._arrays()[1]
 
     @property
     def B(self) -> np.ndarray:
@@ -347,8 +397,9 @@ def _smooth_corners(W: np.ndarray, kappa_max: float, c2, d_policy: str = "min", 
         if gamma < GAMMA_STRAIGHT:
             continue
         di = dl[i + 1]
-        Bl, El = _spiral_local(gamma, 1.0 if cross >= 0.0 else -1.0, di, c1, c3)
-        out.append(Corner(i + 1, np.array(Wl[i + 1]), gamma, di, phi1, phi2, Bl, El))
+        wx, wy = Wl[i + 1]
+        out.append(Corner._of(i + 1, wx, wy, gamma, di, phi1, phi2,
+                              _spiral_floats(gamma, 1.0 if cross >= 0.0 else -1.0, di, c1, c3)))
     return out
 
 
@@ -383,7 +434,7 @@ def path_from_corners(waypoints, corners: list[Corner]) -> Path:
     for c in corners + [None]:
         if c is not None:
             # B0 = W + d (cos phi1, sin phi1): the same floats as the first spiral's P0
-            tx, ty = float(c.W[0]) + c.d * math.cos(c.phi1), float(c.W[1]) + c.d * math.sin(c.phi1)
+            tx, ty = c.Wxy[0] + c.d * math.cos(c.phi1), c.Wxy[1] + c.d * math.sin(c.phi1)
             j = c.index - 1  # the leg into the corner
         else:
             tx, ty = float(W[-1][0]), float(W[-1][1])
@@ -400,5 +451,5 @@ def path_from_corners(waypoints, corners: list[Corner]) -> Path:
         if c is not None:
             pieces += corner_pieces(c)
             # E0 = W + d (cos phi2, sin phi2): where the second spiral ends
-            cx, cy = float(c.W[0]) + c.d * math.cos(c.phi2), float(c.W[1]) + c.d * math.sin(c.phi2)
+            cx, cy = c.Wxy[0] + c.d * math.cos(c.phi2), c.Wxy[1] + c.d * math.sin(c.phi2)
     return Path(pieces)

@@ -159,7 +159,7 @@ def _certify(sm: _Smoothed, circles: list[tuple[float, float, float]]) -> list[t
     de Casteljau halves (``bezier_distance_lb``); the exact distance settles what the hulls leave open."""
     res = []
     lines = _line_segments(sm)
-    corners = [(c, float(c.W[0]), float(c.W[1]), c.d) for c in sm.corners]
+    corners = [(c, c.Wxy[0], c.Wxy[1], c.d) for c in sm.corners]
     for k, (cx, cy, R) in enumerate(circles):
         worst, where = math.inf, 0
         for j, a, b in lines:
@@ -185,14 +185,15 @@ def _certify(sm: _Smoothed, circles: list[tuple[float, float, float]]) -> list[t
 
 
 def _world_controls(c) -> tuple[list, list]:
-    """World control points of a g2cbs.Corner's two spirals, as lists of (x, y) (pure Python)."""
-    if not hasattr(c, "B_local"):  # pragma: no cover - an older Corner layout
-        return c.B.tolist(), c.E.tolist()
-    wx, wy = float(c.W[0]), float(c.W[1])
+    """World control points of a g2cbs.Corner's two spirals, as lists of (x, y) (pure Python, from the
+    corner's float control points; the same arithmetic as ``g2cbs._to_world``)."""
+    wx, wy = c.Wxy
+    L = c.local_floats
     out = []
-    for loc, phi in ((c.B_local, c.phi1), (c.E_local, c.phi2)):
+    for off, phi in ((0, c.phi1), (8, c.phi2)):
         co, si = math.cos(phi), math.sin(phi)
-        out.append([(wx + co * x - si * y, wy + si * x + co * y) for x, y in loc.tolist()])
+        pts = [(L[off + 2 * m], L[off + 2 * m + 1]) for m in range(4)]
+        out.append([(wx + co * x - si * y, wy + si * x + co * y) for x, y in pts])
     return out[0], out[1]
 
 
