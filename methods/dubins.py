@@ -154,32 +154,42 @@ class DubinsPath:
     def states(self, min_length: float | None = None) -> list[tuple[int, float, float, float, float, float, float]]:
         """(turn, length m, x m, y m, heading rad, sin heading, cos heading) at the start of each segment
         longer than ``min_length`` (m; default ``SNAP`` radii), chained from ``q0`` by the closed-form arc and
-        line steps (the sine and cosine ride along: the pieces and the clearance bounds reuse them)."""
+        line steps (the sine and cosine ride along: the pieces and the clearance bounds reuse them). With
+        the default, the pieces are built in the same pass (a connection that is kept needs them all)."""
         if min_length is None:
             if self._states is None:
-                self._states = self.states(SNAP * self.radius)
+                self._states, self._pieces = self._chain(SNAP * self.radius, True)
             return self._states
+        return self._chain(min_length, False)[0]
+
+    def _chain(self, min_length: float, build: bool) -> tuple[list, list | None]:
         x, y, h = self.q0
         sh, ch = math.sin(h), math.cos(h)
         r = self.radius
         out = []
+        pieces: list | None = [] if build else None
         for turn, s in zip(_TURNS[self.word], self.segments, strict=True):
             if s <= min_length:
                 continue
             out.append((turn, s, x, y, h, sh, ch))
+            # the pieces' trusted builders: finite floats and a length > SNAP radii, so the checks of Line /
+            # Arc.from_pose cannot fail; the arithmetic is Arc.from_pose's, written on floats
             if turn == 0:
+                if build:
+                    pieces.append(Line._trusted(x, y, s, ch, sh))  # type: ignore[union-attr]
                 x, y = x + s * ch, y + s * sh
             else:
+                if build:
+                    pieces.append(Arc._trusted(x - turn * r * sh, y + turn * r * ch, r, h - turn * _HALF_PI,  # type: ignore[union-attr]
+                                               turn * s / r))
                 h1 = h + turn * s / r
                 sh1, ch1 = math.sin(h1), math.cos(h1)
                 x += turn * r * (sh1 - sh)
                 y -= turn * r * (ch1 - ch)
                 h, sh, ch = h1, sh1, ch1
-        return out
+        return out, pieces
 
     def _build(self, state: tuple[int, float, float, float, float, float, float]) -> Arc | Line:
-        # the pieces' trusted builders: a state holds finite floats and a length > SNAP radii, so the checks
-        # of Line / Arc.from_pose cannot fail; the arithmetic is Arc.from_pose's, written on floats
         turn, s, x, y, h, sh, ch = state
         if turn == 0:
             return Line._trusted(x, y, s, ch, sh)
@@ -187,31 +197,21 @@ class DubinsPath:
         return Arc._trusted(x - turn * r * sh, y + turn * r * ch, r, h - turn * _HALF_PI, turn * s / r)
 
     def piece(self, j: int) -> Arc | Line:
-        """Piece ``j`` of ``pieces()`` (built alone, or taken from the built path)."""
-        states = self._states if self._states is not None else self.states()
-        if self._pieces is None:
-            self._pieces = [None] * len(states)
-        p = self._pieces[j]
-        if p is None:
-            p = self._pieces[j] = self._build(states[j])
-        return p
+        """Piece ``j`` of ``pieces()``."""
+        self.states()
+        return self._pieces[j]  # type: ignore[index]
 
     def pieces(self, min_length: float | None = None) -> list[Arc | Line]:
         """The ``Arc``/``Line`` pieces of the segments longer than ``min_length`` (m; default ``SNAP`` radii),
         chained from ``q0`` (each starts at the closed-form end of the previous: joints meet to rounding)."""
         if min_length is not None:
             return [self._build(st) for st in self.states(min_length)]
-        states = self._states if self._states is not None else self.states()
-        if self._pieces is None:
-            self._pieces = [self._build(st) for st in states]
-        elif None in self._pieces:
-            self._pieces = [self._build(st) if p is None else p for p, st in zip(self._pieces, states, strict=True)]
-        return list(self._pieces)
+        self.states()
+        return list(self._pieces)  # type: ignore[arg-type]
 
     def _piece_list(self) -> list[Arc | Line]:
         """``pieces()`` without the copy (the method's hot path; callers must not modify it)."""
-        if self._pieces is None or None in self._pieces:
-            self.pieces()
+        self.states()
         return self._pieces  # type: ignore[return-value]
 
     @property
