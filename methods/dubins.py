@@ -46,6 +46,7 @@ enters a safety circle.
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Sequence
 from typing import Any
 
@@ -483,6 +484,9 @@ def shortest_paths(q0s, q1s, radius: float) -> DubinsBatch:
 
 
 # -- shared by the dubins and dubins-fillet methods ------------------------------------------------------
+_STRATEGY: list = []  # [module, AvoidanceInfeasible, avoidance_waypoints] of methods.g2cbs_corrected
+
+
 def avoidance_polyline(scenario: Scenario, source: str = "avoidance") -> tuple[np.ndarray, dict]:
     """The polyline (N, 2) in metres that a method follows, and facts about it.
 
@@ -493,13 +497,19 @@ def avoidance_polyline(scenario: Scenario, source: str = "avoidance") -> tuple[n
     """
     if source == "route":
         return np.array(scenario.waypoints, dtype=float), {"source": "route"}
-    try:  # lazy: g2cbs_corrected may import this module
-        from .g2cbs_corrected import AvoidanceInfeasible, avoidance_waypoints
-    except ModuleNotFoundError as e:
-        if e.name != f"{__package__}.g2cbs_corrected":
-            raise
-        raise WaypointsUnavailable("the corrected G2CBS avoidance strategy (methods.g2cbs_corrected) is not "
-                                   "installed; use waypoints='route'") from None
+    mod = sys.modules.get(f"{__package__}.g2cbs_corrected")
+    if _STRATEGY and mod is not None and _STRATEGY[0] is mod:  # the module imported last time, unchanged
+        AvoidanceInfeasible, avoidance_waypoints = _STRATEGY[1], _STRATEGY[2]
+    else:
+        try:  # lazy: g2cbs_corrected may import this module
+            from .g2cbs_corrected import AvoidanceInfeasible, avoidance_waypoints
+        except ModuleNotFoundError as e:
+            if e.name != f"{__package__}.g2cbs_corrected":
+                raise
+            raise WaypointsUnavailable("the corrected G2CBS avoidance strategy (methods.g2cbs_corrected) is "
+                                       "not installed; use waypoints='route'") from None
+        # a relative import costs ~1 us per plan: keep its names while the module stays the same object
+        _STRATEGY[:] = [sys.modules.get(f"{__package__}.g2cbs_corrected"), AvoidanceInfeasible, avoidance_waypoints]
 
     try:
         poly, info = avoidance_waypoints(scenario)

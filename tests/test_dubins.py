@@ -185,7 +185,8 @@ def check_endpoint(dp, q1, tol):
     end = path.end
     assert math.hypot(end[0] - q1[0], end[1] - q1[1]) <= tol
     assert abs(wrap(path.end_heading - q1[2])) <= tol / dp.radius + 1e-12
-    assert math.isclose(path.length, dp.length, rel_tol=1e-12, abs_tol=1e-12)
+    # the path leaves out segments no longer than SNAP radii (documented): at most three of them
+    assert math.isclose(path.length, dp.length, rel_tol=1e-12, abs_tol=3 * SNAP * dp.radius + 1e-12)
 
 
 # -- endpoints ---------------------------------------------------------------------------------------------
@@ -201,6 +202,7 @@ def test_endpoint_reached_by_integrating_the_controls(q0, q1, r):
 
 @settings(max_examples=150, deadline=None)
 @given(pose, pose, radius)
+@example((-1.0, 0.0, 1e-10), (0.0, 0.0, 0.0), 1.0)  # a first arc of exactly SNAP radii, left out
 def test_path_pieces_end_at_goal_and_are_G1_with_curvature_in_the_set(q0, q1, r):
     dp = shortest_path(q0, q1, r)
     if dp.length == 0.0:
