@@ -220,7 +220,7 @@ def design_candidates(tab, kappa: float, c2: str, circles: np.ndarray, xlo: floa
         u[nl:] += x0c
         hreq = u[None, :, :] - QT[:, None, :]
         hreq *= idT[:, None, :]  # (ne, V, N)
-        hmin = hreq.max(axis=0)
+        hmin = np.maximum.reduce(hreq, axis=0)  # = hreq.max(axis=0), without its Python wrapper
         np.maximum(hmin, hneed, out=hmin)
         P = neg_cot * y0c - r0 / tab.sin  # = -cot(theta) yc - R / sin(theta)  (N,)
         if -r0 < y0c < 0.0:
@@ -320,7 +320,7 @@ def design_candidates(tab, kappa: float, c2: str, circles: np.ndarray, xlo: floa
     estimates: dict[int, float] = {}
 
     def next_key():
-        f = int(np.argmin(flat))
+        f = int(flat.argmin())  # (the method: np.argmin's dispatch costs more than the search)
         v = float(flat[f])
         if not math.isfinite(v):
             return None
