@@ -263,29 +263,30 @@ def segment_distance(ax: float, ay: float, bx: float, by: float, px: float, py: 
 
 
 def _hull_lb(P: list[tuple[float, float]], px: float, py: float) -> float:
-    """A rigorous lower bound on the distance from p to the convex hull of the control points P: the largest
-    of (a) the disc bound about the centroid, (b) the separation along the chord's normal, (c) the separation
-    along the direction from p to the nearest control point. (b), (c): for a unit n, every hull point q has
-    n.(q - p) >= min_i n.(P_i - p), hence |q - p| >= that minimum."""
+    """A rigorous lower bound on the distance from p to the convex hull of the four control points P: the
+    larger of (b) the separation along the chord's normal and (c) the separation along the direction from p
+    to the nearest control point. For a unit n, every hull point q has n.(q - p) >= min_i n.(P_i - p),
+    hence |q - p| >= that minimum. (Written out for four points: this runs per de Casteljau piece.)"""
+    (x0, y0), (x1, y1), (x2, y2), (x3, y3) = P
+    a0, b0, a1, b1, a2, b2, a3, b3 = x0 - px, y0 - py, x1 - px, y1 - py, x2 - px, y2 - py, x3 - px, y3 - py
     best = -math.inf
     # (b) chord normal
-    (x0, y0), (x3, y3) = P[0], P[-1]
     cx, cy = x3 - x0, y3 - y0
     L = math.hypot(cx, cy)
     if L > 0.0:
         nx, ny = -cy / L, cx / L
-        if nx * (x0 - px) + ny * (y0 - py) < 0.0:
+        if nx * a0 + ny * b0 < 0.0:
             nx, ny = -nx, -ny
-        best = max(best, min(nx * (x - px) + ny * (y - py) for x, y in P))
-    # (c) towards the nearest control point
-    dmin, qx, qy = math.inf, 0.0, 0.0
-    for x, y in P:
-        dd = math.hypot(x - px, y - py)
+        best = min(nx * a0 + ny * b0, nx * a1 + ny * b1, nx * a2 + ny * b2, nx * a3 + ny * b3)
+    # (c) towards the nearest control point (the first of equals)
+    dmin, qa, qb = math.hypot(a0, b0), a0, b0
+    for a, b in ((a1, b1), (a2, b2), (a3, b3)):
+        dd = math.hypot(a, b)
         if dd < dmin:
-            dmin, qx, qy = dd, x, y
+            dmin, qa, qb = dd, a, b
     if dmin > 0.0:
-        nx, ny = (qx - px) / dmin, (qy - py) / dmin
-        best = max(best, min(nx * (x - px) + ny * (y - py) for x, y in P))
+        nx, ny = qa / dmin, qb / dmin
+        best = max(best, min(nx * a0 + ny * b0, nx * a1 + ny * b1, nx * a2 + ny * b2, nx * a3 + ny * b3))
     return best
 
 

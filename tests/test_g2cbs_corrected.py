@@ -325,6 +325,18 @@ def test_bezier_distance_bound_is_a_lower_bound(theta, px, py, depth):
             assert lb >= exact - 0.05  # and it converges with depth
 
 
+@settings(max_examples=80, deadline=None)
+@given(st.lists(st.tuples(st.floats(-5, 5), st.floats(-5, 5)), min_size=4, max_size=4),
+       st.floats(-6, 6), st.floats(-6, 6), st.integers(0, 4))
+def test_bezier_distance_bound_is_a_lower_bound_for_any_cubic(P, px, py, depth):
+    """The hull bounds hold for any control polygon (loops, cusps, repeated points), not only spirals."""
+    Pa = np.array(P, dtype=float)
+    if np.hypot(*(Pa[-1] - Pa[0])) + np.abs(np.diff(Pa, axis=0)).sum() < 1e-6:
+        return  # a point, not a curve
+    exact = CubicBezier(Pa).min_distance((px, py))
+    assert bezier_distance_lb(P, px, py, math.inf, depth=depth) <= exact + 1e-12
+
+
 def test_chain_sub_arcs_stay_on_the_corner_side():
     """Each sub-arc between consecutive chain vertices lies on the outer (corner) side of its chord."""
     from methods.g2cbs import corner_spirals
