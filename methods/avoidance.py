@@ -27,14 +27,17 @@ class LegFrame:
     """Local frame of the leg A -> B: origin A (m), unit direction u, unit left normal v, length L (m).
 
     ``_f`` = (Ax, Ay, ux, uy) as floats, for the scalar fast paths; the arrays ``A``, ``u``, ``v`` are
-    built on first use (planners mostly need the floats). Treat it as immutable."""
+    built on first use (planners mostly need the floats), read-only."""
 
     __slots__ = ("_f", "L", "_arrays")
 
     def __init__(self, A, u, v, L: float):
         self._f = (float(A[0]), float(A[1]), float(u[0]), float(u[1]))
         self.L = float(L)
-        self._arrays = (np.asarray(A, dtype=float), np.asarray(u, dtype=float), np.asarray(v, dtype=float))
+        arrays = (np.array(A, dtype=float), np.array(u, dtype=float), np.array(v, dtype=float))  # copies
+        for a in arrays:
+            a.flags.writeable = False
+        self._arrays = arrays
 
     def __repr__(self) -> str:
         ax, ay, ux, uy = self._f
@@ -56,7 +59,10 @@ class LegFrame:
     def _arr(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         if self._arrays is None:
             ax, ay, ux, uy = self._f
-            self._arrays = (np.array((ax, ay)), np.array((ux, uy)), np.array((-uy, ux)))
+            arrays = (np.array((ax, ay)), np.array((ux, uy)), np.array((-uy, ux)))
+            for a in arrays:
+                a.flags.writeable = False  # views of the floats the fast paths read
+            self._arrays = arrays
         return self._arrays
 
     @property

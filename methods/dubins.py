@@ -484,9 +484,6 @@ def shortest_paths(q0s, q1s, radius: float) -> DubinsBatch:
 
 
 # -- shared by the dubins and dubins-fillet methods ------------------------------------------------------
-_STRATEGY: list = []  # [module, AvoidanceInfeasible, avoidance_waypoints] of methods.g2cbs_corrected
-
-
 def avoidance_polyline(scenario: Scenario, source: str = "avoidance") -> tuple[np.ndarray, dict]:
     """The polyline (N, 2) in metres that a method follows, and facts about it.
 
@@ -497,10 +494,12 @@ def avoidance_polyline(scenario: Scenario, source: str = "avoidance") -> tuple[n
     """
     if source == "route":
         return np.array(scenario.waypoints, dtype=float), {"source": "route"}
+    # the module's names, read from the module each call (a patched or reloaded module is seen); the
+    # import statement only when it is not loaded yet (it costs ~1 us of import machinery per plan)
     mod = sys.modules.get(f"{__package__}.g2cbs_corrected")
-    if _STRATEGY and mod is not None and _STRATEGY[0] is mod:  # the module imported last time, unchanged
-        AvoidanceInfeasible, avoidance_waypoints = _STRATEGY[1], _STRATEGY[2]
-    else:
+    AvoidanceInfeasible = getattr(mod, "AvoidanceInfeasible", None)
+    avoidance_waypoints = getattr(mod, "avoidance_waypoints", None)
+    if AvoidanceInfeasible is None or avoidance_waypoints is None:
         try:  # lazy: g2cbs_corrected may import this module
             from .g2cbs_corrected import AvoidanceInfeasible, avoidance_waypoints
         except ModuleNotFoundError as e:
@@ -508,8 +507,6 @@ def avoidance_polyline(scenario: Scenario, source: str = "avoidance") -> tuple[n
                 raise
             raise WaypointsUnavailable("the corrected G2CBS avoidance strategy (methods.g2cbs_corrected) is "
                                        "not installed; use waypoints='route'") from None
-        # a relative import costs ~1 us per plan: keep its names while the module stays the same object
-        _STRATEGY[:] = [sys.modules.get(f"{__package__}.g2cbs_corrected"), AvoidanceInfeasible, avoidance_waypoints]
 
     try:
         poly, info = avoidance_waypoints(scenario)
@@ -529,8 +526,16 @@ class WaypointsUnavailable(RuntimeError):
 def interior_headings(polyline: np.ndarray, start_heading: float, end_heading: float) -> np.ndarray:
     """Heading (rad) at every point of the polyline: ``start_heading``/``end_heading`` at the ends, the
     bisector of the two legs at each interior point, θ_in + δ/2 with δ = atan2(cross, dot) the signed
-    deflection in (−π, π] (for a U-turn, δ = π: the heading turns left by π/2)."""
-    return np.array(_headings(np.asarray(polyline, dtype=float).tolist(), start_heading, end_heading))
+    deflection in (−π, π] (for a U-turn, δ = π: the heading turns left by π/2). Raises ``DubinsError``
+    unless the polyline is (N, 2) with N >= 2."""
+    return np.array(_headings(_polyline_list(polyline), start_heading, end_heading))
+
+
+def _polyline_list(polyline) -> list:
+    W = np.asarray(polyline, dtype=float)
+    if W.ndim != 2 or W.shape[1] != 2 or W.shape[0] < 2:
+        raise DubinsError(f"polyline must be an (N, 2) array of points (m) with N >= 2, got shape {W.shape}")
+    return W.tolist()
 
 
 def _headings(W: list, start_heading: float, end_heading: float) -> list[float]:
@@ -543,16 +548,13 @@ def _headings(W: list, start_heading: float, end_heading: float) -> list[float]:
         if delta == -math.pi:  # exact U-turn with a negative zero cross product: keep the rule "left"
             delta = math.pi
         h.append(th_in + 0.5 * delta)
-    if len(W) > 1:
-        h.append(float(end_heading))
-    else:
-        h[0] = float(end_heading)
+    h.append(float(end_heading))  # (callers pass N >= 2 points)
     return h
 
 
 def route_poses(polyline: np.ndarray, start_heading: float, end_heading: float) -> list[tuple[float, float, float]]:
     """Poses (x m, y m, heading rad) at the polyline's points, with ``interior_headings``."""
-    P = np.asarray(polyline, dtype=float).tolist()
+    P = _polyline_list(polyline)
     h = _headings(P, start_heading, end_heading)
     return [(x, y, t) for (x, y), t in zip(P, h, strict=True)]
 

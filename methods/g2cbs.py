@@ -244,17 +244,17 @@ class Corner:
 
     ``Corner(index, W, gamma, d, phi1, phi2, B_local, E_local)``. Planners build many corners and draw
     few: ``_smooth_corners`` keeps W and the control points as floats (``Wxy``, ``local_floats``) and the
-    arrays are built on first use. Immutable by convention."""
+    arrays are built on first use, read-only (the floats are the one source of the corner)."""
 
     __slots__ = ("index", "gamma", "d", "phi1", "phi2", "Wxy", "local_floats", "_W", "_BE")
 
     def __init__(self, index: int, W, gamma: float, d: float, phi1: float, phi2: float, B_local, E_local):
         self.index, self.gamma, self.d, self.phi1, self.phi2 = index, gamma, d, phi1, phi2
-        self._W = np.asarray(W, dtype=float)
-        self.Wxy = (float(self._W[0]), float(self._W[1]))
+        Wa = np.asarray(W, dtype=float)
+        self.Wxy = (float(Wa[0]), float(Wa[1]))
         Bl, El = np.asarray(B_local, dtype=float), np.asarray(E_local, dtype=float)
-        self._BE = (Bl, El)
         self.local_floats = tuple(np.concatenate([Bl.ravel(), El.ravel()]).tolist())
+        self._W = self._BE = None  # arrays are built from the floats, the one source, on first use
 
     @classmethod
     def _of(cls, index: int, wx: float, wy: float, gamma: float, d: float, phi1: float, phi2: float,
@@ -275,13 +275,16 @@ class Corner:
     def W(self) -> np.ndarray:
         """The corner point (2,) (m)."""
         if self._W is None:
-            self._W = np.array(self.Wxy)
+            W = np.array(self.Wxy)
+            W.flags.writeable = False
+            self._W = W
         return self._W
 
     def _arrays(self) -> tuple[np.ndarray, np.ndarray]:
         if self._BE is None:
-            B, E = np.array(self.local_floats).reshape(2, 4, 2)
-            self._BE = (B, E)
+            BE = np.array(self.local_floats).reshape(2, 4, 2)
+            BE.flags.writeable = False
+            self._BE = (BE[0], BE[1])
         return self._BE
 
     @property

@@ -333,3 +333,31 @@ def test_deterministic_pickles_and_validates(name):
         m.plan("not a scenario")
     with pytest.raises(ValueError):
         get_method(name, waypoints="nope")
+
+
+def test_headings_reject_a_polyline_that_is_not_n_by_2():
+    from methods.dubins import DubinsError, route_poses
+
+    for bad in ([(0.0, 0.0)], np.zeros((3, 3)), np.zeros(4)):
+        with pytest.raises(DubinsError, match=r"\(N, 2\)"):
+            interior_headings(bad, 0.0, 0.0)
+        with pytest.raises(DubinsError, match=r"\(N, 2\)"):
+            route_poses(bad, 0.0, 0.0)
+
+
+def test_avoidance_waypoints_are_read_from_the_strategy_module_each_call(monkeypatch):
+    """A patched strategy function is used (nothing caches the function itself)."""
+    import methods.g2cbs_corrected as gc
+    from methods.dubins import avoidance_polyline
+
+    real, _ = avoidance_polyline(STRAIGHT)  # the strategy is imported and has been used once
+    calls = []
+
+    def fake(scenario, **params):
+        calls.append(scenario)
+        return np.array(scenario.waypoints, dtype=float), {"fake": True}
+
+    monkeypatch.setattr(gc, "avoidance_waypoints", fake)
+    poly, info = avoidance_polyline(STRAIGHT)
+    assert calls == [STRAIGHT] and info["fake"] is True
+    assert np.array_equal(poly, STRAIGHT.waypoints) and len(real) > len(poly)

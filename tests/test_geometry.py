@@ -262,3 +262,19 @@ def test_clearance_to_obstacles():
     assert path.clearance(obs, physical=True) == pytest.approx(1.0)
     assert path.clearance([Obstacle([5, 0.5], 1.0, 1.0)]) == pytest.approx(-1.5)
     assert path.clearance([]) == math.inf
+
+
+def test_line_and_arc_arrays_are_read_only_views_of_their_floats():
+    """The scalar paths (project) and the array paths (point_at) read one geometry: a caller's array is
+    copied, and the piece's own arrays cannot be written."""
+    p0, p1 = np.array([0.0, 0.0]), np.array([4.0, 0.0])
+    line = Line(p0, p1)
+    p0[1] = 5.0  # the caller's array, changed after construction
+    assert line.project((2.0, 1.0)) == (2.0, 1.0) and np.array_equal(line.point_at(0.0)[0], [0.0, 0.0])
+    c = np.array([1.0, 2.0])
+    arc = Arc(c, 2.0, 0.0, math.pi / 2)
+    c[0] = -9.0
+    assert arc.min_distance((1.0, 2.0)) == pytest.approx(2.0) and np.array_equal(arc.center, [1.0, 2.0])
+    for a in (line.p0, line.p1, arc.center, Line._trusted(0.0, 0.0, 1.0, 1.0, 0.0).p1):
+        with pytest.raises(ValueError):
+            a[0] = 1.0

@@ -122,6 +122,9 @@ class Line(Piece):
     ``direction`` (a unit vector) may be given when it is known more precisely than p1 - p0 conveys, e.g.
     the direction of the route leg a short connecting segment lies on; the segment then runs from p0 along
     it for |p1 - p0| metres.
+
+    The defining floats are the one source of the geometry; ``p0``, ``p1`` are read-only (2,) arrays built
+    from them on first use (planners build many lines and sample few).
     """
 
     def __init__(self, p0, p1, direction=None):
@@ -142,7 +145,7 @@ class Line(Piece):
                 raise GeometryError("a Line direction must point from p0 towards p1")
             a1 = a0 + self._length * u
         self._f = (float(a0[0]), float(a0[1]), float(a1[0]), float(a1[1]), float(u[0]), float(u[1]))
-        self._arr = (a0, a1, u)
+        self._arr = None  # built from _f on first use: the floats are the one source of the geometry
         self._heading = math.atan2(u[1], u[0])
 
     @classmethod
@@ -161,7 +164,10 @@ class Line(Piece):
         # the (2,) arrays p0, p1, u, built on first use: planners build many pieces, few are sampled
         if self._arr is None:
             x0, y0, x1, y1, ux, uy = self._f
-            self._arr = (np.array((x0, y0)), np.array((x1, y1)), np.array((ux, uy)))
+            arr = (np.array((x0, y0)), np.array((x1, y1)), np.array((ux, uy)))
+            for a in arr:
+                a.flags.writeable = False  # views of the floats: writing them would split the geometry
+            self._arr = arr
         return self._arr
 
     @property
@@ -220,11 +226,12 @@ class Line(Piece):
 
 class Arc(Piece):
     """Circular arc: centre (m), radius (m) > 0, start angle (rad) of the start point seen from the centre,
-    and signed sweep (rad): positive counter-clockwise (a left turn, curvature +1/radius)."""
+    and signed sweep (rad): positive counter-clockwise (a left turn, curvature +1/radius). ``center`` is a
+    read-only (2,) array built on first use from the centre's floats, which the scalar paths read."""
 
     def __init__(self, center, radius: float, start_angle: float, sweep: float):
-        self._center = _as_point(center, "Arc centre")
-        self._cx, self._cy = float(self._center[0]), float(self._center[1])
+        c = _as_point(center, "Arc centre")
+        self._cx, self._cy, self._center = float(c[0]), float(c[1]), None  # the floats are the one source
         if not (math.isfinite(radius) and radius > 0.0):
             raise GeometryError(f"Arc radius must be a finite number > 0 m, got {radius!r}")
         if not (math.isfinite(start_angle) and math.isfinite(sweep)) or sweep == 0.0:
@@ -251,7 +258,9 @@ class Arc(Piece):
     def center(self) -> np.ndarray:
         """Centre (2,) (m) (built on first use for arcs from the trusted builder)."""
         if self._center is None:
-            self._center = np.array((self._cx, self._cy))
+            c = np.array((self._cx, self._cy))
+            c.flags.writeable = False  # a view of the floats: writing it would split the geometry
+            self._center = c
         return self._center
 
     @classmethod
