@@ -105,10 +105,13 @@ def dense_csc_length(q0, q1, r: float, word: str, n: int = 4000) -> float:
 
     grid = np.linspace(0.0, 2.0 * math.pi, n + 1)
     vals = np.array([lateral(a) for a in grid])
+    # a root on a grid point (e.g. a = 0: the goal straight ahead) shows as a rounding-sized value that
+    # need not change sign across either neighbouring cell: count it as a root there
+    tol = 1e-12 * (r + float(np.hypot(*(c1 - c0))))
     best = math.inf
     for i in range(n):
-        if vals[i] == 0.0 or vals[i] * vals[i + 1] < 0.0:
-            a = grid[i] if vals[i] == 0.0 else brentq(lateral, grid[i], grid[i + 1], xtol=1e-14, rtol=1e-15)
+        if abs(vals[i]) <= tol or vals[i] * vals[i + 1] < 0.0:
+            a = grid[i] if abs(vals[i]) <= tol else brentq(lateral, grid[i], grid[i + 1], xtol=1e-14, rtol=1e-15)
             p, th = depart(a)
             u = np.array([math.cos(th), math.sin(th)])
             line = float(np.dot(c1 - p, u))
@@ -367,6 +370,7 @@ def test_shortest_is_min_over_words_with_tie_rule(q0, q1, r):
 @settings(max_examples=12, deadline=None)
 @given(pose, pose, st.floats(0.5, 5.0))
 @example((-1.0, 0.0, 6.50810217785734e-285), (0.0, 0.0, 0.0), 1.0)  # heading 1e-285: no 2 pi loop
+@example((-1.0, 1.0, 0.0), (0.0, 1.0, 0.0), 1.5587539746006935)  # straight ahead: a root at a = 0
 def test_each_word_matches_a_dense_search(q0, q1, r):
     assume(not degenerate(q0, q1, r))
     for w in WORDS:

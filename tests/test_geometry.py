@@ -89,8 +89,11 @@ def test_arc_distance_closed_form_inside_span():
 bez_pts = st.lists(point, min_size=4, max_size=4).map(np.array)
 
 
+@pytest.mark.filterwarnings("ignore::scipy.integrate.IntegrationWarning")  # convergence is asserted below
 @given(bez_pts)
 @example(np.array([(1.0, 1.0), (8.0, 0.0), (0.0, 1.0), (0.0, 1.0)]))  # P2 = P3: speed 0 at t = 1
+@example(np.array([(0.0, 0.0), (0.0, 0.0078125), (16.0, 0.0), (0.0, 0.0)]))  # a near-cusp at t = 2/3
+@example(np.array([(1.0, 0.0), (0.0, 0.0), (36.0, 1.0), (0.0, 0.0)]))  # speed 9e-3 at t = 0.665
 @settings(max_examples=60, deadline=None)
 def test_bezier_length_against_adaptive_quadrature(P):
     b = CubicBezier(P)
@@ -104,7 +107,13 @@ def test_bezier_length_against_adaptive_quadrature(P):
     quartic = np.polynomial.Polynomial.fit(t, (d ** 2).sum(axis=1), 4, domain=[0, 1], window=[0, 1])
     # (a stationary point at an end, e.g. P2 = P3, is one already: a break 1e-15 inside it starves quad)
     pts = [r.real for r in quartic.deriv().roots() if abs(r.imag) < 1e-9 and 1e-6 < r.real < 1 - 1e-6]
-    ref, err = quad(lambda x: b.speed_t(x)[0], 0, 1, epsabs=1e-13, epsrel=1e-13, limit=400, points=pts or None)
+    # one quad per interval between them, with geometric sub-breaks on either side (a near-cusp minimum
+    # is a near-kink: sqrt(a (t - t0)^2 + eps^2) bends on the scale eps, which quad alone cannot find)
+    near = [r + sg * 10.0 ** -k for r in pts for sg in (-1.0, 1.0) for k in range(1, 8)]
+    edges = sorted({0.0, 1.0, *pts, *(x for x in near if 0.0 < x < 1.0)})
+    parts = [quad(lambda x: b.speed_t(x)[0], a, c, epsabs=1e-14, epsrel=1e-14, limit=2000)
+             for a, c in zip(edges, edges[1:], strict=False)]
+    ref, err = sum(p[0] for p in parts), sum(p[1] for p in parts)
     assert err <= 1e-9 * max(ref, 1.0)  # the reference itself is converged
     assert b.length == pytest.approx(ref, rel=1e-8)
     # and the polyline through dense points is never longer than the curve
@@ -113,6 +122,8 @@ def test_bezier_length_against_adaptive_quadrature(P):
 
 
 @given(bez_pts, point)
+@example(np.array([(0.0, -4.0), (0.0, 0.0), (0.0, 0.0), (0.0, 1e-07)]), (0.0, 0.0))  # slow through q
+@example(np.array([(11.0, -2.0), (0.0, 0.0), (0.0, 0.0), (0.0, 1e-07)]), (0.0, 0.0))  # a root the roots miss
 @settings(max_examples=80, deadline=None)
 def test_bezier_distance_is_exact_minimum(P, q):
     b = CubicBezier(P)
@@ -125,6 +136,8 @@ def test_bezier_distance_is_exact_minimum(P, q):
 
 
 @given(bez_pts)
+@example(np.array([(0.0, 0.0), (31.0, 0.0), (30.0, 85.0), (4.0, 90.0)]))  # a narrow peak grids missed
+@example(np.array([(17.0, 0.0), (0.0, 0.0), (0.0, 0.0), (0.0, 1e-05)]))  # a root far off its peak
 @settings(max_examples=60, deadline=None)
 def test_bezier_max_curvature_bounds_dense_samples(P):
     b = CubicBezier(P)
@@ -136,6 +149,23 @@ def test_bezier_max_curvature_bounds_dense_samples(P):
     speed = b.speed_t(np.linspace(0, 1, 2001))
     if speed.min() > 1e-2 * speed.mean():  # away from near-cusps the dense grid resolves the peak
         assert k <= k_dense * (1 + 1e-4) + 1e-12
+
+
+@given(bez_pts)
+@example(np.array([(0.0, 0.0), (31.0, 0.0), (30.0, 85.0), (4.0, 90.0)]))
+@example(np.array([(34.0, 0.0), (1.0, 1.0), (0.0, 0.0), (0.0, 0.25)]))  # a degree-9 root 1e-6 off its peak
+@settings(max_examples=60, deadline=None)
+def test_bezier_max_curvature_rate_bounds_dense_samples(P):
+    """|dk/ds| at its stationary points: never below a dense sample, and resolved by it away from cusps."""
+    b = CubicBezier(P)
+    r_dense = np.max(np.abs(b.curvature_rate_t(np.linspace(0, 1, 200001))))
+    if not np.isfinite(r_dense):
+        return  # an exact cusp
+    r = b.max_abs_curvature_rate()
+    assert r >= r_dense * (1 - 1e-12)
+    speed = b.speed_t(np.linspace(0, 1, 2001))
+    if speed.min() > 1e-2 * speed.mean():
+        assert r <= r_dense * (1 + 1e-4) + 1e-12
 
 
 def test_bezier_curvature_closed_form_parabola():

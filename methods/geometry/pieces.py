@@ -369,6 +369,15 @@ def _roots_in_unit(c: np.ndarray, lo: float = 0.0, hi: float = 1.0, imag_tol: fl
     return np.sort(r[(r >= lo) & (r <= hi)])
 
 
+def _poly_sub(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a - b for power-basis coefficient arrays of any lengths."""
+    n = max(len(a), len(b))
+    out = np.zeros(n)
+    out[: len(a)] += a
+    out[: len(b)] -= b
+    return out
+
+
 @lru_cache(maxsize=16)
 def _power_matrix(n: int) -> np.ndarray:
     """M (n+1, n+1) with power-basis coefficients a = M @ P: a_j = C(n, j) sum_i C(j, i) (-1)^(j-i) P_i."""
@@ -668,48 +677,90 @@ class Bezier(Piece):
             cache[which] = (t, np.abs(getattr(self, which)(t)))
         return cache[which]
 
-    def _max_abs(self, which: str, floor: float = 0.0) -> float:
-        """Maximum of |fun(t)| on [0, 1] (``which`` names a ``*_t`` method): dense samples, then each local
-        maximum of the samples at or above ``max(floor, half the sampled maximum)`` is refined by nested
-        grids (9 points per bracket, bracket shrunk 4x per round, 14 rounds: t to ~1e-10), all brackets at
-        once."""
+    def sampled_max_abs_curvature(self) -> float:
+        """max |curvature| (1/m) over the dense sample grid only (a lower bound of the exact maximum)."""
+        return float(self._samples_abs("curvature_t")[1].max())
+
+    @cached_property
+    def _curvature_polys(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Power-basis polynomials (local frame) S, D and dD/dt with D = |d1|^2 and dk/dt = S / D^(5/2),
+        S = (d1 x d3) D - 3 (d1 x d2) (d1 . d2); d1, d2, d3 the first three derivatives of B(t)."""
+        c1, c2, c3 = self._c1, self._c2, self._c3
+        mul = np.convolve  # power-basis product (the polynomial module's wrappers cost ~10x more here)
+        cr12 = mul(c1[:, 0], c2[:, 1]) - mul(c1[:, 1], c2[:, 0])
+        cr13 = mul(c1[:, 0], c3[:, 1]) - mul(c1[:, 1], c3[:, 0])
+        D = mul(c1[:, 0], c1[:, 0]) + mul(c1[:, 1], c1[:, 1])
+        dot12 = mul(c1[:, 0], c2[:, 0]) + mul(c1[:, 1], c2[:, 1])
+        return _poly_sub(mul(cr13, D), 3.0 * mul(cr12, dot12)), D, 2.0 * dot12
+
+    @cached_property
+    def _curvature_rate_stationary(self) -> np.ndarray:
+        """Parameters in [0, 1] where d/dt (dk/ds) = 0: dk/ds = S / D^3, so the real roots of
+        S' D - 3 S D' (degree <= 6n - 9: 9 for a cubic)."""
+        if self.degree < 2:
+            return np.zeros(0)
+        S, D, dD = self._curvature_polys
+        dS = S[1:] * np.arange(1, len(S)) if len(S) > 1 else np.zeros(1)
+        T = _poly_sub(np.convolve(dS, D), 3.0 * np.convolve(S, dD))
+        return _roots_in_unit(T, 0.0, 1.0, imag_tol=1e-5)
+
+    @cached_property
+    def _curvature_stationary(self) -> np.ndarray:
+        """Parameters in [0, 1] where d curvature / dt = 0. With d1, d2, d3 the first three derivatives of
+        B(t), dk/dt = S / |d1|^5 and S = (d1 x d3) |d1|^2 - 3 (d1 x d2) (d1 . d2), a polynomial of degree
+        <= 4n - 6 (6 for a cubic): its real roots."""
+        if self.degree < 2:
+            return np.zeros(0)
+        # near-double roots (flat curvature tops) come back with small imaginary parts: keep them
+        return _roots_in_unit(self._curvature_polys[0], 0.0, 1.0, imag_tol=1e-5)
+
+    def max_abs_curvature(self, floor: float = 0.0) -> float:
+        """Exact maximum |curvature| (1/m): over the dense sample grid (which holds both ends) and at the
+        stationary points of the curvature (``_curvature_stationary``), as ``_max_abs_at`` locates them; inf
+        at an exact cusp. ``floor`` is accepted for callers that only need the value when it is >= floor;
+        the result is exact either way."""
+        return self._max_abs_at("curvature_t", self._curvature_stationary)
+
+    def _max_abs_at(self, which: str, roots: np.ndarray) -> float:
+        """max |fun| on [0, 1]: the dense samples (both ends included), refined by nested 9-point grids
+        (bracket shrunk 4x per round) in two sets of brackets at once: +-1e-6 about each stationary point
+        (a companion-matrix root carries ~1e-8 relative error, more near a cusp) and the neighbours of
+        each sampled local maximum of at least half the sampled maximum (what the roots miss when their
+        polynomial is ill-conditioned: near a cusp a root can sit well outside +-1e-6 of its peak). inf if a
+        value is not finite (a cusp)."""
         t, v = self._samples_abs(which)
         if not np.all(np.isfinite(v)):
             return math.inf
         best = float(v.max())
-        interior = np.nonzero((v[1:-1] >= v[:-2]) & (v[1:-1] >= v[2:]))[0] + 1
-        interior = interior[v[interior] >= max(floor, 0.5 * best)]
-        if len(interior) == 0:
+        peaks = np.nonzero((v[1:-1] >= v[:-2]) & (v[1:-1] >= v[2:]))[0] + 1
+        peaks = peaks[v[peaks] >= 0.5 * best]
+        lo = np.concatenate([roots - 1e-6, t[peaks - 1]])
+        hi = np.concatenate([roots + 1e-6, t[peaks + 1]])
+        if lo.size == 0:
             return best
+        lo, hi = np.clip(lo, 0.0, 1.0), np.clip(hi, 0.0, 1.0)
         fun = getattr(self, which)
-        lo, hi = t[interior - 1], t[interior + 1]
         grid = np.linspace(0.0, 1.0, 9)
-        for _ in range(14):
+        rows = np.arange(lo.size)
+        # a sample bracket (<= 1/32 wide) needs 16 rounds to ~1e-11; root brackets (2e-6) need 8
+        for _ in range(16 if len(peaks) else 8):
             pts = lo[:, None] + (hi - lo)[:, None] * grid[None, :]
             vals = np.abs(fun(pts.ravel())).reshape(pts.shape)
             if not np.all(np.isfinite(vals)):
                 return math.inf
             best = max(best, float(vals.max()))
-            k = np.argmax(vals, axis=1)
-            centre = pts[np.arange(len(k)), k]
+            centre = pts[rows, np.argmax(vals, axis=1)]
             half = (hi - lo) / 8.0
             lo, hi = np.maximum(centre - half, 0.0), np.minimum(centre + half, 1.0)
         return best
-
-    def sampled_max_abs_curvature(self) -> float:
-        """max |curvature| (1/m) over the dense sample grid only (a lower bound of the exact maximum)."""
-        return float(self._samples_abs("curvature_t")[1].max())
-
-    def max_abs_curvature(self, floor: float = 0.0) -> float:
-        """Exact maximum |curvature| (1/m); local maxima below ``floor`` are not refined (the result is
-        then exact whenever it is >= floor)."""
-        return self._max_abs("curvature_t", floor)
 
     def sampled_max_abs_curvature_rate(self) -> float:
         return float(self._samples_abs("curvature_rate_t")[1].max())
 
     def max_abs_curvature_rate(self, floor: float = 0.0) -> float:
-        return self._max_abs("curvature_rate_t", floor)
+        """Exact maximum |dk/ds| (1/m^2): the dense samples and the stationary points of dk/ds
+        (``_curvature_rate_stationary``); ``floor`` as in ``max_abs_curvature``."""
+        return self._max_abs_at("curvature_rate_t", self._curvature_rate_stationary)
 
 
     @cached_property
@@ -721,8 +772,8 @@ class Bezier(Piece):
     def project_t(self, p, t_lo: float = 0.0, t_hi: float = 1.0) -> tuple[float, float]:
         """Closest point to p over t in [t_lo, t_hi] (default the whole curve): (t, distance). Exact: the
         stationary points of the squared distance are the real roots of its derivative, a polynomial of
-        degree 2n - 1; the chosen root is polished by Newton steps (companion-matrix roots carry ~1e-8
-        relative error)."""
+        degree 2n - 1; the chosen root is polished by Newton steps on (B - p) . B' (companion-matrix roots
+        carry ~1e-8 relative error)."""
         a = self._power
         ax = a[:, 0].copy()
         ay = a[:, 1].copy()
@@ -738,18 +789,59 @@ class Bezier(Piece):
         vals = npoly.polyval(tc, ax) ** 2 + npoly.polyval(tc, ay) ** 2
         i = int(np.argmin(vals))
         t_best, v_best = float(tc[i]), float(vals[i])
+        c1 = self._c1
+        if t_best in (t_lo, t_hi) and t_lo < t_hi:
+            # the best is an end, yet the distance falls going inwards: the companion roots missed an
+            # interior minimum (an ill-conditioned derivative, e.g. a curve that nearly stops near p).
+            # Find the minima as - to + sign changes of f = (B - p) . B' on a scan, then bisect them.
+            f_end = (npoly.polyval(t_best, ax) * npoly.polyval(t_best, c1[:, 0])
+                     + npoly.polyval(t_best, ay) * npoly.polyval(t_best, c1[:, 1]))
+            if (t_best == t_hi and f_end > 0.0) or (t_best == t_lo and f_end < 0.0):
+                t_best, v_best = self._scan_min(ax, ay, t_lo, t_hi, t_best, v_best)
         if t_lo < t_best < t_hi:
-            d2sq = npoly.polyder(dsq)
+            # Newton on the geometric form f(t) = (B(t) - p) . B'(t), f' = |B'|^2 + (B - p) . B'': unlike the
+            # expanded polynomial it keeps its accuracy where the curve is slow and passes close to p
+            c2 = self._c2
             t = t_best
-            for _ in range(4):
-                h = npoly.polyval(t, d2sq)
-                if h <= 0:
+            for _ in range(8):
+                rx, ry = npoly.polyval(t, ax), npoly.polyval(t, ay)
+                ux, uy = npoly.polyval(t, c1[:, 0]), npoly.polyval(t, c1[:, 1])
+                h = ux * ux + uy * uy + rx * npoly.polyval(t, c2[:, 0]) + ry * npoly.polyval(t, c2[:, 1])
+                if not h > 0:
                     break
-                t = min(max(t - npoly.polyval(t, dsq) / h, t_lo), t_hi)
+                t_new = min(max(t - (rx * ux + ry * uy) / h, t_lo), t_hi)
+                if t_new == t:
+                    break
+                t = t_new
             v = float(npoly.polyval(t, ax) ** 2 + npoly.polyval(t, ay) ** 2)
             if v < v_best:
                 t_best, v_best = t, v
         return t_best, math.sqrt(max(v_best, 0.0))
+
+    def _scan_min(self, ax, ay, t_lo: float, t_hi: float, t_best: float, v_best: float) -> tuple[float, float]:
+        """The least squared distance at the - to + sign changes of f = (B - p) . B' over a 65-point scan
+        of [t_lo, t_hi], each bisected to 1e-15 (ax, ay: power coefficients of B - p, local frame)."""
+        c1 = self._c1
+        ts = np.linspace(t_lo, t_hi, 65)
+
+        def f(t):
+            return (npoly.polyval(t, ax) * npoly.polyval(t, c1[:, 0])
+                    + npoly.polyval(t, ay) * npoly.polyval(t, c1[:, 1]))
+
+        fs = f(ts)
+        k = np.nonzero((fs[:-1] < 0.0) & (fs[1:] >= 0.0))[0]
+        if k.size == 0:
+            return t_best, v_best
+        lo, hi = ts[k], ts[k + 1]
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            neg = f(mid) < 0.0
+            lo, hi = np.where(neg, mid, lo), np.where(neg, hi, mid)
+        for t in np.concatenate([lo, hi]):
+            v = float(npoly.polyval(t, ax) ** 2 + npoly.polyval(t, ay) ** 2)
+            if v < v_best:
+                t_best, v_best = float(t), v
+        return t_best, v_best
 
     def min_distance(self, p) -> float:
         return self.project_t(p)[1]
