@@ -139,24 +139,18 @@ class Path:
         return self.heading_at(self.stations(step))
 
     # -- exact extrema ---------------------------------------------------------------------------------
-    def _max_over_pieces(self, exact: str, sampled: str) -> float:
-        # Lines and arcs are exact at once; Béziers are sampled densely first, and only the local maxima
-        # within 10% of the best sample anywhere on the path are refined (a refinement gains far less than
-        # 10% over a neighbouring sample on the dense grid), so the path's maximum stays exact.
-        curves = [p for p in self.pieces if isinstance(p, Bezier)]
-        best = max((getattr(p, exact)() for p in self.pieces if not isinstance(p, Bezier)), default=0.0)
-        if curves:
-            floor = 0.9 * max(best, max(getattr(p, sampled)() for p in curves))
-            best = max(best, max(getattr(p, exact)(floor) for p in curves))
-        return best
+    def _max_over_pieces(self, exact: str) -> float:
+        # every piece exactly: lines and arcs by formula, Béziers at the stationary points of the quantity
+        # (no piece is skipped on a sampled bound: near a cusp a peak can exceed every sample by far)
+        return max((getattr(p, exact)() for p in self.pieces), default=0.0)
 
     def max_curvature(self) -> float:
         """Exact maximum |curvature| (1/m) over the continuous path, piece by piece."""
-        return self._max_over_pieces("max_abs_curvature", "sampled_max_abs_curvature")
+        return self._max_over_pieces("max_abs_curvature")
 
     def max_curvature_rate(self) -> float:
         """Maximum |d curvature / ds| (1/m^2) inside the pieces (jumps at joints are in ``joints()``)."""
-        return self._max_over_pieces("max_abs_curvature_rate", "sampled_max_abs_curvature_rate")
+        return self._max_over_pieces("max_abs_curvature_rate")
 
     def project(self, point, s_min: float = 0.0, s_max: float | None = None) -> tuple[float, float]:
         """Closest point of the continuous path to ``point``: (s, distance) in metres.
