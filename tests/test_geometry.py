@@ -294,6 +294,18 @@ def test_clearance_to_obstacles():
     assert path.clearance([]) == math.inf
 
 
+def test_near_cusp_extremes_found_by_a_stress_run():
+    """Cases an independent stress run (6000 cubics against exact rational arithmetic) found missed: a
+    curvature peak 6.4e-10 from the end, and two near-minima of the distance at two slow points."""
+    P = np.array([[18.774517970366944, -21.77406492693298], [29.84555304489976, 49.99193273297426],
+                  [-40.848228970747414, -39.00741741526449], [-40.848228888297356, -39.007417295695525]])
+    assert CubicBezier(P).max_abs_curvature() == pytest.approx(7.876759532196298e17, rel=1e-3)
+    P = np.array([[-27.0648441883892, -51.52130447551276], [-21.340749673004638, 2.5995223335470516],
+                  [-29.135278967688624, -71.09708921547727], [-26.155626226149675, -42.92472604910199]])
+    d = CubicBezier(P).min_distance((-26.860516705714744, -49.589406126249784))
+    assert d == pytest.approx(6.190644458607281e-08, abs=1e-12)  # the dense, refined reference
+
+
 def test_line_and_arc_arrays_are_read_only_views_of_their_floats():
     """The scalar paths (project) and the array paths (point_at) read one geometry: a caller's array is
     copied, and the piece's own arrays cannot be written."""

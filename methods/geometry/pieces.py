@@ -369,6 +369,14 @@ def _roots_in_unit(c: np.ndarray, lo: float = 0.0, hi: float = 1.0, imag_tol: fl
     return np.sort(r[(r >= lo) & (r <= hi)])
 
 
+def _horner1(c: list[float], t: float) -> float:
+    """The power-basis polynomial c (a list of floats) at one t, in plain floats."""
+    r = c[-1]
+    for k in range(len(c) - 2, -1, -1):
+        r = r * t + c[k]
+    return r
+
+
 def _poly_sub(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """a - b for power-basis coefficient arrays of any lengths."""
     n = max(len(a), len(b))
@@ -670,7 +678,8 @@ class Bezier(Piece):
             # it is nearly a cusp (elsewhere the uniform grid resolves the curvature)
             sp = self.speed_t(np.array([0.0, 0.5, 1.0]))
             near_cusp_ends = [r for r, v in ((0.0, sp[0]), (1.0, sp[2])) if v < 0.1 * max(sp.max(), 1e-300)]
-            off = np.geomspace(1e-7, 0.05, 24)
+            # down to 1e-13 of the parameter: a near-cusp peak can sit 1e-11 from an end
+            off = np.geomspace(1e-13, 0.05, 40)
             t = np.concatenate([t] + [np.clip(r + sgn * off, 0.0, 1.0)
                                       for r in (*near_cusp_ends, *self._speed_minima) for sgn in (-1.0, 1.0)])
             t = np.unique(t)
@@ -772,8 +781,8 @@ class Bezier(Piece):
     def project_t(self, p, t_lo: float = 0.0, t_hi: float = 1.0) -> tuple[float, float]:
         """Closest point to p over t in [t_lo, t_hi] (default the whole curve): (t, distance). Exact: the
         stationary points of the squared distance are the real roots of its derivative, a polynomial of
-        degree 2n - 1; the chosen root is polished by Newton steps on (B - p) . B' (companion-matrix roots
-        carry ~1e-8 relative error)."""
+        degree 2n - 1; the best three are polished by Newton steps on (B - p) . B' (companion-matrix roots
+        carry ~1e-8 relative error, far more where the curve is slow near p)."""
         a = self._power
         ax = a[:, 0].copy()
         ay = a[:, 1].copy()
@@ -783,13 +792,13 @@ class Bezier(Piece):
         sq = npoly.polyadd(npoly.polymul(ax, ax), npoly.polymul(ay, ay))
         dsq = npoly.polyder(sq)
         roots = _roots_in_unit(dsq, t_lo - 1e-9, t_hi + 1e-9, 1e-6)
+        c1 = self._c1
         tc = np.concatenate([[t_lo, t_hi], np.clip(roots, t_lo, t_hi)])
         # Distances from the evaluated points, not from the expanded polynomial (which cancels badly when
         # the point is close to the curve).
         vals = npoly.polyval(tc, ax) ** 2 + npoly.polyval(tc, ay) ** 2
         i = int(np.argmin(vals))
         t_best, v_best = float(tc[i]), float(vals[i])
-        c1 = self._c1
         if t_best in (t_lo, t_hi) and t_lo < t_hi:
             # the best is an end, yet the distance falls going inwards: the companion roots missed an
             # interior minimum (an ill-conditioned derivative, e.g. a curve that nearly stops near p).
@@ -798,24 +807,30 @@ class Bezier(Piece):
                      + npoly.polyval(t_best, ay) * npoly.polyval(t_best, c1[:, 1]))
             if (t_best == t_hi and f_end > 0.0) or (t_best == t_lo and f_end < 0.0):
                 t_best, v_best = self._scan_min(ax, ay, t_lo, t_hi, t_best, v_best)
-        if t_lo < t_best < t_hi:
-            # Newton on the geometric form f(t) = (B(t) - p) . B'(t), f' = |B'|^2 + (B - p) . B'': unlike the
-            # expanded polynomial it keeps its accuracy where the curve is slow and passes close to p
-            c2 = self._c2
-            t = t_best
-            for _ in range(8):
-                rx, ry = npoly.polyval(t, ax), npoly.polyval(t, ay)
-                ux, uy = npoly.polyval(t, c1[:, 0]), npoly.polyval(t, c1[:, 1])
-                h = ux * ux + uy * uy + rx * npoly.polyval(t, c2[:, 0]) + ry * npoly.polyval(t, c2[:, 1])
-                if not h > 0:
-                    break
-                t_new = min(max(t - (rx * ux + ry * uy) / h, t_lo), t_hi)
-                if t_new == t:
-                    break
-                t = t_new
-            v = float(npoly.polyval(t, ax) ** 2 + npoly.polyval(t, ay) ** 2)
-            if v < v_best:
-                t_best, v_best = t, v
+        # Polish the three best interior candidates by Newton on the geometric form f(t) = (B(t) - p) .
+        # B'(t), f' = |B'|^2 + (B - p) . B'' (the roots come from the expanded polynomial, which cancels where
+        # the curve is slow near p: two near-minima at two slow points can swap ranks until polished)
+        order = np.argsort(vals)
+        starts = [float(tc[k]) for k in order[:3] if t_lo < tc[k] < t_hi]
+        if t_lo < t_best < t_hi and t_best not in starts:
+            starts.append(t_best)
+        if starts:
+            cx, cy = ax.tolist(), ay.tolist()
+            dx, dy = c1[:, 0].tolist(), c1[:, 1].tolist()
+            ex, ey = self._c2[:, 0].tolist(), self._c2[:, 1].tolist()
+            for t in starts:
+                for _ in range(8):
+                    rx, ry, ux, uy = _horner1(cx, t), _horner1(cy, t), _horner1(dx, t), _horner1(dy, t)
+                    h = ux * ux + uy * uy + rx * _horner1(ex, t) + ry * _horner1(ey, t)
+                    if not h > 0:
+                        break
+                    t_new = min(max(t - (rx * ux + ry * uy) / h, t_lo), t_hi)
+                    if t_new == t:
+                        break
+                    t = t_new
+                v = float(npoly.polyval(t, ax) ** 2 + npoly.polyval(t, ay) ** 2)
+                if v < v_best:
+                    t_best, v_best = t, v
         return t_best, math.sqrt(max(v_best, 0.0))
 
     def _scan_min(self, ax, ay, t_lo: float, t_hi: float, t_best: float, v_best: float) -> tuple[float, float]:
