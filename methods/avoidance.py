@@ -16,6 +16,7 @@ from functools import cached_property, lru_cache
 import numpy as np
 
 from .g2cbs import C2Choice, _const, corner_spirals
+from .geometry.pieces import frozen
 
 __all__ = [
     "LegFrame", "contact_points", "tangent_points", "lateral_distances", "paper_side", "corner_chain",
@@ -34,10 +35,7 @@ class LegFrame:
     def __init__(self, A, u, v, L: float):
         self._f = (float(A[0]), float(A[1]), float(u[0]), float(u[1]))
         self.L = float(L)
-        arrays = (np.array(A, dtype=float), np.array(u, dtype=float), np.array(v, dtype=float))  # copies
-        for a in arrays:
-            a.flags.writeable = False
-        self._arrays = arrays
+        self._arrays = frozen(A, u, v)
 
     def __repr__(self) -> str:
         ax, ay, ux, uy = self._f
@@ -59,10 +57,7 @@ class LegFrame:
     def _arr(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         if self._arrays is None:
             ax, ay, ux, uy = self._f
-            arrays = (np.array((ax, ay)), np.array((ux, uy)), np.array((-uy, ux)))
-            for a in arrays:
-                a.flags.writeable = False  # views of the floats the fast paths read
-            self._arrays = arrays
+            self._arrays = frozen((ax, ay), (ux, uy), (-uy, ux))
         return self._arrays
 
     @property

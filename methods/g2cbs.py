@@ -29,6 +29,7 @@ from typing import Literal
 import numpy as np
 
 from .geometry import CubicBezier, Line, Path
+from .geometry.pieces import frozen
 
 __all__ = [
     "C1", "C2_EXACT", "C2_PAPER", "GAMMA_STRAIGHT", "Corner", "SmoothingError", "LegTooShortError",
@@ -275,15 +276,12 @@ class Corner:
     def W(self) -> np.ndarray:
         """The corner point (2,) (m)."""
         if self._W is None:
-            W = np.array(self.Wxy)
-            W.flags.writeable = False
-            self._W = W
+            (self._W,) = frozen(self.Wxy)
         return self._W
 
     def _arrays(self) -> tuple[np.ndarray, np.ndarray]:
         if self._BE is None:
-            BE = np.array(self.local_floats).reshape(2, 4, 2)
-            BE.flags.writeable = False
+            (BE,) = frozen(np.reshape(self.local_floats, (2, 4, 2)))
             self._BE = (BE[0], BE[1])
         return self._BE
 

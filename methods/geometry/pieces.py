@@ -36,6 +36,15 @@ def _as_point(p, what: str) -> np.ndarray:
     return a
 
 
+def frozen(*values) -> tuple[np.ndarray, ...]:
+    """Read-only float arrays of ``values`` (copies): the array views of an object whose floats are the one
+    source of its geometry (writing a view would split the two)."""
+    out = tuple(np.array(v, dtype=float) for v in values)
+    for a in out:
+        a.flags.writeable = False
+    return out
+
+
 def wrap_angle(a):
     """Wrap an angle (radians) to [-pi, pi)."""
     return (np.asarray(a) + math.pi) % _TWO_PI - math.pi
@@ -164,10 +173,7 @@ class Line(Piece):
         # the (2,) arrays p0, p1, u, built on first use: planners build many pieces, few are sampled
         if self._arr is None:
             x0, y0, x1, y1, ux, uy = self._f
-            arr = (np.array((x0, y0)), np.array((x1, y1)), np.array((ux, uy)))
-            for a in arr:
-                a.flags.writeable = False  # views of the floats: writing them would split the geometry
-            self._arr = arr
+            self._arr = frozen((x0, y0), (x1, y1), (ux, uy))
         return self._arr
 
     @property
@@ -258,9 +264,7 @@ class Arc(Piece):
     def center(self) -> np.ndarray:
         """Centre (2,) (m) (built on first use for arcs from the trusted builder)."""
         if self._center is None:
-            c = np.array((self._cx, self._cy))
-            c.flags.writeable = False  # a view of the floats: writing it would split the geometry
-            self._center = c
+            (self._center,) = frozen((self._cx, self._cy))
         return self._center
 
     @classmethod
