@@ -156,41 +156,36 @@ class DubinsPath:
         """(turn, length m, x m, y m, heading rad, sin heading, cos heading) at the start of each segment
         longer than ``min_length`` (m; default ``SNAP`` radii), chained from ``q0`` by the closed-form arc and
         line steps (the sine and cosine ride along: the pieces and the clearance bounds reuse them). With
-        the default, the pieces are built in the same pass (a connection that is kept needs them all)."""
+        the default, the pieces are built at once (a connection that is kept needs them all)."""
         if min_length is None:
             if self._states is None:
-                self._states, self._pieces = self._chain(SNAP * self.radius, True)
+                self._states = self._chain(SNAP * self.radius)
+                self._pieces = [self._build(st) for st in self._states]
             return self._states
-        return self._chain(min_length, False)[0]
+        return self._chain(min_length)
 
-    def _chain(self, min_length: float, build: bool) -> tuple[list, list | None]:
+    def _chain(self, min_length: float) -> list[tuple[int, float, float, float, float, float, float]]:
         x, y, h = self.q0
         sh, ch = math.sin(h), math.cos(h)
         r = self.radius
         out = []
-        pieces: list | None = [] if build else None
         for turn, s in zip(_TURNS[self.word], self.segments, strict=True):
             if s <= min_length:
                 continue
             out.append((turn, s, x, y, h, sh, ch))
-            # the pieces' trusted builders: finite floats and a length > SNAP radii, so the checks of Line /
-            # Arc.from_pose cannot fail; the arithmetic is Arc.from_pose's, written on floats
             if turn == 0:
-                if build:
-                    pieces.append(Line._trusted(x, y, s, ch, sh))  # type: ignore[union-attr]
                 x, y = x + s * ch, y + s * sh
             else:
-                if build:
-                    pieces.append(Arc._trusted(x - turn * r * sh, y + turn * r * ch, r, h - turn * _HALF_PI,  # type: ignore[union-attr]
-                                               turn * s / r))
                 h1 = h + turn * s / r
                 sh1, ch1 = math.sin(h1), math.cos(h1)
                 x += turn * r * (sh1 - sh)
                 y -= turn * r * (ch1 - ch)
                 h, sh, ch = h1, sh1, ch1
-        return out, pieces
+        return out
 
     def _build(self, state: tuple[int, float, float, float, float, float, float]) -> Arc | Line:
+        # the pieces' trusted builders: a state holds finite floats and a length > SNAP radii, so the checks
+        # of Line / Arc.from_pose cannot fail; the arithmetic is Arc.from_pose's, written on floats
         turn, s, x, y, h, sh, ch = state
         if turn == 0:
             return Line._trusted(x, y, s, ch, sh)
@@ -339,10 +334,7 @@ def _shortest_checked_poses(p0: tuple[float, float, float], p1: tuple[float, flo
 
 
 def _shortest(p0, p1, r: float, alpha: float, beta: float, d: float) -> DubinsPath:
-    sa, ca, sb, cb = math.sin(alpha), math.cos(alpha), math.sin(beta), math.cos(beta)
-    lsl, lsr, lrl = _left_words(alpha, beta, sa, ca, sb, cb, d)
-    rsr, rsl, rlr = _left_words(-alpha, -beta, -sa, ca, -sb, cb, d)
-    cands = (lsl, rsr, lsr, rsl, rlr, lrl)  # = _words(alpha, beta, d), in WORDS order
+    cands = _words(alpha, beta, d)
     i = _pick(cands)
     t, p, q = cands[i]  # type: ignore[misc]
     return DubinsPath(p0, p1, r, WORDS[i], (t * r, p * r, q * r))

@@ -123,9 +123,14 @@ def corner_d(gamma: float, kappa_max: float, c2: C2Choice | float = "exact") -> 
     kappa_max = _check_kappa(kappa_max)
     if not (isinstance(gamma, (int, float, np.floating)) and 0.0 <= gamma <= math.pi):
         raise SmoothingError(f"gamma must be a deflection in [0, pi] rad, got {gamma!r}")
-    c4 = _const(c2)[3]
     if gamma > math.pi - UTURN_MARGIN:
         return math.inf
+    return _eq19(gamma, kappa_max, _const(c2)[3])
+
+
+def _eq19(gamma: float, kappa_max: float, c4: float) -> float:
+    """Eq. (19) on checked floats: d = c4 tan(gamma/2) / (kappa_max cos(gamma/2)) (m), gamma < pi (rad),
+    kappa_max > 0 (1/m). The one home of the formula for every caller."""
     half = 0.5 * gamma
     return c4 * math.tan(half) / (kappa_max * math.cos(half))
 
@@ -371,18 +376,14 @@ def _smooth_corners(W: np.ndarray, kappa_max: float, c2, d_policy: str = "min", 
     if Wl is None:
         Wl = W.tolist()  # plain floats: a few corners, scalar arithmetic
     frames = [_gamma(Wl[i], Wl[i + 1], Wl[i + 2]) for i in range(len(Wl) - 2)]
-    if d_policy == "min":  # eq. (19) per corner, the arithmetic of corner_d
+    if d_policy == "min":  # eq. (19) per corner
         c4 = _const(c2)[3]
         dl = [0.0]
         for i, f in enumerate(frames):
             g = f[0]
             if g > math.pi - UTURN_MARGIN:
                 raise UTurnError(f"waypoint {i + 1} is a U-turn (gamma = {g:.12g} rad): no finite d smooths it")
-            if g >= GAMMA_STRAIGHT:
-                half = 0.5 * g
-                dl.append(c4 * math.tan(half) / (kappa_max * math.cos(half)))
-            else:
-                dl.append(0.0)
+            dl.append(_eq19(g, kappa_max, c4) if g >= GAMMA_STRAIGHT else 0.0)
         dl.append(0.0)
     else:
         _, d = _distances(W, np.array([f[0] for f in frames]), kappa_max, c2, d_policy)

@@ -47,6 +47,7 @@ from .g2cbs import (
     LegTooShortError,
     SmoothingError,
     _const,
+    _eq19,
     _gamma,
     _smooth_corners,
     path_from_corners,
@@ -84,8 +85,7 @@ def _route_d(W: np.ndarray, kappa: float, c2: str) -> tuple[list[float], list[fl
             raise AvoidanceInfeasible(f"the route cannot be smoothed: waypoint {i + 1} is a U-turn (gamma = "
                                       f"{g:.12g} rad): no finite d smooths it")
         gam.append(g)
-        # eq. (19), corner_d's arithmetic (kappa is the scenario's, already validated)
-        d.append(c4 * math.tan(0.5 * g) / (kappa * math.cos(0.5 * g)) if g >= GAMMA_STRAIGHT else 0.0)
+        d.append(_eq19(g, kappa, c4) if g >= GAMMA_STRAIGHT else 0.0)  # kappa: the scenario's, validated
     gam.append(0.0)
     d.append(0.0)
     return gam, d

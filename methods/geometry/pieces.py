@@ -690,10 +690,6 @@ class Bezier(Piece):
             cache[which] = (t, np.abs(getattr(self, which)(t)))
         return cache[which]
 
-    def sampled_max_abs_curvature(self) -> float:
-        """max |curvature| (1/m) over the dense sample grid only (a lower bound of the exact maximum)."""
-        return float(self._samples_abs("curvature_t")[1].max())
-
     @cached_property
     def _curvature_polys(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Power-basis polynomials (local frame) S, D and dD/dt with D = |d1|^2 and dk/dt = S / D^(5/2),
@@ -767,9 +763,6 @@ class Bezier(Piece):
             lo, hi = np.maximum(centre - half, 0.0), np.minimum(centre + half, 1.0)
         return best
 
-    def sampled_max_abs_curvature_rate(self) -> float:
-        return float(self._samples_abs("curvature_rate_t")[1].max())
-
     def max_abs_curvature_rate(self, floor: float = 0.0) -> float:
         """Exact maximum |dk/ds| (1/m^2): the dense samples and the stationary points of dk/ds
         (``_curvature_rate_stationary``); ``floor`` as in ``max_abs_curvature``."""
@@ -807,8 +800,7 @@ class Bezier(Piece):
             # the best is an end, yet the distance falls going inwards: the companion roots missed an
             # interior minimum (an ill-conditioned derivative, e.g. a curve that nearly stops near p).
             # Find the minima as - to + sign changes of f = (B - p) . B' on a scan, then bisect them.
-            f_end = (npoly.polyval(t_best, ax) * npoly.polyval(t_best, c1[:, 0])
-                     + npoly.polyval(t_best, ay) * npoly.polyval(t_best, c1[:, 1]))
+            f_end = self._dist_rate(ax, ay, t_best)
             if (t_best == t_hi and f_end > 0.0) or (t_best == t_lo and f_end < 0.0):
                 t_best, v_best = self._scan_min(ax, ay, t_lo, t_hi, t_best, v_best)
         # Polish the three best interior candidates by Newton on the geometric form f(t) = (B(t) - p) .
@@ -837,24 +829,24 @@ class Bezier(Piece):
                     t_best, v_best = t, v
         return t_best, math.sqrt(max(v_best, 0.0))
 
+    def _dist_rate(self, ax, ay, t):
+        """f = (B(t) - p) . B'(t), half the derivative of the squared distance (ax, ay: power coefficients of
+        B - p, local frame); t a float or an array."""
+        c1 = self._c1
+        return npoly.polyval(t, ax) * npoly.polyval(t, c1[:, 0]) + npoly.polyval(t, ay) * npoly.polyval(t, c1[:, 1])
+
     def _scan_min(self, ax, ay, t_lo: float, t_hi: float, t_best: float, v_best: float) -> tuple[float, float]:
         """The least squared distance at the - to + sign changes of f = (B - p) . B' over a 65-point scan
         of [t_lo, t_hi], each bisected to 1e-15 (ax, ay: power coefficients of B - p, local frame)."""
-        c1 = self._c1
         ts = np.linspace(t_lo, t_hi, 65)
-
-        def f(t):
-            return (npoly.polyval(t, ax) * npoly.polyval(t, c1[:, 0])
-                    + npoly.polyval(t, ay) * npoly.polyval(t, c1[:, 1]))
-
-        fs = f(ts)
+        fs = self._dist_rate(ax, ay, ts)
         k = np.nonzero((fs[:-1] < 0.0) & (fs[1:] >= 0.0))[0]
         if k.size == 0:
             return t_best, v_best
         lo, hi = ts[k], ts[k + 1]
         for _ in range(60):
             mid = 0.5 * (lo + hi)
-            neg = f(mid) < 0.0
+            neg = self._dist_rate(ax, ay, mid) < 0.0
             lo, hi = np.where(neg, mid, lo), np.where(neg, hi, mid)
         for t in np.concatenate([lo, hi]):
             v = float(npoly.polyval(t, ax) ** 2 + npoly.polyval(t, ay) ** 2)
