@@ -32,7 +32,6 @@ from .runner import run
 @methods.register
 class BenchNull(Method):
     name = "bench-null"
-    handles_multiple_obstacles = True
 
     def _plan(self, scenario):
         return PlanResult("ok", Path.from_polyline(scenario.waypoints))
@@ -42,7 +41,6 @@ class BenchNull(Method):
 class BenchSpin(Method):
     name = "bench-spin"
     parameters = {"spin": Param(0.004, "CPU time to burn per plan (s)", low=0.0, high=1.0)}
-    handles_multiple_obstacles = True
 
     def _plan(self, scenario):
         end = time.perf_counter() + self.params["spin"]

@@ -91,8 +91,9 @@ def _list(args=None) -> int:
         except Exception as e:  # noqa: BLE001
             print(f"  {name}  (unavailable: {type(e).__name__}: {e})")
             continue
-        multi = "" if cls.handles_multiple_obstacles else "  [one obstacle only: skips family multi]"
-        print(f"  {name}  ({cls.__module__}.{cls.__name__}){multi}")
+        cap = cls.capabilities
+        scope = "" if cap.multiple_obstacles else ", one obstacle only (skips scenarios with more)"
+        print(f"  {name}  ({cls.__module__}.{cls.__name__}; promises {cap.continuity}{scope})")
         for pname, prm in cls.parameters.items():
             rng = f" choices={list(prm.choices)}" if prm.choices else ""
             if prm.low is not None or prm.high is not None:

@@ -12,7 +12,7 @@ import importlib
 import json
 import sys
 import warnings
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import methods
@@ -59,7 +59,7 @@ class MethodSpec:
     params: dict
     label: str
     module: str | None
-    handles_multiple_obstacles: bool = True
+    capabilities: dict = field(default_factory=dict)
     error: str = ""
 
 
@@ -84,14 +84,13 @@ def resolve_methods(cfg: dict) -> list[MethodSpec]:
         try:
             cls = methods.get_method_class(name)
             inst = cls(**params)
-            spec = MethodSpec(name, dict(inst.params), inst.label, cls.__module__,
-                              bool(cls.handles_multiple_obstacles))
+            spec = MethodSpec(name, dict(inst.params), inst.label, cls.__module__, asdict(cls.capabilities))
         except Exception as e:  # noqa: BLE001 - any import/parameter failure becomes error rows
             msg = f"{type(e).__name__}: {e}"
             warnings.warn(f"method {name!r} is unavailable ({msg}); its jobs are recorded as errors",
                           stacklevel=2)
             label = name if not params else f"{name}[{','.join(f'{k}={v}' for k, v in sorted(params.items()))}]"
-            spec = MethodSpec(name, dict(params), label, None, True, msg[:300])
+            spec = MethodSpec(name, dict(params), label, None, {}, msg[:300])
         if spec.label in seen:
             continue
         seen.add(spec.label)
@@ -107,13 +106,12 @@ def _family_indices(cfg: dict, family: str) -> list[int]:
     return list(range(n))
 
 
-def build_jobs(cfg: dict, specs: list[MethodSpec]) -> tuple[list[Job], list[dict]]:
-    """Every job of the config; and the skipped (method, family) pairs with the reason.
+def build_jobs(cfg: dict, specs: list[MethodSpec]) -> list[Job]:
+    """Every job of the config: each method on each scenario of each family, ``replicates`` times.
 
-    A method with ``handles_multiple_obstacles = False`` gets no job in the ``multi`` family (no row:
-    the pair is listed in the manifest and the summary instead, so success rates are not diluted)."""
+    Whether a method attempts a scenario is its own declared scope (``Method.skip``), asked by the worker
+    per scenario: a declined job is a row with status ``skipped`` and the reason, never a failure."""
     jobs: list[Job] = []
-    skipped: list[dict] = []
     seed = int(cfg["seed"])
     track_first = int(cfg["tracking"]["first"])
     track_fams = set(cfg["tracking"]["families"])
@@ -122,10 +120,6 @@ def build_jobs(cfg: dict, specs: list[MethodSpec]) -> tuple[list[Job], list[dict
         overrides = _json(cfg["families"][family].get("params", {}))
         indices = _family_indices(cfg, family)
         for spec in specs:
-            if family == "multi" and not spec.handles_multiple_obstacles:
-                skipped.append({"method": spec.label, "family": family,
-                                "reason": "handles_multiple_obstacles = False"})
-                continue
             pj = _json(spec.params)
             for i in indices:
                 tracked = bool(cfg["track"]) and family in track_fams and (family == "paper" or i < track_first)
@@ -134,4 +128,4 @@ def build_jobs(cfg: dict, specs: list[MethodSpec]) -> tuple[list[Job], list[dict
                     jid = job_id(spec.name, pj, family, seed, i, overrides, r)
                     jobs.append(Job(jid, spec.name, spec.label, pj, family, seed, i, r, overrides, spec.module,
                                     tracked, keep))
-    return jobs, skipped
+    return jobs

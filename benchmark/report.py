@@ -26,6 +26,7 @@ import pandas as pd
 __all__ = ["write_report", "method_table", "paired_table", "degenerate_table", "strata_table", "load_runs"]
 
 STATUSES = ("ok", "infeasible", "failed", "error", "timeout")
+#: rows of jobs a method declined by its declared scope (``Method.skip``): counted apart, in no share
 
 
 def load_runs(run_dir: str | FsPath) -> pd.DataFrame:
@@ -63,9 +64,13 @@ def valid_mask(df: pd.DataFrame) -> pd.Series:
 
 def method_table(df: pd.DataFrame) -> pd.DataFrame:
     rows = []
-    for (label, fam, k), g in df.groupby(["method_label", "family", "kappa_max"], sort=True):
+    for (label, fam, k), g_all in df.groupby(["method_label", "family", "kappa_max"], sort=True):
+        skipped = g_all["status"] == "skipped"
+        g = g_all[~skipped]
+        if g.empty:
+            continue
         ok = g[g["status"] == "ok"]
-        r = {"method": label, "family": fam, "kappa_max": k, "n": len(g)}
+        r = {"method": label, "family": fam, "kappa_max": k, "n": len(g), "skipped": int(skipped.sum())}
         for s in STATUSES:
             r[f"{s}_pct"] = 100.0 * float((g["status"] == s).mean())
         r["valid_pct"] = 100.0 * float(valid_mask(g).mean())
@@ -213,9 +218,10 @@ def _summary_md(df, mt, pt, dt, man, figs, track_note, stt=None) -> str:
         lines.append("Methods that could not be loaded (all their rows are `error`): "
                      + "; ".join(f"`{m['label']}`: {m['error']}" for m in unavailable))
         lines.append("")
-    if man.get("skipped"):
-        lines.append("Not run (no rows): " + "; ".join(f"`{s['method']}` on `{s['family']}` ({s['reason']})"
-                                                       for s in man["skipped"]))
+    if "status" in df and (df["status"] == "skipped").any():
+        sk = df[df["status"] == "skipped"].groupby(["method_label", "family"]).size()
+        lines.append("Declined by the method's declared scope (status `skipped`, in no share): "
+                     + "; ".join(f"`{m}` on {n} `{f}` scenarios" for (m, f), n in sk.items()))
         lines.append("")
     lines += ["## Methods by family and kappa_max", "",
               "Shares in % of the group's rows. `ok %` is the method's own verdict; `valid %` counts the ok "

@@ -201,7 +201,7 @@ def run(cfg: dict, out_dir: str | os.PathLike, resume: bool = False, retry: tupl
         specs = resolve_methods(cfg)
     for w in caught:
         print(f"uuvbench: warning: {w.message}", file=sys.stderr)
-    jobs, skipped = build_jobs(cfg, specs)
+    jobs = build_jobs(cfg, specs)
     all_ids = {j.job_id for j in jobs}
     if len(all_ids) != len(jobs):
         raise RuntimeError("duplicate job ids: two jobs have the same identity")
@@ -223,9 +223,9 @@ def run(cfg: dict, out_dir: str | os.PathLike, resume: bool = False, retry: tupl
     man = {"status": "running", "started": mf.now(), "command": argv if argv is not None else sys.argv,
            "out_dir": str(out), "resume": resume, "seed": cfg["seed"], "config": cfg,
            "methods": [{"name": s.name, "label": s.label, "params": s.params, "module": s.module,
-                        "handles_multiple_obstacles": s.handles_multiple_obstacles, "error": s.error}
+                        "capabilities": s.capabilities, "error": s.error}
                        for s in specs],
-           "skipped": skipped, "n_jobs": len(jobs), "n_already_done": len(done & all_ids),
+           "n_jobs": len(jobs), "n_already_done": len(done & all_ids),
            "backend": backend, "workers": cfg["jobs"], "scheduler": cfg["scheduler"],
            "provenance": mf.provenance()}
     mf.write_manifest(out / "manifest.json", man)

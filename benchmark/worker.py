@@ -124,7 +124,7 @@ _TIMING_NAN = {"setup_time": math.nan, "plan_time": math.nan, "plan_time_min": m
 
 def error_row(job: Job, status: str, message: str, settings: WorkerSettings,
               scenario: Scenario | None = None) -> dict[str, Any]:
-    """A row without a path (status error/timeout set by the harness)."""
+    """A row without a path (status error/timeout/skipped set by the harness)."""
     row = _identity(job, settings)
     if scenario is None:
         try:
@@ -195,6 +195,14 @@ def run_job(job: Job, settings: WorkerSettings) -> dict[str, Any]:
         inst, setup_time, err = _method(job, settings)
     if inst is None:
         return error_row(job, "timeout" if "exceeded" in err else "error", err, settings, sc)
+    try:
+        reason = inst.skip(sc)
+    except Exception as e:  # noqa: BLE001 - a broken skip hook is the method's error, not the run's
+        return error_row(job, "error", "skip() failed: " + _short(e), settings, sc)
+    if reason:
+        r = error_row(job, "skipped", str(reason), settings, sc)
+        r["setup_time"] = setup_time
+        return r
     row = _identity(job, settings)
     row.update(scenario_columns(sc))
     try:

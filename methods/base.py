@@ -15,10 +15,32 @@ from scenarios import Scenario, ScenarioError
 
 from .geometry import Path
 
-__all__ = ["Method", "Param", "PlanResult", "ParameterError", "STATUSES"]
+__all__ = ["Capabilities", "Method", "Param", "PlanResult", "ParameterError", "STATUSES", "CONTINUITY_CLASSES"]
 
 Status = Literal["ok", "infeasible", "failed", "error"]
 STATUSES: tuple[str, ...] = ("ok", "infeasible", "failed", "error")
+
+
+#: geometric continuity classes, weakest first: G0 position, G1 + heading, G2 + curvature
+CONTINUITY_CLASSES: tuple[str, ...] = ("G0", "G1", "G2")
+
+
+@dataclass(frozen=True)
+class Capabilities:
+    """What a method declares about itself (the harness checks every claim on the returned path).
+
+    multiple_obstacles: it plans around more than one obstacle (if False, ``Method.skip`` declines
+    scenarios with several); continuity: the class of path it promises ("G0", "G1" or "G2"); needs_setup:
+    ``setup()`` does real, scenario-independent work (an NLP build, a compile) that the harness times apart.
+    """
+
+    multiple_obstacles: bool = True
+    continuity: str = "G1"
+    needs_setup: bool = False
+
+    def __post_init__(self):
+        if self.continuity not in CONTINUITY_CLASSES:
+            raise ValueError(f"Capabilities.continuity must be one of {CONTINUITY_CLASSES}, got {self.continuity!r}")
 
 
 class ParameterError(ValueError):
@@ -85,13 +107,14 @@ class Method:
     """Base class of every planner.
 
     Subclasses declare ``name`` (the registry name), ``parameters`` (a dict of ``Param``), and
-    ``handles_multiple_obstacles``; they implement ``_plan(scenario) -> PlanResult``, and may override
-    ``setup()`` for scenario-independent preparation. ``plan`` validates the scenario, then plans.
+    ``capabilities`` (``Capabilities``); they implement ``_plan(scenario) -> PlanResult``, and may override
+    ``setup()`` for scenario-independent preparation and ``skip(scenario)`` to decline scenarios outside
+    their scope. ``plan`` validates the scenario, then plans.
     """
 
     name: ClassVar[str] = ""
     parameters: ClassVar[dict[str, Param]] = {}
-    handles_multiple_obstacles: ClassVar[bool] = True
+    capabilities: ClassVar[Capabilities] = Capabilities()
     #: tolerances the conformance suite uses for the path's start/end position (m) and heading (rad)
     endpoint_tolerance: ClassVar[tuple[float, float]] = (1e-6, 1e-6)
 
@@ -113,6 +136,15 @@ class Method:
         if not self._ready:
             self.setup()
             self._ready = True
+
+    def skip(self, scenario: Scenario) -> str | None:
+        """Why this method does not attempt ``scenario`` (None: it plans it). The harness asks before each
+        job and records a declined job as status ``skipped`` with this reason, never as a failure. Default:
+        a scenario with more than one obstacle when ``capabilities.multiple_obstacles`` is False."""
+        if not self.capabilities.multiple_obstacles and len(scenario.obstacles) > 1:
+            return (f"{self.name or type(self).__name__} plans around one obstacle only; the scenario has "
+                    f"{len(scenario.obstacles)}")
+        return None
 
     def plan(self, scenario: Scenario) -> PlanResult:
         """Plan a path for ``scenario``. Raises ``ScenarioError`` for an invalid scenario; otherwise

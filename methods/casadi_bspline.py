@@ -43,7 +43,7 @@ import numpy as np
 
 from scenarios import Scenario
 
-from .base import Method, Param, PlanResult
+from .base import Capabilities, Method, Param, PlanResult
 from .g2cbs import SmoothingError
 from .geometry import Path, basis_matrix, bspline_to_path, clamped_knots
 from .spline_window import (
@@ -178,7 +178,7 @@ class CasadiBSpline(Method):
     """Clamped B-spline avoidance optimised by CasADi/IPOPT with exact dense verification (module docstring)."""
 
     name = "casadi-bspline"
-    handles_multiple_obstacles = True
+    capabilities = Capabilities(multiple_obstacles=True, continuity="G2", needs_setup=True)
     parameters = {
         "degree": Param(3, "B-spline degree", choices=(3, 5)),
         "n_ctrl": Param(13, "number of control points of the spline", low=7, high=200),

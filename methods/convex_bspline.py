@@ -118,7 +118,7 @@ import numpy as np
 
 from scenarios import Scenario
 
-from .base import Method, Param, PlanResult
+from .base import Capabilities, Method, Param, PlanResult
 from .g2cbs import SmoothingError, smooth
 from .geometry import Bezier, CubicBezier, Line, Path, clamped_knots, derivative_control_points
 from .geometry.bspline import basis_matrix, bezier_control_points
@@ -887,7 +887,7 @@ class ConvexBSpline(Method):
     """Certified convex B-spline avoidance (see the module docstring for the program and its certificate)."""
 
     name: ClassVar[str] = "convex-bspline"
-    handles_multiple_obstacles: ClassVar[bool] = True
+    capabilities: ClassVar[Capabilities] = Capabilities(multiple_obstacles=True, continuity="G2", needs_setup=True)
     parameters: ClassVar[dict[str, Param]] = {
         "n_ctrl": Param(20, "least number of control points of the spline", low=7, high=200),
         "ctrl_density": Param(0.5, "least number of spans per turning radius 1/kappa_max of the reference "

@@ -54,7 +54,7 @@ import numpy as np
 
 from scenarios import Scenario
 
-from .base import Method, Param, PlanResult
+from .base import Capabilities, Method, Param, PlanResult
 from .g2cbs import SmoothingError
 from .geometry import Arc, Line, Path
 
@@ -617,7 +617,7 @@ class WaypointFollower(Method):
     fetches the polyline and turns the strategy's failures into statuses; subclasses implement ``follow``."""
 
     parameters = {"waypoints": _WAYPOINTS_PARAM}
-    handles_multiple_obstacles = True
+    capabilities = Capabilities(multiple_obstacles=True, continuity="G1")
     endpoint_tolerance = (1e-6, 1e-6)
 
     def _plan(self, scenario: Scenario) -> PlanResult:

@@ -39,7 +39,7 @@ from .avoidance import (
     chain_table,
     segment_distance,
 )
-from .base import Method, Param, PlanResult
+from .base import Capabilities, Method, Param, PlanResult
 from .detour_design import MAX_CANDIDATES, CandidateList, Design, design_candidates, save_scalar
 from .g2cbs import (
     GAMMA_STRAIGHT,
@@ -749,7 +749,7 @@ class G2CBSCorrected(Method):
     """The corrected G2CBS avoidance strategy: certified intermediate waypoints, then G2CBS smoothing."""
 
     name = "g2cbs"
-    handles_multiple_obstacles = True
+    capabilities = Capabilities(multiple_obstacles=True, continuity="G2")
     parameters = {
         "side": Param("paper", "detour side: 'paper' = the smaller d_p (away from the centre) first, then the "
                       "other; 'left' / 'right' of the leg only", choices=_SIDES),

@@ -36,7 +36,7 @@ import numpy as np
 
 from scenarios import Obstacle, Scenario
 
-from .base import Method, Param, PlanResult
+from .base import Capabilities, Method, Param, PlanResult
 from .g2cbs import SmoothingError, constants, corner_d, path_from_corners, smooth_corners
 from .geometry.polyline import segment_distances
 
@@ -179,7 +179,7 @@ class G2CBSPaper(Method):
         "eta": Param("printed", "eq. (30): 'printed' (angle between W_h - W_i and W_f - W_i) or "
                      "'deflection' (the turn at W_i, as eq. 20)", choices=("printed", "deflection")),
     }
-    handles_multiple_obstacles = False
+    capabilities = Capabilities(multiple_obstacles=False, continuity="G2")
 
     def _plan(self, scenario: Scenario) -> PlanResult:
         W = scenario.waypoints

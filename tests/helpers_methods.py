@@ -10,7 +10,7 @@ import signal
 import time
 
 import methods
-from methods import Method, Param, PlanResult
+from methods import Capabilities, Method, Param, PlanResult
 from methods.geometry import Path
 
 __all__ = ["POLYLINE", "RAISES", "HANGS", "STUCK", "SLOW", "STUCK_SETUP", "NAMES", "register_all", "unregister_all"]
@@ -24,7 +24,7 @@ class Polyline(Method):
 
     name = POLYLINE
     parameters = {"scale": Param(1.0, "unused number, to test parameter columns", low=0.0, high=10.0)}
-    handles_multiple_obstacles = False
+    capabilities = Capabilities(multiple_obstacles=False, continuity="G0")
 
     def _plan(self, scenario):
         return PlanResult("ok", Path.from_polyline(scenario.waypoints), "straight lines")
@@ -69,7 +69,7 @@ class Slow(Polyline):
 
     name = SLOW
     parameters = {"delay": Param(0.02, "sleep before planning (s)", low=0.0, high=10.0)}
-    handles_multiple_obstacles = True
+    capabilities = Capabilities(multiple_obstacles=True, continuity="G0")
 
     def _plan(self, scenario):
         time.sleep(self.params["delay"])
@@ -81,7 +81,7 @@ class StuckSetup(Polyline):
 
     name = STUCK_SETUP
     parameters = {}
-    handles_multiple_obstacles = True
+    capabilities = Capabilities(multiple_obstacles=True, continuity="G0")
 
     def setup(self):
         signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGALRM})

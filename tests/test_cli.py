@@ -26,7 +26,7 @@ def test_list_shows_methods_parameters_and_families(capsys):
     assert main(["list"]) == 0
     out = capsys.readouterr().out
     assert "g2cbs-paper" in out and "degenerate" in out and "kappa_set" in out
-    assert f"{hm.POLYLINE}" in out and "scale = 1.0" in out and "skips family multi" in out
+    assert f"{hm.POLYLINE}" in out and "scale = 1.0" in out and "one obstacle only" in out and "promises G2" in out
 
 
 def test_flags_override_the_config_file(tmp_path):

@@ -14,13 +14,13 @@ import numpy as np
 import pytest
 
 import methods
-from methods import PlanResult
+from methods import Capabilities, PlanResult
 from methods.base import STATUSES
 from scenarios import Obstacle, Scenario, ScenarioError
 
 NAMES = [n for n in methods.available() if not n.startswith("test-")]
 CHECKS = ["known_status", "no_mutation", "endpoints", "deterministic", "pickles", "invalid_raises",
-          "infeasible_returns"]
+          "infeasible_returns", "capabilities"]
 
 STRAIGHT = Scenario([[0.0, 0.0], [60.0, 0.0]], [], kappa_max=0.5, name="conf-straight")
 AVOID = Scenario([[0.0, 0.0], [60.0, 0.0], [60.0, 60.0]], [Obstacle((25.0, 1.0), 5.0, 1.0)], kappa_max=0.5,
@@ -125,6 +125,35 @@ def check_infeasible_returns(name):
     assert isinstance(r, PlanResult)
     assert r.status in ("infeasible", "failed"), f"{name}: {r.status} {r.message}"
     assert r.message
+
+
+TWO = Scenario([[0.0, 0.0], [120.0, 0.0]], [Obstacle((40.0, 1.0), 5.0, 1.0), Obstacle((80.0, -1.0), 5.0, 1.0)],
+               kappa_max=0.5, name="conf-two")
+
+
+def check_capabilities(name):
+    """The declared capabilities are well formed, ``skip`` answers per scenario, and the continuity class a
+    method promises holds at every joint of its paths (1e-6 m, 1e-6 rad, 1e-6 kappa_max)."""
+    cls = methods.get_method_class(name)
+    cap = cls.capabilities
+    assert isinstance(cap, Capabilities)
+    m = _method(name)
+    for sc in (STRAIGHT, AVOID):
+        assert m.skip(sc) is None, f"{name} declines a one-obstacle scenario: {m.skip(sc)}"
+    why = m.skip(TWO)
+    assert (why is None) == cap.multiple_obstacles
+    assert why is None or (isinstance(why, str) and why)
+    for sc in (STRAIGHT, AVOID):
+        r = _plan(name, sc)
+        if r.status != "ok":
+            continue
+        for j in r.path.joints():
+            assert j.position_gap <= 1e-6, f"{name}: gap {j.position_gap} m at joint {j.index}"
+            if cap.continuity in ("G1", "G2"):
+                assert abs(j.heading_jump) <= 1e-6, f"{name}: heading jump {j.heading_jump} at joint {j.index}"
+            if cap.continuity == "G2":
+                assert abs(j.curvature_jump) <= 1e-6 * sc.kappa_max, \
+                    f"{name} promises G2: curvature jump {j.curvature_jump} 1/m at joint {j.index}"
 
 
 CASES = [(n, c) for n in NAMES for c in CHECKS]

@@ -46,7 +46,7 @@ def _cfg(**kw):
 
 def _expected_ids(cfg):
     cfg = normalise(cfg)
-    jobs, _ = build_jobs(cfg, resolve_methods(cfg))
+    jobs = build_jobs(cfg, resolve_methods(cfg))
     return {j.job_id for j in jobs}
 
 
@@ -55,26 +55,29 @@ def _comparable(df):
     return df.sort_values("job_id").reset_index(drop=True)[cols]
 
 
-def test_one_row_per_job_identity_metrics_and_multi_skip(tmp_path):
+def test_one_row_per_job_identity_metrics_and_per_scenario_skip(tmp_path):
     cfg = _cfg(methods=[hm.POLYLINE, "g2cbs-paper"], families={"degenerate": {}, "single": {"n": 4}, "multi": {"n": 2}},
                variants=[{"method": hm.POLYLINE, "params": {"scale": 2.0}}])
     s = run(cfg, tmp_path, progress=False)
     df = pd.read_parquet(tmp_path / "runs.parquet")
     assert df["job_id"].is_unique and set(df["job_id"]) == _expected_ids(cfg)
     nd = len(degenerate_names())
-    # two polyline labels and g2cbs-paper on degenerate + single; nobody on multi (both single-obstacle)
-    assert len(df) == 3 * (nd + 4) == s.n_jobs
+    # every method has a row on every scenario; both declare one obstacle only, so each scenario with
+    # several (all of multi, two degenerate ones) is a `skipped` row with the method's reason
+    assert len(df) == 3 * (nd + 4 + 2) == s.n_jobs
     assert set(df["method_label"]) == {hm.POLYLINE, f"{hm.POLYLINE}[scale=2.0]", "g2cbs-paper"}
-    assert "multi" not in set(df["family"])
+    several = df["n_obstacles"] > 1
+    assert (df.loc[several, "status"] == "skipped").all() and (df.loc[~several, "status"] != "skipped").all()
+    assert set(df.loc[several, "scenario"]) == {"multi-00000", "multi-00001", "overlapping-obstacles",
+                                                  "nested-obstacles"}
+    assert df.loc[several, "message"].str.contains("one obstacle only").all()
     man = json.loads((tmp_path / "manifest.json").read_text())
-    assert {(x["method"], x["family"]) for x in man["skipped"]} == {
-        (hm.POLYLINE, "multi"), (f"{hm.POLYLINE}[scale=2.0]", "multi"), ("g2cbs-paper", "multi")}
     assert man["status"] == "complete" and man["provenance"]["packages"]["numpy"]
     assert json.loads(df.loc[df["method_label"] == f"{hm.POLYLINE}[scale=2.0]", "method_params"].iloc[0]) == \
         {"scale": 2.0}
     ok = df[df["status"] == "ok"]
     assert ok["max_kappa"].notna().all() and ok["plan_time"].gt(0).all() and ok["n_timed"].ge(1).all()
-    poly = df[df["method"] == hm.POLYLINE]
+    poly = df[(df["method"] == hm.POLYLINE) & ~several]
     assert (poly["status"] == "ok").all()
     # straight lines through the waypoints: length ratio 1, no deviation, start/end exact
     assert np.allclose(poly["length_ratio"], 1.0) and np.allclose(poly["max_route_deviation"], 0.0, atol=1e-9)
@@ -180,7 +183,7 @@ def test_seed_rerun_reproduces_every_non_timing_column(tmp_path):
 
 
 def test_unavailable_method_gives_error_rows_not_a_crash(tmp_path, capsys):
-    methods._REGISTRY["test-broken"] = "no_such_module_for_uuvbench:Nope"
+    methods.registry.REGISTRY["test-broken"] = "no_such_module_for_uuvbench:Nope"
     try:
         cfg = _cfg(methods=["test-broken", hm.POLYLINE], families={"single": {"n": 3}, "paper": {}})
         s = run(cfg, tmp_path, progress=False)
