@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import example, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 from scipy.integrate import quad
 from scipy.interpolate import BSpline
@@ -19,6 +19,7 @@ from methods.geometry import (
     Path,
     bspline_to_path,
     clamped_knots,
+    unchecked,
 )
 
 coord = st.floats(-100, 100, allow_nan=False)
@@ -317,6 +318,53 @@ def test_line_and_arc_arrays_are_read_only_views_of_their_floats():
     arc = Arc(c, 2.0, 0.0, math.pi / 2)
     c[0] = -9.0
     assert arc.min_distance((1.0, 2.0)) == pytest.approx(2.0) and np.array_equal(arc.center, [1.0, 2.0])
-    for a in (line.p0, line.p1, arc.center, Line._trusted(0.0, 0.0, 1.0, 1.0, 0.0).p1):
+    for a in (line.p0, line.p1, arc.center, unchecked.line(0.0, 0.0, 1.0, 1.0, 0.0).p1):
         with pytest.raises(ValueError):
             a[0] = 1.0
+
+
+# -- the unchecked builders give the objects the validated constructors give -----------------------------
+_fin = st.floats(-1e3, 1e3, allow_nan=False)
+
+
+def _same_piece(a, b):
+    """Two pieces of the same type with the same geometry, to the last bit (state, ends, samples)."""
+    assert type(a) is type(b)
+    assert a.length == b.length and a.start_heading == b.start_heading and a.end_heading == b.end_heading
+    s = np.linspace(0.0, a.length, 7)
+    assert np.array_equal(a.point_at(s), b.point_at(s)) and np.array_equal(a.curvature_at(s), b.curvature_at(s))
+    q = (3.0, -2.0)
+    assert a.project(q) == b.project(q)
+
+
+@settings(max_examples=60, deadline=None)
+@given(_fin, _fin, st.floats(1e-6, 1e3), st.floats(-math.pi, math.pi))
+def test_unchecked_line_is_the_validated_line(x0, y0, length, phi):
+    ux, uy = math.cos(phi), math.sin(phi)
+    ref = Line((x0, y0), (x0 + length * ux, y0 + length * uy), direction=(ux, uy))
+    got = unchecked.line(x0, y0, ref.length, ux, uy)  # the length the constructor measured
+    assert got._f == ref._f and got.p1.tolist() == ref.p1.tolist()
+    _same_piece(got, ref)
+
+
+@settings(max_examples=60, deadline=None)
+@given(_fin, _fin, st.floats(1e-3, 1e3), st.floats(-math.pi, math.pi),
+       st.floats(-6.0, 6.0).filter(lambda x: abs(x) > 1e-6))
+def test_unchecked_arc_is_the_validated_arc(cx, cy, r, a0, sweep):
+    ref = Arc((cx, cy), r, a0, sweep)
+    got = unchecked.arc(cx, cy, r, a0, sweep)
+    assert got.center.tolist() == ref.center.tolist() and (got.radius, got.sweep) == (ref.radius, ref.sweep)
+    _same_piece(got, ref)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.tuples(_fin, _fin), min_size=3, max_size=5, unique=True), _fin, _fin,
+       st.floats(-math.pi, math.pi))
+def test_unchecked_bezier_is_the_validated_bezier(pts, ox, oy, angle):
+    local = np.array(pts, dtype=float)
+    assume(np.min(np.hypot(*np.diff(local, axis=0).T)) > 1e-3)
+    origin = np.array([ox, oy])
+    ref = (CubicBezier if len(pts) == 4 else Bezier)(local, origin=origin, angle=angle)
+    got = unchecked.bezier(local.copy(), origin.copy(), angle)
+    assert np.array_equal(got.P, ref.P)
+    _same_piece(got, ref)

@@ -1,355 +1,23 @@
-"""Path pieces with exact geometry: straight lines, circular arcs and Bézier curves.
+"""Bézier curves with exact geometry (frame and units as in ``methods.geometry.piece``).
 
-Frame and units: a right-handed planar frame, coordinates in metres, headings in radians measured
-counter-clockwise from the +x axis, curvature in 1/m, positive for a left (counter-clockwise) turn.
-
-Every piece is parametrised by arc length ``s`` in ``[0, length]``. Curvature of a line and an arc comes
-from its formula; for a Bézier curve from its analytic derivatives, with the maxima found by local
-maximisation over the continuous parameter, and the distance to a point from the real roots of the
-derivative of the squared distance (a polynomial), so clearance is exact over the continuous curve.
+Curvature comes from the curve's analytic derivatives, with the maxima found at the stationary points of
+the curvature (polynomial roots) and refined over the continuous parameter; the distance to a point from
+the real roots of the derivative of the squared distance (a polynomial), so clearance is exact over the
+continuous curve.
 """
 
 from __future__ import annotations
 
 import math
-from abc import ABC, abstractmethod
 from functools import cached_property, lru_cache
 
 import numpy as np
 from numpy.polynomial import polynomial as npoly
 
-__all__ = ["Piece", "Line", "Arc", "Bezier", "CubicBezier", "GeometryError"]
+from .piece import GeometryError, Piece
 
-_TWO_PI = 2.0 * math.pi
+__all__ = ["Bezier", "CubicBezier"]
 
-
-class GeometryError(ValueError):
-    """A piece was built from invalid data (non-finite values, zero length, bad shapes)."""
-
-
-def _as_point(p, what: str) -> np.ndarray:
-    a = np.asarray(p, dtype=float)
-    if a.shape != (2,):
-        raise GeometryError(f"{what} must be a point (x, y) in metres, got shape {a.shape}")
-    if not (math.isfinite(a[0]) and math.isfinite(a[1])):  # (scalar checks: ~10x faster than np.all)
-        raise GeometryError(f"{what} must be finite, got {a.tolist()}")
-    return a
-
-
-def frozen(*values) -> tuple[np.ndarray, ...]:
-    """Read-only float arrays of ``values`` (copies): the array views of an object whose floats are the one
-    source of its geometry (writing a view would split the two)."""
-    out = tuple(np.array(v, dtype=float) for v in values)
-    for a in out:
-        a.flags.writeable = False
-    return out
-
-
-def wrap_angle(a):
-    """Wrap an angle (radians) to [-pi, pi)."""
-    return (np.asarray(a) + math.pi) % _TWO_PI - math.pi
-
-
-class Piece(ABC):
-    """One piece of a path, parametrised by arc length s in [0, length] (metres)."""
-
-    @property
-    @abstractmethod
-    def length(self) -> float:
-        """Arc length in metres."""
-
-    @abstractmethod
-    def point_at(self, s) -> np.ndarray:
-        """Points (n, 2) at arc lengths s (m) measured from the piece's start."""
-
-    @abstractmethod
-    def heading_at(self, s) -> np.ndarray:
-        """Tangent headings (rad, CCW from +x) at arc lengths s."""
-
-    @abstractmethod
-    def curvature_at(self, s) -> np.ndarray:
-        """Signed curvature (1/m, positive turning left) at arc lengths s."""
-
-    @abstractmethod
-    def max_abs_curvature(self) -> float:
-        """Exact maximum of |curvature| over the piece (1/m)."""
-
-    @abstractmethod
-    def max_abs_curvature_rate(self) -> float:
-        """Maximum of |d curvature / ds| over the piece (1/m^2); 0 for lines and arcs."""
-
-    @abstractmethod
-    def project(self, p) -> tuple[float, float]:
-        """Closest point of the continuous piece to p: returns (s, distance) in metres."""
-
-    def min_distance(self, p) -> float:
-        """Exact minimum distance (m) from point p to the continuous piece."""
-        return self.project(p)[1]
-
-    def project_window(self, p, s_lo: float, s_hi: float) -> tuple[float, float]:
-        """Closest point to p over the part s in [s_lo, s_hi] of the piece: (s, distance), exact.
-
-        Generic form: the unrestricted projection when it falls in the window, else the nearer of the
-        window's ends and the interior stationary points (subclasses with several stationary points
-        override it)."""
-        s, d = self.project(p)
-        if s_lo <= s <= s_hi:
-            return s, d
-        q = self.point_at(np.array([s_lo, s_hi]))
-        dd = np.hypot(q[:, 0] - p[0], q[:, 1] - p[1])
-        i = int(np.argmin(dd))
-        return (s_lo, s_hi)[i], float(dd[i])
-
-    @property
-    def start(self) -> np.ndarray:
-        return self.point_at(np.array([0.0]))[0]
-
-    @property
-    def end(self) -> np.ndarray:
-        return self.point_at(np.array([self.length]))[0]
-
-    @property
-    def start_heading(self) -> float:
-        return float(self.heading_at(np.array([0.0]))[0])
-
-    @property
-    def end_heading(self) -> float:
-        return float(self.heading_at(np.array([self.length]))[0])
-
-    @property
-    def start_curvature(self) -> float:
-        return float(self.curvature_at(np.array([0.0]))[0])
-
-    @property
-    def end_curvature(self) -> float:
-        return float(self.curvature_at(np.array([self.length]))[0])
-
-
-class Line(Piece):
-    """Straight segment from p0 to p1 (metres). Curvature 0.
-
-    ``direction`` (a unit vector) may be given when it is known more precisely than p1 - p0 conveys, e.g.
-    the direction of the route leg a short connecting segment lies on; the segment then runs from p0 along
-    it for |p1 - p0| metres.
-
-    The defining floats are the one source of the geometry; ``p0``, ``p1`` are read-only (2,) arrays built
-    from them on first use (planners build many lines and sample few).
-    """
-
-    def __init__(self, p0, p1, direction=None):
-        a0 = _as_point(p0, "Line start")
-        a1 = _as_point(p1, "Line end")
-        delta = a1 - a0
-        self._length = float(math.hypot(delta[0], delta[1]))
-        if self._length <= 0.0:
-            raise GeometryError("a Line needs two distinct end points")
-        if direction is None:
-            u = delta / self._length
-        else:
-            u = _as_point(direction, "Line direction")
-            n = math.hypot(u[0], u[1])
-            if abs(n - 1.0) > 1e-12:
-                raise GeometryError(f"a Line direction must be a unit vector, got norm {n}")
-            if float(np.dot(u, delta)) <= 0.0:
-                raise GeometryError("a Line direction must point from p0 towards p1")
-            a1 = a0 + self._length * u
-        self._f = (float(a0[0]), float(a0[1]), float(a1[0]), float(a1[1]), float(u[0]), float(u[1]))
-        self._arr = None  # built from _f on first use: the floats are the one source of the geometry
-        self._heading = math.atan2(u[1], u[0])
-
-    @classmethod
-    def _trusted(cls, x0: float, y0: float, length: float, ux: float, uy: float) -> Line:
-        """Builder for callers that already hold a finite start point (x0, y0), a length > 0 and a unit
-        direction (ux, uy), as floats (skips validation; used on planners' hot paths). The end point is
-        p0 + length u, as the validated constructor computes it with a ``direction``."""
-        self = cls.__new__(cls)
-        self._f = (x0, y0, x0 + length * ux, y0 + length * uy, ux, uy)
-        self._arr = None
-        self._length = length
-        self._heading = math.atan2(uy, ux)
-        return self
-
-    def _arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        # the (2,) arrays p0, p1, u, built on first use: planners build many pieces, few are sampled
-        if self._arr is None:
-            x0, y0, x1, y1, ux, uy = self._f
-            self._arr = frozen((x0, y0), (x1, y1), (ux, uy))
-        return self._arr
-
-    @property
-    def p0(self) -> np.ndarray:
-        """Start point (2,) (m)."""
-        return self._arrays()[0]
-
-    @property
-    def p1(self) -> np.ndarray:
-        """End point (2,) (m)."""
-        return self._arrays()[1]
-
-    @property
-    def _u(self) -> np.ndarray:
-        return self._arrays()[2]
-
-    def __repr__(self) -> str:
-        return f"Line({self.p0.tolist()}, {self.p1.tolist()})"
-
-    @property
-    def length(self) -> float:
-        return self._length
-
-    @property
-    def start(self) -> np.ndarray:
-        return self.p0.copy()
-
-    @property
-    def end(self) -> np.ndarray:
-        return self.p1.copy()
-
-    def point_at(self, s) -> np.ndarray:
-        s = np.atleast_1d(np.asarray(s, dtype=float))
-        return self.p0 + s[:, None] * self._u
-
-    def heading_at(self, s) -> np.ndarray:
-        return np.full(np.atleast_1d(s).shape, self._heading)
-
-    def curvature_at(self, s) -> np.ndarray:
-        return np.zeros(np.atleast_1d(s).shape)
-
-    def max_abs_curvature(self) -> float:
-        return 0.0
-
-    def max_abs_curvature_rate(self) -> float:
-        return 0.0
-
-    def project(self, p) -> tuple[float, float]:
-        # scalar arithmetic, as in Arc.project: called per obstacle and per piece by every clearance check
-        px, py = float(p[0]), float(p[1])
-        x0, y0, _, _, ux, uy = self._f
-        s = (px - x0) * ux + (py - y0) * uy
-        s = 0.0 if s < 0.0 else (self._length if s > self._length else s)
-        return s, math.hypot(px - (x0 + s * ux), py - (y0 + s * uy))
-
-
-class Arc(Piece):
-    """Circular arc: centre (m), radius (m) > 0, start angle (rad) of the start point seen from the centre,
-    and signed sweep (rad): positive counter-clockwise (a left turn, curvature +1/radius). ``center`` is a
-    read-only (2,) array built on first use from the centre's floats, which the scalar paths read."""
-
-    def __init__(self, center, radius: float, start_angle: float, sweep: float):
-        c = _as_point(center, "Arc centre")
-        self._cx, self._cy, self._center = float(c[0]), float(c[1]), None  # the floats are the one source
-        if not (math.isfinite(radius) and radius > 0.0):
-            raise GeometryError(f"Arc radius must be a finite number > 0 m, got {radius!r}")
-        if not (math.isfinite(start_angle) and math.isfinite(sweep)) or sweep == 0.0:
-            raise GeometryError(f"Arc start angle and sweep must be finite and the sweep non-zero, got "
-                                f"{start_angle!r}, {sweep!r}")
-        self.radius = float(radius)
-        self.start_angle = float(start_angle)
-        self.sweep = float(sweep)
-        self._sign = 1.0 if sweep > 0 else -1.0
-
-    @classmethod
-    def _trusted(cls, cx: float, cy: float, radius: float, start_angle: float, sweep: float) -> Arc:
-        """Builder for callers that already hold finite floats, radius > 0 and a non-zero sweep (skips
-        validation; used on planners' hot paths)."""
-        self = cls.__new__(cls)
-        self._cx, self._cy, self._center = cx, cy, None
-        self.radius = radius
-        self.start_angle = start_angle
-        self.sweep = sweep
-        self._sign = 1.0 if sweep > 0 else -1.0
-        return self
-
-    @property
-    def center(self) -> np.ndarray:
-        """Centre (2,) (m) (built on first use for arcs from the trusted builder)."""
-        if self._center is None:
-            (self._center,) = frozen((self._cx, self._cy))
-        return self._center
-
-    @classmethod
-    def from_pose(cls, point, heading: float, curvature: float, length: float) -> Arc:
-        """The arc leaving ``point`` with ``heading`` (rad) at signed ``curvature`` (1/m) for ``length`` m."""
-        if curvature == 0.0 or not math.isfinite(curvature):
-            raise GeometryError(f"an Arc needs a finite non-zero curvature, got {curvature!r}")
-        if not (math.isfinite(length) and length > 0.0):
-            raise GeometryError(f"an Arc needs a length > 0 m, got {length!r}")
-        p = _as_point(point, "Arc start")
-        r = 1.0 / abs(curvature)
-        sign = 1.0 if curvature > 0 else -1.0
-        # The centre lies to the left of the heading for a left turn, to the right for a right turn.
-        center = p + sign * r * np.array([-math.sin(heading), math.cos(heading)])
-        start_angle = heading - sign * math.pi / 2.0
-        return cls(center, r, start_angle, sign * length / r)
-
-    def __repr__(self) -> str:
-        return (f"Arc(center={self.center.tolist()}, radius={self.radius}, start_angle={self.start_angle}, "
-                f"sweep={self.sweep})")
-
-    @property
-    def length(self) -> float:
-        return self.radius * abs(self.sweep)
-
-    def _angle(self, s) -> np.ndarray:
-        return self.start_angle + self._sign * np.atleast_1d(np.asarray(s, dtype=float)) / self.radius
-
-    def point_at(self, s) -> np.ndarray:
-        a = self._angle(s)
-        return self.center + self.radius * np.column_stack([np.cos(a), np.sin(a)])
-
-    def heading_at(self, s) -> np.ndarray:
-        return wrap_angle(self._angle(s) + self._sign * math.pi / 2.0)
-
-    def curvature_at(self, s) -> np.ndarray:
-        return np.full(np.atleast_1d(s).shape, self._sign / self.radius)
-
-    def max_abs_curvature(self) -> float:
-        return 1.0 / self.radius
-
-    def max_abs_curvature_rate(self) -> float:
-        return 0.0
-
-    def project(self, p) -> tuple[float, float]:
-        # Scalar arithmetic (same formulas as point_at for the two end points): this is called per obstacle
-        # and per piece by every clearance check, and numpy's per-call overhead dominated it.
-        px, py = float(p[0]), float(p[1])
-        cx, cy = self._cx, self._cy
-        r = self.radius
-        vx, vy = px - cx, py - cy
-        rho = math.hypot(vx, vy)
-        a0 = self.start_angle
-        a1 = a0 + self._sign * self.length / r
-        best_s, best_d = 0.0, math.hypot(px - (cx + r * math.cos(a0)), py - (cy + r * math.sin(a0)))
-        d_end = math.hypot(px - (cx + r * math.cos(a1)), py - (cy + r * math.sin(a1)))
-        if d_end < best_d:
-            best_s, best_d = self.length, d_end
-        if rho > 0.0:
-            # Angle of p measured along the sweep direction from the start angle, in [0, 2 pi).
-            phi = (self._sign * (math.atan2(vy, vx) - self.start_angle)) % _TWO_PI
-            if phi <= abs(self.sweep):
-                d = abs(rho - self.radius)
-                if d < best_d:
-                    best_s, best_d = phi * self.radius, d
-        else:  # p at the centre: every point of the arc is at distance radius
-            best_s, best_d = 0.0, self.radius
-        return best_s, best_d
-
-    def project_window(self, p, s_lo: float, s_hi: float) -> tuple[float, float]:
-        """Exact over [s_lo, s_hi]: the window's ends and the foot point of p when it lies inside."""
-        px, py = float(p[0]), float(p[1])
-        q = self.point_at(np.array([s_lo, s_hi]))
-        cand = [(s_lo, math.hypot(q[0, 0] - px, q[0, 1] - py)), (s_hi, math.hypot(q[1, 0] - px, q[1, 1] - py))]
-        vx, vy = px - self._cx, py - self._cy
-        rho = math.hypot(vx, vy)
-        if rho > 0.0:
-            phi = (self._sign * (math.atan2(vy, vx) - self.start_angle)) % _TWO_PI
-            s_foot = phi * self.radius
-            if s_lo <= s_foot <= s_hi and phi <= abs(self.sweep):
-                cand.append((s_foot, abs(rho - self.radius)))
-        return min(cand, key=lambda c: c[1])
-
-
-# Gauss-Legendre nodes on [0, 1] for arc-length quadrature.
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(10)
 _GL_X = 0.5 * (_GL_X + 1.0)
 _GL_W = 0.5 * _GL_W
@@ -431,11 +99,17 @@ class Bezier(Piece):
                 raise GeometryError(f"Bézier origin must be a point (x, y), got shape {o.shape}")
         if not (math.isfinite(float(rel.sum())) and math.isfinite(float(o.sum())) and math.isfinite(angle)):
             raise GeometryError("Bézier control points must be finite")
-        self.origin = o
-        self.angle = float(angle)
+        self._assign(rel, o, float(angle))
+
+    def _assign(self, local: np.ndarray, origin: np.ndarray, angle: float) -> None:
+        """The one state layout of a Bézier, set by ``__init__`` after its checks and by
+        ``methods.geometry.unchecked.bezier`` without them: local control points (n+1, 2), origin (2,) and
+        frame angle (rad), as given (no copies)."""
+        self.origin = origin
+        self.angle = angle
         self._cs = (math.cos(angle), math.sin(angle))
-        self._rel = rel
-        self.degree = rel.shape[0] - 1
+        self._rel = local
+        self.degree = local.shape[0] - 1
 
     # Power-basis coefficients (rows a_0..a_n, local frame) of B and of its first three derivatives,
     # computed on first use (a planner builds many pieces it never evaluates); evaluation is by Horner's
@@ -464,18 +138,6 @@ class Bezier(Piece):
     def _c3(self) -> np.ndarray:
         n = self.degree
         return self._c2[1:] * np.arange(1, n - 1)[:, None] if n >= 3 else np.zeros((1, 2))
-
-    @classmethod
-    def _trusted(cls, local: np.ndarray, origin: np.ndarray, angle: float) -> Bezier:
-        """Builder for callers holding valid finite local control points (n+1, 2) float array (not shared),
-        an origin (2,) and an angle (skips validation and copies; used on planners' hot paths)."""
-        self = cls.__new__(cls)
-        self.origin = origin
-        self.angle = angle
-        self._cs = (math.cos(angle), math.sin(angle))
-        self._rel = local
-        self.degree = local.shape[0] - 1
-        return self
 
     def _rotate(self, v: np.ndarray) -> np.ndarray:
         if self.angle == 0.0:
@@ -723,11 +385,10 @@ class Bezier(Piece):
         # near-double roots (flat curvature tops) come back with small imaginary parts: keep them
         return _roots_in_unit(self._curvature_polys[0], 0.0, 1.0, imag_tol=1e-5)
 
-    def max_abs_curvature(self, floor: float = 0.0) -> float:
+    def max_abs_curvature(self) -> float:
         """Exact maximum |curvature| (1/m): over the dense sample grid (which holds both ends) and at the
         stationary points of the curvature (``_curvature_stationary``), as ``_max_abs_at`` locates them; inf
-        at an exact cusp. ``floor`` is accepted for callers that only need the value when it is >= floor;
-        the result is exact either way."""
+        at an exact cusp."""
         return self._max_abs_at("curvature_t", self._curvature_stationary)
 
     def _max_abs_at(self, which: str, roots: np.ndarray) -> float:
@@ -763,9 +424,9 @@ class Bezier(Piece):
             lo, hi = np.maximum(centre - half, 0.0), np.minimum(centre + half, 1.0)
         return best
 
-    def max_abs_curvature_rate(self, floor: float = 0.0) -> float:
+    def max_abs_curvature_rate(self) -> float:
         """Exact maximum |dk/ds| (1/m^2): the dense samples and the stationary points of dk/ds
-        (``_curvature_rate_stationary``); ``floor`` as in ``max_abs_curvature``."""
+        (``_curvature_rate_stationary``)."""
         return self._max_abs_at("curvature_rate_t", self._curvature_rate_stationary)
 
 

@@ -14,8 +14,9 @@ import numpy as np
 from scipy.interpolate import BSpline as _SciBSpline
 from scipy.special import comb
 
+from .bezier import Bezier, CubicBezier
 from .path import Path
-from .pieces import Bezier, CubicBezier, GeometryError
+from .piece import GeometryError
 
 __all__ = ["clamped_knots", "basis_matrix", "derivative_control_points", "bspline_to_path", "bezier_control_points",
            "BSplineCurve"]

@@ -9,7 +9,10 @@ from functools import cached_property
 
 import numpy as np
 
-from .pieces import Arc, Bezier, CubicBezier, GeometryError, Line, Piece, wrap_angle
+from .arc import Arc
+from .bezier import Bezier, CubicBezier
+from .line import Line
+from .piece import GeometryError, Piece, wrap_angle
 
 __all__ = ["Path", "Joint"]
 
