@@ -167,7 +167,7 @@ def main(argv=None) -> None:
     print(summary.to_string(index=False))
     wsum = None
     if a.weights:
-        from methods.casadi_bspline import CasadiBSpline
+        from methods.spline.casadi import CasadiBSpline
 
         nc, cpc = CasadiBSpline.parameters["n_ctrl"].default, CasadiBSpline.parameters["colloc_per_ctrl"].default
         dw = pd.concat([run(a.n, a.seed, [nc], [cpc], {"curvature_weight": w}, scenarios=scenarios, ref=ref)
@@ -177,7 +177,7 @@ def main(argv=None) -> None:
         df = pd.concat([df, dw])
     msum = None
     if a.multi:
-        from methods.casadi_bspline import CasadiBSpline
+        from methods.spline.casadi import CasadiBSpline
 
         nc, cpc = CasadiBSpline.parameters["n_ctrl"].default, CasadiBSpline.parameters["colloc_per_ctrl"].default
         dm = run(a.multi, a.seed, [nc], [cpc], family="multi")

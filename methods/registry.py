@@ -15,12 +15,12 @@ __all__ = ["REGISTRY", "available", "get_method", "get_method_class", "register"
 
 #: registry name -> "module:ClassName" (adding a method: one line here)
 REGISTRY: dict[str, str] = {
-    "g2cbs-paper": "methods.g2cbs_paper:G2CBSPaper",
-    "g2cbs": "methods.g2cbs_corrected:G2CBSCorrected",
-    "dubins": "methods.dubins:DubinsMethod",
-    "dubins-fillet": "methods.dubins_fillet:DubinsFillet",
-    "casadi-bspline": "methods.casadi_bspline:CasadiBSpline",
-    "convex-bspline": "methods.convex_bspline:ConvexBSpline",
+    "g2cbs-paper": "methods.g2cbs.paper:G2CBSPaper",
+    "g2cbs": "methods.g2cbs.corrected:G2CBSCorrected",
+    "dubins": "methods.dubins.method:DubinsMethod",
+    "dubins-fillet": "methods.dubins.fillet:DubinsFillet",
+    "casadi-bspline": "methods.spline.casadi:CasadiBSpline",
+    "convex-bspline": "methods.spline.convex:ConvexBSpline",
 }
 _LOADED: dict[str, type[Method]] = {}
 

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from scipy.interpolate import BSpline
 
 from methods import ParameterError, get_method
-from methods.convex_bspline import (
+from methods.spline.convex import (
     KAPPA_RTOL,
     ConvexBSpline,
     _Solver,
@@ -25,7 +25,7 @@ from methods.convex_bspline import (
     verify_path,
 )
 from methods.geometry import CubicBezier, Line, Path, clamped_knots
-from methods.spline_window import Window
+from methods.spline.window import Window
 from scenarios import Obstacle, Scenario
 
 
@@ -380,7 +380,7 @@ def test_direct_clarabel_backend_solves_the_same_program_as_cvxpy():
 def test_spline_path_pieces_equal_bspline_to_path(n, degree, seed):
     """The cached span maps give the Bézier control points of ``bspline_to_path`` (rounding aside), and
     the pieces join (to the rounding of storing a piece relative to its first point)."""
-    from methods.convex_bspline import spline_path
+    from methods.spline.convex import spline_path
     from methods.geometry import bspline_to_path
 
     ctrl = np.random.default_rng(seed).normal(size=(n, 2)) * 30.0

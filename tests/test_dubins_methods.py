@@ -1,7 +1,7 @@
 """The ``dubins`` and ``dubins-fillet`` methods: geometry of their paths (curvature only 0 or ±κmax, G1
 joints, curvature jumps exactly at the expected joints), closed forms of the fillet, clearance checked
 independently by dense sampling, the infeasible cases, and the wiring to the shared avoidance waypoints
-(a stand-in module until ``methods.g2cbs_corrected`` exists, the real one when it does)."""
+(a stand-in module until ``methods.g2cbs.corrected`` exists, the real one when it does)."""
 
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 
 from methods import get_method
 from methods.dubins import interior_headings, shortest_path
-from methods.dubins_fillet import fillet_path
+from methods.dubins.fillet import fillet_path
 from methods.geometry import Arc, Line
 from scenarios import Obstacle, Scenario, ScenarioError
 
@@ -252,10 +252,10 @@ def _stand_in_avoidance(scenario, **params):
 
 @pytest.fixture
 def stand_in(monkeypatch):
-    mod = types.ModuleType("methods.g2cbs_corrected")
+    mod = types.ModuleType("methods.g2cbs.corrected")
     mod.avoidance_waypoints = _stand_in_avoidance
     mod.AvoidanceInfeasible = _Infeasible
-    monkeypatch.setitem(sys.modules, "methods.g2cbs_corrected", mod)
+    monkeypatch.setitem(sys.modules, "methods.g2cbs.corrected", mod)
     return mod
 
 
@@ -280,9 +280,9 @@ def test_avoidance_infeasible_becomes_infeasible(stand_in, name):
 
 @pytest.mark.parametrize("name", METHODS)
 def test_missing_avoidance_module_is_failed_not_a_crash(monkeypatch, name):
-    monkeypatch.setitem(sys.modules, "methods.g2cbs_corrected", None)
+    monkeypatch.setitem(sys.modules, "methods.g2cbs.corrected", None)
     res = get_method(name).plan(CORNER)
-    assert res.status == "failed" and "g2cbs_corrected" in res.message
+    assert res.status == "failed" and "methods.g2cbs.corrected" in res.message
 
 
 
@@ -347,7 +347,7 @@ def test_headings_reject_a_polyline_that_is_not_n_by_2():
 
 def test_avoidance_waypoints_are_read_from_the_strategy_module_each_call(monkeypatch):
     """A patched strategy function is used (nothing caches the function itself)."""
-    import methods.g2cbs_corrected as gc
+    import methods.g2cbs.corrected as gc
     from methods.dubins import avoidance_polyline
 
     real, _ = avoidance_polyline(STRAIGHT)  # the strategy is imported and has been used once

@@ -21,7 +21,7 @@ from methods.g2cbs import (
     gamma_max,
     smooth,
 )
-from methods.g2cbs_paper import crossed_leg, printed_steps
+from methods.g2cbs.paper import crossed_leg, printed_steps
 from methods.geometry import CubicBezier
 from scenarios import Obstacle, Scenario
 

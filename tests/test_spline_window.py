@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from methods.g2cbs import corner_d, deflection, smooth
 from methods.geometry import Line, Path, bspline_to_path, clamped_knots
-from methods.spline_window import (
+from methods.spline.window import (
     Window,
     WindowError,
     assemble,
@@ -210,7 +210,7 @@ def test_path_polyline_points_lie_on_the_path():
 
 
 def test_far_apart_obstacles_get_separate_windows_and_near_ones_merge():
-    from methods.spline_window import assemble_windows, between, choose_windows
+    from methods.spline.window import assemble_windows, between, choose_windows
 
     far = straight([Obstacle([40.0, 0.0], 4.0, 1.0), Obstacle([160.0, 1.0], 4.0, 1.0)], L=200.0)
     ws = choose_windows(far, lead_factor=2.0)

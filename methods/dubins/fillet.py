@@ -29,16 +29,12 @@ import numpy as np
 
 from scenarios import Scenario
 
-from .base import PlanResult
-from .dubins import CLEARANCE_TOL, WaypointFollower
-from .geometry import Arc, Line, Path
+from ..base import PlanResult
+from ..g2cbs.equations import GAMMA_STRAIGHT, UTURN_MARGIN
+from ..geometry import Arc, Line, Path
+from .follow import CLEARANCE_TOL, WaypointFollower
 
-__all__ = ["DubinsFillet", "FilletCorner", "fillet_corners", "fillet_path", "FilletError", "GAMMA_STRAIGHT"]
-
-#: deflections (rad) below this are straight (no arc)
-GAMMA_STRAIGHT = 1e-9
-#: deflections above pi minus this (rad) are U-turns
-UTURN_MARGIN = 1e-9
+__all__ = ["GAMMA_STRAIGHT", "DubinsFillet", "FilletCorner", "FilletError", "fillet_corners", "fillet_path"]
 #: relative slack (of the leg length) allowed when two tangent lengths exactly fill a leg
 LEG_RTOL = 1e-12
 
@@ -124,7 +120,7 @@ class DubinsFillet(WaypointFollower):
 
     Statuses: ``ok``; ``infeasible`` when the shared strategy places no waypoints, a corner is a U-turn, a leg
     cannot hold its tangent lengths, the path enters a safety circle, or the polyline's end legs leave the
-    route headings (the reason in the message); ``failed`` when ``methods.g2cbs_corrected`` is missing.
+    route headings (the reason in the message); ``failed`` when ``methods.g2cbs.corrected`` is missing.
 
     ``info``: ``waypoints`` (N, 2), ``radius`` (m), ``corners`` (indices of the filleted points),
     ``deflections`` (signed, rad), ``tangent_lengths`` (m), ``clearance`` (exact, m, per obstacle), and the

@@ -1,4 +1,4 @@
-"""Dubins paths (six words, closed form) and the ``dubins`` avoidance method.
+"""The Dubins steering primitive: the six words, in closed form.
 
 Frame and units: metres, headings in radians counter-clockwise from +x, curvature in 1/m positive to the
 left. A pose is ``(x, y, heading)``.
@@ -33,36 +33,21 @@ Conventions (documented choices):
   three zero segments, and ``path`` is ``None`` (a ``Path`` needs at least one piece of positive length).
 * ``path`` is built lazily on first access: ``Arc.from_pose``/``Line`` pieces, zero-length segments
   skipped.
-
-The method
-----------
-``DubinsMethod`` (registry name ``dubins``) places the avoidance waypoints of the corrected G2CBS strategy
-(``methods.g2cbs_corrected.avoidance_waypoints``), gives each interior waypoint the heading of the bisector of
-its two legs (the first and last take the route's headings), and joins consecutive poses by the shortest Dubins
-path of radius 1/κmax whose exact clearance holds, trying the other words in order of length when the shortest
-enters a safety circle.
 """
 
 from __future__ import annotations
 
 import math
-import sys
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
-from scenarios import Scenario
-
-from .base import Capabilities, Method, Param, PlanResult
-from .g2cbs import SmoothingError
-from .geometry import Arc, Line, Path
+from ..geometry import Arc, Line, Path, unchecked
 
 __all__ = [
-    "WORDS", "TIE_RTOL", "SNAP", "DubinsError", "DubinsPath", "DubinsBatch", "DubinsMethod", "shortest_path",
-    "word_path", "all_paths", "shortest_paths", "interior_headings", "route_poses", "avoidance_polyline",
-    "connection_clearance", "WaypointsInfeasible", "WaypointsUnavailable",
-    "CLEARANCE_TOL",
+    "SNAP", "TIE_RTOL", "WORDS", "DubinsBatch", "DubinsError", "DubinsPath", "all_paths", "shortest_path",
+    "shortest_path_unchecked", "shortest_paths", "word_path",
 ]
 
 #: the six Dubins words, in the tie-break order
@@ -184,13 +169,13 @@ class DubinsPath:
         return out
 
     def _build(self, state: tuple[int, float, float, float, float, float, float]) -> Arc | Line:
-        # the pieces' trusted builders: a state holds finite floats and a length > SNAP radii, so the checks
-        # of Line / Arc.from_pose cannot fail; the arithmetic is Arc.from_pose's, written on floats
+        # the unchecked builders: a state holds finite floats and a length > SNAP radii, so the checks of
+        # Line / Arc.from_pose cannot fail; the arithmetic is Arc.from_pose's, written on floats
         turn, s, x, y, h, sh, ch = state
         if turn == 0:
-            return Line._trusted(x, y, s, ch, sh)
+            return unchecked.line(x, y, s, ch, sh)
         r = self.radius
-        return Arc._trusted(x - turn * r * sh, y + turn * r * ch, r, h - turn * _HALF_PI, turn * s / r)
+        return unchecked.arc(x - turn * r * sh, y + turn * r * ch, r, h - turn * _HALF_PI, turn * s / r)
 
     def piece(self, j: int) -> Arc | Line:
         """Piece ``j`` of ``pieces()``."""
@@ -325,9 +310,9 @@ def shortest_path(q0: Sequence[float], q1: Sequence[float], radius: float) -> Du
     return _shortest(p0, p1, r, alpha, beta, d)
 
 
-def _shortest_checked_poses(p0: tuple[float, float, float], p1: tuple[float, float, float], r: float) -> DubinsPath:
-    """``shortest_path`` for poses already known to be tuples of three finite floats and a radius > 0 (the
-    method's own poses): the same arithmetic without the input checks."""
+def shortest_path_unchecked(p0: tuple[float, float, float], p1: tuple[float, float, float], r: float) -> DubinsPath:
+    """``shortest_path`` for poses already known to be tuples of three finite floats (x m, y m, heading rad)
+    and a radius r > 0 (m), e.g. a method's own poses: the same arithmetic without the input checks."""
     dx, dy = p1[0] - p0[0], p1[1] - p0[1]
     phi = math.atan2(dy, dx)
     return _shortest(p0, p1, r, p0[2] - phi, p1[2] - phi, math.hypot(dx, dy) / r)
@@ -473,261 +458,3 @@ def shortest_paths(q0s, q1s, radius: float) -> DubinsBatch:
     cols = np.arange(n)
     seg = np.column_stack([T[idx, cols], P[idx, cols], Q[idx, cols]]) * r
     return DubinsBatch(idx.astype(np.int8), seg, best * r if n else best)
-
-
-# -- shared by the dubins and dubins-fillet methods ------------------------------------------------------
-def avoidance_polyline(scenario: Scenario, source: str = "avoidance") -> tuple[np.ndarray, dict]:
-    """The polyline (N, 2) in metres that a method follows, and facts about it.
-
-    ``source="avoidance"``: the corrected G2CBS strategy's waypoints (``methods.g2cbs_corrected.
-    avoidance_waypoints``); its ``AvoidanceInfeasible`` and any other G2CBS ``SmoothingError`` (a U-turn in
-    the route) are re-raised as ``WaypointsInfeasible``.
-    ``source="route"``: the scenario's own waypoints.
-    """
-    if source == "route":
-        return np.array(scenario.waypoints, dtype=float), {"source": "route"}
-    # the module's names, read from the module each call (a patched or reloaded module is seen); the
-    # import statement only when it is not loaded yet (it costs ~1 us of import machinery per plan)
-    mod = sys.modules.get(f"{__package__}.g2cbs_corrected")
-    AvoidanceInfeasible = getattr(mod, "AvoidanceInfeasible", None)
-    avoidance_waypoints = getattr(mod, "avoidance_waypoints", None)
-    if AvoidanceInfeasible is None or avoidance_waypoints is None:
-        try:  # lazy: g2cbs_corrected may import this module
-            from .g2cbs_corrected import AvoidanceInfeasible, avoidance_waypoints
-        except ModuleNotFoundError as e:
-            if e.name != f"{__package__}.g2cbs_corrected":
-                raise
-            raise WaypointsUnavailable("the corrected G2CBS avoidance strategy (methods.g2cbs_corrected) is "
-                                       "not installed; use waypoints='route'") from None
-
-    try:
-        poly, info = avoidance_waypoints(scenario)
-    except (AvoidanceInfeasible, SmoothingError) as e:  # e.g. a U-turn route: no G2CBS waypoints exist
-        raise WaypointsInfeasible(str(e)) from e
-    return np.asarray(poly, dtype=float), {"source": "avoidance", **info}  # both fresh per call
-
-
-class WaypointsInfeasible(ValueError):
-    """The avoidance strategy found no waypoint placement (its reason is the message)."""
-
-
-class WaypointsUnavailable(RuntimeError):
-    """The avoidance strategy's module is missing."""
-
-
-def interior_headings(polyline: np.ndarray, start_heading: float, end_heading: float) -> np.ndarray:
-    """Heading (rad) at every point of the polyline: ``start_heading``/``end_heading`` at the ends, the
-    bisector of the two legs at each interior point, θ_in + δ/2 with δ = atan2(cross, dot) the signed
-    deflection in (−π, π] (for a U-turn, δ = π: the heading turns left by π/2). Raises ``DubinsError``
-    unless the polyline is (N, 2) with N >= 2."""
-    return np.array(_headings(_polyline_list(polyline), start_heading, end_heading))
-
-
-def _polyline_list(polyline) -> list:
-    W = np.asarray(polyline, dtype=float)
-    if W.ndim != 2 or W.shape[1] != 2 or W.shape[0] < 2:
-        raise DubinsError(f"polyline must be an (N, 2) array of points (m) with N >= 2, got shape {W.shape}")
-    return W.tolist()
-
-
-def _headings(W: list, start_heading: float, end_heading: float) -> list[float]:
-    """``interior_headings`` on a list of [x, y] floats (plain floats: a few points, scalar arithmetic)."""
-    h = [float(start_heading)]
-    for (x0, y0), (x1, y1), (x2, y2) in zip(W, W[1:], W[2:], strict=False):
-        ax, ay, bx, by = x1 - x0, y1 - y0, x2 - x1, y2 - y1
-        th_in = math.atan2(ay, ax)
-        delta = math.atan2(ax * by - ay * bx, ax * bx + ay * by)
-        if delta == -math.pi:  # exact U-turn with a negative zero cross product: keep the rule "left"
-            delta = math.pi
-        h.append(th_in + 0.5 * delta)
-    h.append(float(end_heading))  # (callers pass N >= 2 points)
-    return h
-
-
-def route_poses(polyline: np.ndarray, start_heading: float, end_heading: float) -> list[tuple[float, float, float]]:
-    """Poses (x m, y m, heading rad) at the polyline's points, with ``interior_headings``."""
-    P = _polyline_list(polyline)
-    h = _headings(P, start_heading, end_heading)
-    return [(x, y, t) for (x, y), t in zip(P, h, strict=True)]
-
-
-def _circles(scenario: Scenario) -> list[tuple[float, float, float, np.ndarray]]:
-    """(x m, y m, safety radius m, centre array) of every obstacle, as plain floats."""
-    return [(float(o.center[0]), float(o.center[1]), float(o.safety_radius), o.center) for o in scenario.obstacles]
-
-
-def connection_clearance(dp: DubinsPath, scenario: Scenario, circles: list | None = None) -> tuple[float, int]:
-    """Clearance (m) of the Dubins path ``dp`` to the scenario's safety circles and the index of the obstacle
-    that sets it (-1 without obstacles).
-
-    Cheap lower bounds decide which pieces need the exact distance: an obstacle farther from the start than
-    the path's length plus its safety radius is out of reach; an arc is no closer to a point than the point's
-    distance to the arc's full circle, a line no closer than to its infinite line. Every piece whose bound is
-    inside the safety circle is measured exactly (``Piece.min_distance`` of the geometry home). So a negative
-    value is the exact (most negative) clearance of the path, and a non-negative value is a lower bound on
-    it: the clear / not-clear verdict is exact. ``circles``: ``_circles(scenario)``, when the caller checks
-    many connections against one scenario.
-    """
-    best, which = math.inf, -1
-    if circles is None:
-        circles = _circles(scenario)
-    if not circles:
-        return best, which
-    sx, sy = dp.q0[0], dp.q0[1]
-    r = dp.radius
-    states = None
-    for k, (cx, cy, R, center) in enumerate(circles):
-        reach = math.hypot(cx - sx, cy - sy) - dp.length - R
-        if reach >= best:
-            continue
-        if reach > 0.0:
-            c = reach
-        else:
-            if states is None:
-                states = dp.states()
-            c = math.inf
-            for j, (turn, _s, x, y, _h, sh, ch) in enumerate(states):
-                if turn == 0:  # distance to the infinite line through (x, y) along h
-                    lb = abs((cx - x) * sh - (cy - y) * ch)
-                else:
-                    ax, ay = x - turn * r * sh, y + turn * r * ch
-                    lb = abs(math.hypot(cx - ax, cy - ay) - r)
-                if lb - R >= c:
-                    continue
-                if lb >= R:
-                    c = lb - R
-                else:
-                    c = min(c, dp.piece(j).min_distance(center) - R)
-        if c < best:
-            best, which = c, k
-    return best, which
-
-
-#: clearance (m) a connection may miss a safety circle by and still count as clear (rounding only)
-CLEARANCE_TOL = 1e-9
-
-
-_WAYPOINTS_PARAM = Param("avoidance", "polyline to follow: 'avoidance' = the corrected G2CBS strategy's "
-                         "avoidance waypoints (shared code), 'route' = the scenario's own waypoints",
-                         choices=("avoidance", "route"))
-
-
-class WaypointFollower(Method):
-    """Base of the methods that follow the shared avoidance polyline (``dubins``, ``dubins-fillet``): it
-    fetches the polyline and turns the strategy's failures into statuses; subclasses implement ``follow``."""
-
-    parameters = {"waypoints": _WAYPOINTS_PARAM}
-    capabilities = Capabilities(multiple_obstacles=True, continuity="G1")
-    endpoint_tolerance = (1e-6, 1e-6)
-
-    def _plan(self, scenario: Scenario) -> PlanResult:
-        try:
-            poly, winfo = avoidance_polyline(scenario, self.params["waypoints"])
-        except WaypointsInfeasible as e:
-            return PlanResult("infeasible", None, f"no avoidance waypoints: {e}",
-                              {"stage": "waypoints", "reason": str(e)})
-        except WaypointsUnavailable as e:
-            return PlanResult("failed", None, str(e), {"stage": "waypoints"})
-        return self.follow(scenario, poly, winfo)
-
-    def follow(self, scenario: Scenario, poly: np.ndarray, winfo: dict | None = None) -> PlanResult:
-        raise NotImplementedError  # pragma: no cover - abstract
-
-
-class DubinsMethod(WaypointFollower):
-    """Dubins paths of radius 1/κmax through the avoidance waypoints, headings along the leg bisectors.
-
-    Poses: the polyline's points, the first and last with the route's start/end headings, each interior one
-    with ``interior_headings`` (bisector of its legs). Connection i joins pose i to pose i+1 by the shortest
-    Dubins path; if it enters a safety circle (``connection_clearance`` < −``CLEARANCE_TOL``), the other
-    paths of ``all_paths`` are tried in order of length (``alternatives=True``). The path is G1, with
-    curvature 0 or ±κmax on every piece, jumping at the word's joints (and at a waypoint when the words on
-    either side end and start with different turns).
-
-    Statuses: ``ok``; ``infeasible`` when the shared strategy places no waypoints (its reason is quoted) or
-    when no Dubins path of some connection clears the safety circles (each rejected word and its depth in the
-    message); ``failed`` when ``methods.g2cbs_corrected`` is missing. Through fixed poses a Dubins path must
-    loop (≈ 2π/κmax) when two waypoints are closer than the turn their headings need: such paths are valid
-    and reported as they are.
-
-    ``info``: ``waypoints`` (N, 2), ``headings`` (rad), ``words``, ``segments`` (m) and
-    ``connection_clearance`` (m; a lower bound when ≥ 0) per connection, ``alternatives_used`` (connections
-    that did not take their shortest word), ``radius`` (m), and the strategy's facts prefixed ``waypoints_``.
-    """
-
-    name = "dubins"
-    parameters = {
-        "waypoints": _WAYPOINTS_PARAM,
-        "alternatives": Param(True, "when the shortest word of a connection enters a safety circle, try the "
-                              "other Dubins paths of that pair in order of length", choices=(True, False)),
-    }
-
-    def follow(self, scenario: Scenario, poly: np.ndarray, winfo: dict | None = None) -> PlanResult:
-        return self.connect(scenario, poly, winfo)
-
-    def connect(self, scenario: Scenario, poly: np.ndarray, winfo: dict | None = None) -> PlanResult:
-        """The Dubins part of the plan: poses on the polyline ``poly`` (N, 2) (m) and their connections,
-        checked against ``scenario``'s safety circles (``_plan`` = ``avoidance_polyline`` + this)."""
-        winfo = {} if winfo is None else winfo
-        radius = 1.0 / scenario.kappa_max
-        P = np.asarray(poly, dtype=float).tolist()
-        heads = _headings(P, scenario.start_heading, scenario.end_heading)
-        circles = _circles(scenario)
-        pieces: list = []
-        words: list[str] = []
-        segments: list[tuple[float, float, float]] = []
-        clearances: list[float] = []
-        alternatives_used = 0
-        q1 = (P[0][0], P[0][1], heads[0])
-        for i in range(len(P) - 1):
-            q0, q1 = q1, (P[i + 1][0], P[i + 1][1], heads[i + 1])
-            cand = _shortest_checked_poses(q0, q1, radius)  # poses of floats; the scenario is validated
-            if not cand.states():  # repeated pose in the polyline: nothing to join
-                words.append(cand.word)
-                segments.append(cand.segments)
-                clearances.append(math.inf)
-                continue
-            c, which = connection_clearance(cand, scenario, circles)
-            if c < -CLEARANCE_TOL:  # the shortest word enters a safety circle: the other words, by length
-                rejected = [f"{cand.word} ({cand.length:.6g} m) enters safety circle {which} by {-c:.3g} m"]
-                alt = self._alternative(cand, scenario, circles, rejected) if self.params["alternatives"] else None
-                if alt is None:
-                    return PlanResult(
-                        "infeasible", None,
-                        f"connection {i} (waypoint {i} -> {i + 1}): no Dubins path of radius {radius:.6g} m clears "
-                        f"the safety circles: " + "; ".join(rejected),
-                        {"stage": "connection", "connection": i, "waypoints": poly, "headings": heads,
-                         "words": words, "rejected": rejected, **_prefixed(winfo)})
-                cand, c = alt
-                alternatives_used += 1
-            pieces += cand._piece_list()
-            words.append(cand.word)
-            segments.append(cand.segments)
-            clearances.append(c)
-        info = {"waypoints": poly, "headings": heads, "words": words, "segments": segments,
-                "connection_clearance": clearances, "alternatives_used": alternatives_used, "radius": radius,
-                **_prefixed(winfo)}
-        return PlanResult("ok", Path(pieces), "", info)
-
-    @staticmethod
-    def _alternative(first: DubinsPath, scenario: Scenario, circles: list,
-                     rejected: list[str]) -> tuple[DubinsPath, float] | None:
-        """The shortest other Dubins path of ``first``'s pose pair that clears the safety circles, with its
-        clearance; each rejected word is appended to ``rejected``."""
-        for cand in all_paths(first.q0, first.q1, first.radius):
-            if cand.word == first.word and _same_segments(cand, first):
-                continue
-            c, which = connection_clearance(cand, scenario, circles)
-            if c >= -CLEARANCE_TOL:
-                return cand, c
-            rejected.append(f"{cand.word} ({cand.length:.6g} m) enters safety circle {which} by {-c:.3g} m")
-        return None
-
-
-def _same_segments(a: DubinsPath, b: DubinsPath) -> bool:
-    tol = 1e-9 * max(a.radius, a.length)
-    return all(abs(x - y) <= tol for x, y in zip(a.segments, b.segments, strict=True))
-
-
-def _prefixed(winfo: dict) -> dict:
-    return {f"waypoints_{k}": v for k, v in winfo.items()}

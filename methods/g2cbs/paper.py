@@ -36,16 +36,25 @@ import numpy as np
 
 from scenarios import Obstacle, Scenario
 
-from .base import Capabilities, Method, Param, PlanResult
-from .g2cbs import SmoothingError, constants, corner_d, path_from_corners, smooth_corners
-from .geometry.polyline import segment_distances
+from ..base import Capabilities, Method, Param, PlanResult
+from ..geometry.polyline import segment_distances
+from .corners import path_from_corners, smooth_corners
+from .equations import (
+    a_eq27,
+    alpha_eq32,
+    check_31,
+    check_33,
+    constants,
+    corner_d,
+    d_half_pi,
+    eta_eq30,
+    gamma_m,
+    leg_direction,
+    printed_waypoints,
+)
+from .errors import SmoothingError
 
-__all__ = ["G2CBSPaper", "PrintedSteps", "printed_steps", "crossed_leg"]
-
-
-def _angle_between(a: np.ndarray, b: np.ndarray) -> float:
-    """Angle (rad, [0, pi]) between vectors a and b, via atan2 (well conditioned near 0 and pi)."""
-    return math.atan2(abs(a[0] * b[1] - a[1] * b[0]), a[0] * b[0] + a[1] * b[1])
+__all__ = ["G2CBSPaper", "PrintedSteps", "StepsNotApplicable", "crossed_leg", "printed_steps"]
 
 
 def crossed_leg(waypoints: np.ndarray, obstacle: Obstacle) -> int | None:
@@ -108,7 +117,7 @@ def printed_steps(waypoints: np.ndarray, obstacle: Obstacle, kappa_max: float, l
     Wg = W[leg + 2] if leg + 2 < len(W) else None
     C, R = obstacle.center, obstacle.safety_radius
     L = math.hypot(*(Wf - Wi))
-    u = (Wf - Wi) / L  # eq. (29)
+    u = leg_direction(Wi, Wf)  # eq. (29)
     n = np.array([-u[1], u[0]])  # left normal
     # step a: contact points of the line W_i W_f with the safety circle
     along = float(np.dot(C - Wi, u))
@@ -128,43 +137,36 @@ def printed_steps(waypoints: np.ndarray, obstacle: Obstacle, kappa_max: float, l
     # steps d-g: eq. (21) and eq. (19) at both ends
     Pm_i = 0.5 * (Wi + Pc1)
     Pm_f = 0.5 * (Wf + Pc2)
-    gamma_m_i = math.atan(2.0 * d_p / math.hypot(*(Pm_i - Wi)))  # eq. (21)
-    gamma_m_f = math.atan(2.0 * d_p / math.hypot(*(Pm_f - Wf)))
+    gamma_m_i = gamma_m(d_p, math.hypot(*(Pm_i - Wi)))  # eq. (21)
+    gamma_m_f = gamma_m(d_p, math.hypot(*(Pm_f - Wf)))
     dm_i = corner_d(gamma_m_i, kappa_max, c2)
     dm_f = corner_d(gamma_m_f, kappa_max, c2)
-    c4 = constants(c2)[3]
-    d_pi2 = c4 * math.sqrt(2.0) / kappa_max  # eq. (22)
+    d_pi2 = d_half_pi(kappa_max, constants(c2)[3])  # eq. (22)
     half_chord = math.hypot(*(Pc2 - Pc1)) / 2.0
-    a_i = min(half_chord, dm_i)  # eq. (27)
-    a_f = min(half_chord, dm_f)  # eq. (28)
-    W0 = Pc1 - min(d_pi2 + a_i - half_chord, math.hypot(*(Pc1 - Wi)) / 2.0) * u  # eq. (23)
-    W1 = Pt - a_i * u  # eq. (24)
-    W2 = Pt + a_i * u  # eq. (25), with a_i as printed
-    W3 = Pc2 - min(d_pi2 + a_f - half_chord, math.hypot(*(Wf - Pc2)) / 2.0) * u  # eq. (26), minus as printed
+    a_i = a_eq27(half_chord, dm_i)  # eq. (27)
+    a_f = a_eq27(half_chord, dm_f)  # eq. (28)
+    W0, W1, W2, W3 = printed_waypoints(Wi, Wf, Pc1, Pc2, Pt, u, d_pi2, a_i, a_f)  # eqs. (23)-(26)
     # steps j-k: eq. (30)
     eta = d_eta = None
     if Wh is not None:
-        if eta_form == "printed":
-            eta = _angle_between(Wh - Wi, Wf - Wi)  # eq. (30) as printed: the interior angle at W_i
-        else:
-            eta = _angle_between(Wi - Wh, Wf - Wi)  # the deflection at W_i, as eq. (20) defines it
+        eta = eta_eq30(Wh, Wi, Wf, eta_form)
         d_eta = corner_d(eta, kappa_max, c2) if eta > 0 else 0.0
     steps = PrintedSteps(leg, u, Pc1, Pc2, Pt, side, d_p, gamma_m_i, dm_i, gamma_m_f, dm_f, d_pi2, a_i,
                          a_f, W0, W1, W2, W3, eta, d_eta or 0.0, None, 0.0)
     # step l: check (31)
-    if math.hypot(*(W0 - Wi)) < dm_i + steps.d_eta:
+    if check_31(W0, Wi, dm_i, steps.d_eta):
         steps.failed_check = 31
         return steps
     # steps m-o: eqs. (32)-(33), and removal of W3
-    def check_33(last: np.ndarray) -> bool:
+    def fails_33(last: np.ndarray) -> bool:
         if Wg is not None:
-            steps.alpha = _angle_between(Wf - last, Wg - Wf)  # eq. (32)
+            steps.alpha = alpha_eq32(last, Wf, Wg)  # eq. (32)
             steps.d_alpha = corner_d(steps.alpha, kappa_max, c2) if steps.alpha > 0 else 0.0
-        return math.hypot(*(Wf - last)) < dm_f + steps.d_alpha  # eq. (33)
+        return check_33(Wf, last, dm_f, steps.d_alpha)  # eq. (33)
 
-    if check_33(W3):
+    if fails_33(W3):
         steps.removed_w3 = True  # step o.a
-        if check_33(W2):  # steps o.b-o.c
+        if fails_33(W2):  # steps o.b-o.c
             steps.failed_check = 33
     return steps
 

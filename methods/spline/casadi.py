@@ -43,10 +43,10 @@ import numpy as np
 
 from scenarios import Scenario
 
-from .base import Capabilities, Method, Param, PlanResult
-from .g2cbs import SmoothingError
-from .geometry import Path, basis_matrix, bspline_to_path, clamped_knots
-from .spline_window import (
+from ..base import Capabilities, Method, Param, PlanResult
+from ..g2cbs import SmoothingError
+from ..geometry import Path, basis_matrix, bspline_to_path, clamped_knots
+from .window import (
     Window,
     WindowError,
     assemble_windows,
@@ -236,7 +236,7 @@ class CasadiBSpline(Method):
             return None
         try:
             if self._g2cbs is None:
-                from . import get_method
+                from .. import get_method
 
                 self._g2cbs = get_method("g2cbs")
             res = self._g2cbs.plan(scenario)
@@ -340,7 +340,7 @@ class CasadiBSpline(Method):
         return self._finish(scenario, wins, splines, info, t_start)
 
     def _no_window(self, scenario: Scenario) -> PlanResult:
-        from .g2cbs import smooth
+        from ..g2cbs import smooth
 
         try:
             path = smooth(scenario.waypoints, scenario.kappa_max)

@@ -118,11 +118,11 @@ import numpy as np
 
 from scenarios import Scenario
 
-from .base import Capabilities, Method, Param, PlanResult
-from .g2cbs import SmoothingError, smooth
-from .geometry import Bezier, CubicBezier, Line, Path, clamped_knots, derivative_control_points
-from .geometry.bspline import basis_matrix, bezier_control_points
-from .spline_window import Window, WindowError, assemble, choose_window, end_condition_controls
+from ..base import Capabilities, Method, Param, PlanResult
+from ..g2cbs import SmoothingError, smooth
+from ..geometry import Bezier, Line, Path, clamped_knots, derivative_control_points, unchecked
+from ..geometry.bspline import basis_matrix, bezier_control_points
+from .window import Window, WindowError, assemble, choose_window, end_condition_controls
 
 __all__ = ["ConvexBSpline", "ConvexProgram", "Guide", "SpanParameters", "WindowSolution", "bezier_curvature_bound",
            "bezier_curvature_bounds", "certificate_bound", "detour_points", "detour_reference", "shape_for",
@@ -439,8 +439,7 @@ def spline_path(ctrl: np.ndarray, degree: int) -> Path:
     """The clamped B-spline's exact Bézier ``Path`` (the pieces of ``bspline_to_path``, by the cached span
     maps of ``bezier_control_points``; arc lengths are computed only if asked for)."""
     B = bezier_control_points(clamped_knots(len(ctrl), degree), degree, ctrl)
-    cls = CubicBezier if degree == 3 else Bezier
-    return Path([cls._trusted(b - b[0], b[0].copy(), 0.0) for b in B])
+    return Path([unchecked.bezier(b - b[0], b[0].copy(), 0.0) for b in B])
 
 
 @lru_cache(maxsize=64)
@@ -947,7 +946,7 @@ class ConvexBSpline(Method):
         self.setup_time = time.perf_counter() - t0
 
     def _reference(self, scenario: Scenario) -> tuple[Path | None, str]:
-        from . import get_method
+        from .. import get_method
 
         try:
             if getattr(self, "_g2cbs", None) is None:

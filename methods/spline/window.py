@@ -39,9 +39,9 @@ import numpy as np
 
 from scenarios import Obstacle, Scenario
 
-from .g2cbs import GAMMA_STRAIGHT, C2Choice, corner_d, deflection, smooth
-from .geometry import Line, Path
-from .geometry.polyline import project_to_polyline
+from ..g2cbs import GAMMA_STRAIGHT, C2Choice, corner_d, deflection, smooth
+from ..geometry import Line, Path
+from ..geometry.polyline import project_to_polyline
 
 __all__ = ["Window", "WindowError", "assemble", "assemble_windows", "between", "choose_window", "choose_windows",
            "end_condition_controls", "route_stations", "point_at_station", "project_to_route",
@@ -189,7 +189,7 @@ def _touching(scenario: Scenario, c2) -> list[tuple[Obstacle, float, float]]:
 def path_polyline(path: Path, per_piece: int = 16) -> np.ndarray:
     """A cheap polyline through a path (m): each line's end points, ``per_piece`` + 1 points uniform in the
     parameter of every other piece (Bézier t, or arc length for arcs). Needs no arc-length inversion."""
-    from .geometry import Bezier
+    from ..geometry import Bezier
 
     pts = [np.asarray(path.pieces[0].start, dtype=float)[None]]
     for piece in path.pieces:
