@@ -55,7 +55,8 @@ def _try_method(name: str):
 def run(n: int, seed: int, repeats: int, setup_repeats: int, params: dict | None = None) -> dict:
     pin_threads()
     from methods import get_method
-    from methods.convex_bspline import CLEARANCE_ATOL, KAPPA_RTOL
+    from methods.spline.common import CLEARANCE_TOL as CLEARANCE_ATOL
+    from methods.spline.common import KAPPA_RTOL
     from scenarios.generators import generate
 
     scenarios = generate("single", n, seed)

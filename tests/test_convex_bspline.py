@@ -13,20 +13,17 @@ from hypothesis import strategies as st
 from scipy.interpolate import BSpline
 
 from methods import ParameterError, get_method
-from methods.spline.convex import (
-    KAPPA_RTOL,
-    ConvexBSpline,
-    _Solver,
-    _verify,
-    bezier_curvature_bound,
-    certificate_bound,
-    solve_window,
-    spline_length_estimate,
-    verify_path,
-)
 from methods.geometry import CubicBezier, Line, Path, clamped_knots
+from methods.spline.certificate import bezier_curvature_bound, certificate_bound, verify_path
+from methods.spline.common import CLEARANCE_TOL, verify_exact
+from methods.spline.convex import ConvexBSpline, solve_window, spline_length_estimate
+from methods.spline.program import ProgramCache
 from methods.spline.window import Window
 from scenarios import Obstacle, Scenario
+
+#: what the certificate promises (kappa <= kappa_max, to rounding): tighter than the ok tolerance of
+#: methods.spline.common
+CERT_RTOL = 1e-9
 
 
 @pytest.fixture(scope="module")
@@ -57,15 +54,15 @@ def check_ok_result(res, sc: Scenario) -> None:
     spline and on the assembled path; the path starts and ends on the route's ends with its headings."""
     k = sc.kappa_max
     path = res.path
-    assert path.max_curvature() <= k * (1 + KAPPA_RTOL)
-    assert np.max(np.abs(path.curvature(0.05))) <= k * (1 + KAPPA_RTOL)
+    assert path.max_curvature() <= k * (1 + CERT_RTOL)
+    assert np.max(np.abs(path.curvature(0.05))) <= k * (1 + CERT_RTOL)
     for ob in sc.obstacles:
         assert path.min_distance(ob.center) - ob.safety_radius >= -1e-9
         pts = path.sample(0.05)
         assert np.min(np.hypot(*(pts - ob.center).T)) - ob.safety_radius >= -1e-9
     ctrl = res.info.get("ctrl")
     if ctrl is not None:
-        assert np.max(dense_curvature(ctrl)) <= k * (1 + KAPPA_RTOL)
+        assert np.max(dense_curvature(ctrl)) <= k * (1 + CERT_RTOL)
         assert dense_clearance(ctrl, sc.obstacles) >= -1e-9
     assert np.allclose(path.start, sc.waypoints[0], atol=1e-6)
     assert np.allclose(path.end, sc.waypoints[-1], atol=1e-6)
@@ -130,7 +127,7 @@ def test_verify_path_rejects_what_the_exact_check_rejects():
     tight = CubicBezier([[0, 0], [2, 0], [2, 2], [0, 2]])  # max curvature ~ 1.3 1/m
     path = Path([Line([-5, 0], [0, 0]), tight])
     kmax = path.max_curvature()
-    for check in (verify_path, _verify):
+    for check in (verify_path, verify_exact):
         assert not check(path, (), 0.5 * kmax)[0]
         assert check(path, (), 1.01 * kmax)[0]
     ob = Obstacle([1.0, 1.0], 0.5, 0.4)  # the curve passes ~0.5 m from (1, 1): inside 0.9
@@ -152,7 +149,7 @@ def straight_window(L: float = 60.0, heading: float = 0.3, obstacles=()) -> tupl
 
 def test_no_obstacle_gives_the_straight_chord():
     w, ref = straight_window()
-    sol = solve_window(w, 0.5, ref, _Solver(3, (1.0, 1e-3, 1e-6), 1e-6), n_ctrl=20, alpha=0.85)
+    sol = solve_window(w, 0.5, ref, ProgramCache(3, (1.0, 1e-3, 1e-6), 1e-6), n_ctrl=20, alpha=0.85)
     assert sol.status == "ok"
     e, x = w.entry, w.exit
     u = (x - e) / np.linalg.norm(x - e)
@@ -178,10 +175,10 @@ def test_obstacle_on_a_straight_window_is_cleared_with_certificate():
                obstacles=(ob,), entry_s=0.0, exit_s=80.0)
     # reference: below the obstacle
     ref = Path.from_polyline([[0, 0], [25, 0], [33, -4], [47, -4], [55, 0], [80, 0]])
-    sol = solve_window(w, 0.3, ref, _Solver(3, (1.0, 1e-3, 1e-6), 1e-6), n_ctrl=20, alpha=0.85)
+    sol = solve_window(w, 0.3, ref, ProgramCache(3, (1.0, 1e-3, 1e-6), 1e-6), n_ctrl=20, alpha=0.85)
     assert sol.status == "ok"
-    assert sol.path.max_curvature() <= 0.3 * (1 + KAPPA_RTOL)
-    assert np.max(dense_curvature(sol.ctrl)) <= 0.3 * (1 + KAPPA_RTOL)
+    assert sol.path.max_curvature() <= 0.3 * (1 + CERT_RTOL)
+    assert np.max(dense_curvature(sol.ctrl)) <= 0.3 * (1 + CERT_RTOL)
     assert sol.path.min_distance(ob.center) >= ob.safety_radius - 1e-9
     assert sol.info["certified_kappa"] <= 0.3
     # the cheap length used to pick among guides agrees with the exact Bézier path's length
@@ -291,8 +288,8 @@ def test_degree_four_is_certified_too():
     sc = Scenario([[0, 0], [90, 0], [120, 40]], [Obstacle([45, -1.0], 4, 1)], kappa_max=0.5)
     res = m.plan(sc)
     assert res.status == "ok", res.message
-    assert res.path.max_curvature() <= 0.5 * (1 + KAPPA_RTOL)
-    assert np.max(dense_curvature(res.info["ctrl"], degree=4)) <= 0.5 * (1 + KAPPA_RTOL)
+    assert res.path.max_curvature() <= 0.5 * (1 + CERT_RTOL)
+    assert np.max(dense_curvature(res.info["ctrl"], degree=4)) <= 0.5 * (1 + CERT_RTOL)
     assert res.path.min_distance(sc.obstacles[0].center) >= 5 - 1e-9
 
 
@@ -380,8 +377,8 @@ def test_direct_clarabel_backend_solves_the_same_program_as_cvxpy():
 def test_spline_path_pieces_equal_bspline_to_path(n, degree, seed):
     """The cached span maps give the Bézier control points of ``bspline_to_path`` (rounding aside), and
     the pieces join (to the rounding of storing a piece relative to its first point)."""
-    from methods.spline.convex import spline_path
     from methods.geometry import bspline_to_path
+    from methods.spline.convex import spline_path
 
     ctrl = np.random.default_rng(seed).normal(size=(n, 2)) * 30.0
     fast = spline_path(ctrl, degree)
@@ -403,7 +400,7 @@ def test_verify_path_normal_hints_cannot_pass_a_crossing_curve(ang1, ang2, r):
     path = Path([CubicBezier([[-4, 0.2], [-1, 0.2], [1, 0.2], [4, 0.2]])])  # passes 0.2 m from (0, 0)
     ob = Obstacle([0.0, 0.0], r, 0.0)
     hints = {0: np.array([[math.cos(ang1), math.sin(ang1)], [math.cos(ang2), math.sin(ang2)], [0.0, 1.0]])}
-    exact_ok = _verify(path, (ob,), 1.0)[0]
+    exact_ok = verify_exact(path, (ob,), 1.0)[0]
     ok, _, clear = verify_path(path, (ob,), 1.0, hints)
-    assert ok == exact_ok == (r <= 0.2)
+    assert ok == exact_ok == (r <= 0.2 + CLEARANCE_TOL)
     assert clear <= path.min_distance(ob.center) - r + 1e-12

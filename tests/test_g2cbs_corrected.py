@@ -13,11 +13,11 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from methods import ParameterError, get_method
+from methods.g2cbs import smooth
 from methods.g2cbs.bounds import bezier_distance_lb
 from methods.g2cbs.chains import corner_chain
-from methods.g2cbs.frames import LegFrame, contact_points, lateral_distances, paper_side, tangent_points
-from methods.g2cbs import smooth
 from methods.g2cbs.corrected import AvoidanceInfeasible, avoidance_waypoints
+from methods.g2cbs.frames import LegFrame, contact_points, lateral_distances, paper_side, tangent_points
 from methods.geometry import CubicBezier, wrap_angle
 from scenarios import Obstacle, Scenario, load_case
 

@@ -1,6 +1,6 @@
 """``casadi-bspline``: clamped B-splines around the obstacle(s), optimised by CasADi/IPOPT, dense-verified.
 
-Each spline replaces the route between an entry and an exit point (``methods.spline_window``; one window
+Each spline replaces the route between an entry and an exit point (``methods.spline.window``; one window
 per cluster of obstacles, ``choose_windows``); its first and last three control points lie on the
 entry/exit rays, so it leaves and rejoins the straight legs G2 (position, heading, zero curvature). The rest
 of the route is G2CBS-smoothed. One parametric NLP per shape (degree, control points, collocation count,
@@ -21,14 +21,17 @@ NLP (in a frame with origin at the entry and unit length = the initial guess's l
   collocation spacing;
   speed against cusps: x'² + y'² ≥ v_min².
 * initial guess: a least-squares fit (end structure kept) to the corrected G2CBS path between entry and
-  exit, else to detour polylines round the obstacles (away side, then left, then right); never zeros.
-  IPOPT starts from it with ``warm_start_init_point`` (fewer iterations).
+  exit (``common.ReferencePath``), else to the detour guess (``common.detour_points``: the windowed route
+  moved out of the safety circles, away from the centres, then to the left, then to the right); never
+  zeros. IPOPT starts from it with ``warm_start_init_point``.
 
 IPOPT's success never makes a result ok: the spline's exact Bézier decomposition is checked for its exact
 maximum curvature and exact distance to every obstacle; on a violation the curvature bound κb is tightened
 by the measured overshoot (a large overshoot switches to doubled collocation) and radii inflated by the
 measured intrusion, and the NLP re-solved from the last primal-dual point, up to ``refine_rounds`` times.
-The assembled full path is verified again (smoothed route parts, all obstacles) before returning ok.
+The assembled full path is verified again (smoothed route parts, all obstacles) before returning ok. The
+end-ray parametrisation, the no-obstacle plan and the verification tolerances are those of
+``methods.spline.common``, shared with ``convex-bspline``.
 
 Units: metres, radians (CCW from +x), curvature 1/m.
 """
@@ -46,6 +49,7 @@ from scenarios import Scenario
 from ..base import Capabilities, Method, Param, PlanResult
 from ..g2cbs import SmoothingError
 from ..geometry import Path, basis_matrix, bspline_to_path, clamped_knots
+from .common import CLEARANCE_TOL, KAPPA_RTOL, ReferencePath, detour_points, no_obstacle_result, ray_controls
 from .window import (
     Window,
     WindowError,
@@ -96,10 +100,9 @@ class SplineNLP:
         p = ca.SX.sym("p", self.np_)
         e, te, x, tx = p[0:2], p[2:4], p[4:6], p[6:8]
         kb, kw, vmin2, w, ell = p[8], p[9], p[10], p[11], p[12]
-        a1, a2, b1, b2 = z[0], z[1], z[2], z[3]
-        rows = [e.T, (e + a1 * te).T, (e + (a1 + a2) * te).T]
-        rows += [ca.horzcat(z[4 + 2 * i], z[5 + 2 * i]) for i in range(n_free)]
-        rows += [(x - (b1 + b2) * tx).T, (x - b1 * tx).T, x.T]
+        head, tail = ray_controls(e, te, x, tx, (z[0], z[1], z[2], z[3]))
+        rows = [q.T for q in head] + [ca.horzcat(z[4 + 2 * i], z[5 + 2 * i]) for i in range(n_free)]
+        rows += [q.T for q in tail]
         ctrl = ca.vertcat(*rows)  # (n_ctrl, 2)
         B0, B1, B2 = (ca.sparsify(ca.DM(b)) for b in self.B)
         r, d1, d2 = B0 @ ctrl, B1 @ ctrl, B2 @ ctrl
@@ -126,9 +129,10 @@ class SplineNLP:
 
     # -- maps between z and control points (normalised frame) ----------------------------------------------
     def ctrl(self, z: np.ndarray, e, te, x, tx) -> np.ndarray:
+        """Control points (n_ctrl, 2) of the variables z (normalised frame; ``common.ray_controls`` at the
+        ends)."""
         z = np.asarray(z, dtype=float)
-        head = [e, e + z[0] * te, e + (z[0] + z[1]) * te]
-        tail = [x - (z[2] + z[3]) * tx, x - z[2] * tx, x]
+        head, tail = ray_controls(e, te, x, tx, z[:4])
         return np.vstack([head, z[4:].reshape(-1, 2), tail])
 
     def fit(self, u: np.ndarray, pts: np.ndarray, e, te, x, tx) -> np.ndarray:
@@ -188,27 +192,27 @@ class CasadiBSpline(Method):
         "v_min": Param(0.3, "speed lower bound |r'(u)|, in units of the initial guess's length (u in [0, 1])",
                        low=1e-3, high=0.9),
         "max_wall_time": Param(2.0, "IPOPT wall-time limit per solve (s)", low=1e-4, high=600.0),
-        "max_iter": Param(1000, "IPOPT iteration limit per solve (1000 solved 38 of 39 G2CBS-solved multi "
-                          "scenarios, 300 solved 37)", low=1, high=100_000),
+        "max_iter": Param(1000, "IPOPT iteration limit per solve", low=1, high=100_000),
         "refine_rounds": Param(4, "re-solves after a failed dense verification", low=0, high=20),
         "densify_above": Param(0.02, "a relative curvature overshoot above this switches to doubled collocation",
                                low=0.0, high=10.0),
         "kappa_safety": Param(0.995, "first solve uses the bound kappa_safety * κmax", low=0.5, high=1.0),
-        "kappa_rtol": Param(1e-6, "ok needs exact max curvature <= κmax (1 + kappa_rtol)", low=0.0, high=0.1),
-        "clearance_tol": Param(1e-6, "ok needs exact clearance >= -clearance_tol (m)", low=0.0, high=1.0),
+        "kappa_rtol": Param(KAPPA_RTOL, "ok needs exact max curvature <= κmax (1 + kappa_rtol)", low=0.0, high=0.1),
+        "clearance_tol": Param(CLEARANCE_TOL, "ok needs exact clearance >= -clearance_tol (m)", low=0.0, high=1.0),
         "radius_pad": Param(1e-4, "safety radii are inflated by this fraction in the NLP", low=0.0, high=0.5),
         "radius_pad_sagitta": Param(1.5, "safety radii are also inflated by this multiple of h²/(8R), h the "
                                     "collocation spacing (m)", low=0.0, high=10.0),
         "lead_factor": Param(3.0, "window lead before/after the obstacles, in turning radii 1/κmax (+ R)",
                              low=0.0, high=50.0),
-        "initial_guess": Param("g2cbs", "initial guess: fit to the corrected G2CBS path (falls back to an "
-                               "offset polyline) or the offset polyline only", choices=("g2cbs", "offset")),
+        "initial_guess": Param("g2cbs", "initial guess: 'g2cbs' = fit to the corrected G2CBS path, falling back "
+                               "to the detour guess; 'offset' = the detour guess only (common.detour_points)",
+                               choices=("g2cbs", "offset")),
     }
 
     def __init__(self, **params: Any):
         super().__init__(**params)
         self._nlps: dict[tuple, SplineNLP] = {}
-        self._g2cbs = None
+        self._reference = ReferencePath() if self.params["initial_guess"] == "g2cbs" else None
 
     # -- NLP cache -------------------------------------------------------------------------------------
     @property
@@ -231,47 +235,6 @@ class CasadiBSpline(Method):
             self.nlp(n, dense=True)
 
     # -- initial guesses -------------------------------------------------------------------------------
-    def _reference(self, scenario: Scenario) -> Path | None:
-        if self.params["initial_guess"] != "g2cbs":
-            return None
-        try:
-            if self._g2cbs is None:
-                from .. import get_method
-
-                self._g2cbs = get_method("g2cbs")
-            res = self._g2cbs.plan(scenario)
-        except Exception:  # noqa: BLE001 - the reference is optional (not written yet, or failing)
-            return None
-        return res.path if res.status == "ok" else None
-
-    @staticmethod
-    def _detour_polyline(win: Window, side: float | None = None) -> np.ndarray:
-        """The route inside the window (entry, dropped waypoints, exit) with each obstacle bypassed by three
-        points at 1.4 R from its centre (at 150°, 90° and 30° from the local leg direction), on the side away
-        from the centre's offset unless ``side`` (+1 left, -1 right) is given. Route vertices closer than
-        1.4 R (in route station) to an obstacle's foot point are removed."""
-        route = win.route
-        cum = route_stations(route)
-        items = [(float(cum[k]), route[k]) for k in range(len(route))]
-        for o in win.obstacles:
-            s_c, _ = project_to_route(route, o.center)
-            s_c = float(s_c[0])
-            k = int(np.clip(np.searchsorted(cum, s_c) - 1, 0, len(route) - 2))
-            t = (route[k + 1] - route[k]) / np.hypot(*(route[k + 1] - route[k]))
-            n = np.array([-t[1], t[0]])
-            sd = side
-            if sd is None:
-                sd = -1.0 if float(np.dot(o.center - route[k], n)) > 0 else 1.0
-            R = 1.4 * o.safety_radius
-            items = [it for it in items if abs(it[0] - s_c) >= R or it[0] in (cum[0], cum[-1])]
-            for phi in (150.0, 90.0, 30.0):
-                a = math.radians(phi)
-                items.append((s_c + R * math.cos(a), o.center + R * (math.cos(a) * t + math.sin(a) * sd * n)))
-        items.sort(key=lambda it: it[0])
-        pts = np.array([it[1] for it in items])
-        keep = np.concatenate([[True], np.hypot(*np.diff(pts, axis=0).T) > 1e-9])
-        return pts[keep]
-
     @staticmethod
     def _resample(points: np.ndarray, m: int) -> np.ndarray:
         seg = np.hypot(*np.diff(points, axis=0).T)
@@ -281,7 +244,8 @@ class CasadiBSpline(Method):
 
     def _guesses(self, scenario: Scenario, win: Window, reference: Path | None):
         """Initial point sets (m, 2) in metres along the window, best first: the reference (corrected
-        G2CBS) between entry and exit, then detour polylines (away side, left, right)."""
+        G2CBS) between entry and exit, then the detour guess (``common.detour_points``: away from the
+        centres, then left, then right)."""
         m = 4 * self.params["n_ctrl"]
         out = []
         if reference is not None:
@@ -292,29 +256,24 @@ class CasadiBSpline(Method):
                 cum = route_stations(poly)
                 s = np.linspace(s_e, s_x, m)
                 out.append(("g2cbs", np.column_stack([np.interp(s, cum, poly[:, 0]), np.interp(s, cum, poly[:, 1])])))
-        out.append(("detour", self._resample(self._detour_polyline(win), m)))
+        out.append(("detour", self._resample(detour_points(scenario, win), m)))
         for sd in (1.0, -1.0):
-            pts = self._resample(self._detour_polyline(win, sd), m)
+            pts = self._resample(detour_points(scenario, win, side=sd), m)
             if not any(np.allclose(pts, q, rtol=0.0, atol=1e-9) for _, q in out):  # skip a repeated side
                 out.append((f"detour-{'left' if sd > 0 else 'right'}", pts))
         return out
-
-    # -- verification ----------------------------------------------------------------------------------
-    @staticmethod
-    def _clearance(path: Path, obstacles) -> float:
-        return path.clearance(obstacles)
 
     # -- planning --------------------------------------------------------------------------------------
     def _plan(self, scenario: Scenario) -> PlanResult:
         t_start = time.perf_counter()
         prm = self.params
-        reference = self._reference(scenario)
+        reference = self._reference(scenario) if self._reference is not None else None
         try:
             wins = choose_windows(scenario, reference, prm["lead_factor"])
         except WindowError as exc:
             return PlanResult("infeasible", message=str(exc))
         if not wins:
-            return self._no_window(scenario)
+            return no_obstacle_result(scenario)
         info: dict[str, Any] = {"windows": [(w.entry.tolist(), w.exit.tolist()) for w in wins],
                                 "n_obstacles": sum(len(w.obstacles) for w in wins), "attempts": [],
                                 "iterations": 0, "solver_time": 0.0, "reference": reference is not None,
@@ -338,19 +297,6 @@ class CasadiBSpline(Method):
                 where = f" (window {k + 1} of {len(wins)})" if len(wins) > 1 else ""
                 return PlanResult("failed", message=f"no verified spline{where}: {last}", info=info)
         return self._finish(scenario, wins, splines, info, t_start)
-
-    def _no_window(self, scenario: Scenario) -> PlanResult:
-        from ..g2cbs import smooth
-
-        try:
-            path = smooth(scenario.waypoints, scenario.kappa_max)
-        except SmoothingError as exc:
-            return PlanResult("failed", message=f"no obstacle on the route, but G2CBS cannot smooth it: {exc}")
-        clr = self._clearance(path, scenario.obstacles)
-        if clr < -self.params["clearance_tol"]:
-            return PlanResult("failed", message=f"smoothed route clearance {clr:.3g} m", info={"clearance": clr})
-        return PlanResult("ok", path, "no obstacle touches the route: the G2CBS-smoothed route",
-                          {"window": None, "iterations": 0})
 
     def _solve_from(self, scenario: Scenario, win: Window, guess_name: str, pts: np.ndarray,
                     info: dict, k: int = 0) -> Path | str:

@@ -42,6 +42,7 @@ from scenarios import Obstacle, Scenario
 from ..g2cbs import GAMMA_STRAIGHT, C2Choice, corner_d, deflection, smooth
 from ..geometry import Line, Path
 from ..geometry.polyline import project_to_polyline
+from .common import ray_controls
 
 __all__ = ["Window", "WindowError", "assemble", "assemble_windows", "between", "choose_window", "choose_windows",
            "end_condition_controls", "route_stations", "point_at_station", "project_to_route",
@@ -389,11 +390,9 @@ def end_condition_controls(window: Window, n_ctrl: int, degree: int = 3,
         raise ValueError(f"step must be a finite number > 0 m, got {step!r}")
     if not (isinstance(ratio, (int, float)) and math.isfinite(ratio) and ratio > 0):
         raise ValueError(f"ratio must be a finite number > 0, got {ratio!r}")
-    te, tx = window.entry_tangent, window.exit_tangent
-    far = (1.0 + ratio) * step
-    head = np.array([window.entry, window.entry + step * te, window.entry + far * te])
-    tail = np.array([window.exit - far * tx, window.exit - step * tx, window.exit])
-    return head, tail
+    head, tail = ray_controls(window.entry, window.entry_tangent, window.exit, window.exit_tangent,
+                              (step, ratio * step, step, ratio * step))
+    return np.array(head), np.array(tail)
 
 
 # -- assembly --------------------------------------------------------------------------------------------
