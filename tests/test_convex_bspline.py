@@ -16,7 +16,7 @@ from methods import ParameterError, get_method
 from methods.geometry import CubicBezier, Line, Path, clamped_knots
 from methods.spline.certificate import bezier_curvature_bound, certificate_bound, verify_path
 from methods.spline.common import CLEARANCE_TOL, verify_exact
-from methods.spline.convex import ConvexBSpline, solve_window, spline_length_estimate
+from methods.spline.convex import ConvexBSpline, Schedule, solve_window, spline_length_estimate
 from methods.spline.program import ProgramCache
 from methods.spline.window import Window
 from scenarios import Obstacle, Scenario
@@ -149,7 +149,7 @@ def straight_window(L: float = 60.0, heading: float = 0.3, obstacles=()) -> tupl
 
 def test_no_obstacle_gives_the_straight_chord():
     w, ref = straight_window()
-    sol = solve_window(w, 0.5, ref, ProgramCache(3, (1.0, 1e-3, 1e-6), 1e-6), n_ctrl=20, alpha=0.85)
+    sol = solve_window(w, 0.5, ref, ProgramCache(3, (1.0, 1e-3, 1e-6), 1e-6), Schedule(alpha=0.85))
     assert sol.status == "ok"
     e, x = w.entry, w.exit
     u = (x - e) / np.linalg.norm(x - e)
@@ -175,7 +175,7 @@ def test_obstacle_on_a_straight_window_is_cleared_with_certificate():
                obstacles=(ob,), entry_s=0.0, exit_s=80.0)
     # reference: below the obstacle
     ref = Path.from_polyline([[0, 0], [25, 0], [33, -4], [47, -4], [55, 0], [80, 0]])
-    sol = solve_window(w, 0.3, ref, ProgramCache(3, (1.0, 1e-3, 1e-6), 1e-6), n_ctrl=20, alpha=0.85)
+    sol = solve_window(w, 0.3, ref, ProgramCache(3, (1.0, 1e-3, 1e-6), 1e-6), Schedule(alpha=0.85))
     assert sol.status == "ok"
     assert sol.path.max_curvature() <= 0.3 * (1 + CERT_RTOL)
     assert np.max(dense_curvature(sol.ctrl)) <= 0.3 * (1 + CERT_RTOL)

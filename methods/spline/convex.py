@@ -121,8 +121,8 @@ from .guide import Guide, guide_from_path, mirror
 from .program import ProgramCache
 from .window import Window, WindowError, assemble, choose_window
 
-__all__ = ["ConvexBSpline", "WindowSolution", "detour_reference", "shape_for", "solve_window", "spline_length_estimate",
-           "spline_path"]
+__all__ = ["ConvexBSpline", "Schedule", "WindowSolution", "detour_reference", "shape_for", "solve_window",
+           "spline_length_estimate", "spline_path"]
 
 
 @dataclass
@@ -181,16 +181,32 @@ def shape_for(length: float, kappa_max: float, degree: int, n_min: int, density:
     return int(min(max(n_max, n_min), 4 * math.ceil(n / 4)))
 
 
-def solve_window(window: Window, kappa_max: float, reference: Path | Guide, solver: ProgramCache, n_ctrl: int,
-                 alpha: float, refine: int = 1, obstacles=None, density: float = 0.0,
-                 n_max: int = 160, stretch: tuple[float, float] | None = None) -> WindowSolution:
-    """The certified spline for ``window`` following the retry schedule of the module docstring.
+@dataclass(frozen=True)
+class Schedule:
+    """The retry schedule's settings (module docstring): the least number of control points ``n_ctrl``, the
+    speed fraction ``alpha``, ``refine`` re-centring re-solves, ``density`` spans per turning radius of the
+    reference stretch and the most control points ``n_max``."""
+
+    n_ctrl: int = 20
+    alpha: float = 0.6
+    refine: int = 1
+    density: float = 0.0
+    n_max: int = 160
+
+
+def solve_window(window: Window, kappa_max: float, reference: Path | Guide, solver: ProgramCache,
+                 schedule: Schedule = Schedule(), obstacles=None,
+                 stretch: tuple[float, float] | None = None) -> WindowSolution:
+    """The certified spline for ``window`` at ``kappa_max`` (1/m) following the retry schedule of the module
+    docstring.
 
     ``reference`` orients the constraints over the stretch between the projections of entry and exit on it.
     ``obstacles`` defaults to ``window.obstacles``; ``stretch`` = (s0, s1), the reference's arc lengths (m) at
     entry and exit when already known.
     """
     p = solver.degree
+    n_ctrl, alpha, refine, density, n_max = (schedule.n_ctrl, schedule.alpha, schedule.refine, schedule.density,
+                                             schedule.n_max)
     obstacles = tuple(window.obstacles if obstacles is None else obstacles)
     if not isinstance(reference, Guide):
         reference = Guide(reference)
@@ -349,13 +365,13 @@ class ConvexBSpline(Method):
                 if s1 - s0 <= p["chord_if_longer"] * g.length:
                     continue  # the G2CBS stretch is about as short as the chord detour: one solve is enough
             guides.append((kind, g, None))
+        schedule = Schedule(p["n_ctrl"], p["alpha"], p["refine"], p["ctrl_density"], p["n_ctrl_max"])
         sols = []
         for kind, g, stretch in guides:
             if kind == "chord" and sols and sols[0].status == "ok" and \
                     sols[0].info["length_estimate"] <= p["chord_if_spline_longer"] * g.length:
                 continue  # the G2CBS-guided spline is about as short as the chord guide: it rarely loses
-            sol = solve_window(window, scenario.kappa_max, g, self._solver, p["n_ctrl"], p["alpha"], p["refine"],
-                               density=p["ctrl_density"], n_max=p["n_ctrl_max"], stretch=stretch)
+            sol = solve_window(window, scenario.kappa_max, g, self._solver, schedule, stretch=stretch)
             sol.info["reference"] = kind
             sols.append(sol)
         oks = [s for s in sols if s.status == "ok"]
