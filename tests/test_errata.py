@@ -1,4 +1,4 @@
-"""Each point of ../shared/notes/g2cbs-errata.md confirmed: the printed form failing, the mended one holding.
+"""Each erratum of docs/errata.md confirmed: the printed form failing, the mended one holding.
 
 The printed variants are rebuilt here from the paper's equations (an independent oracle), not taken from
 the library.
@@ -16,11 +16,13 @@ from methods.g2cbs import (
     LegTooShortError,
     UTurnError,
     constants,
+    corner_cut,
     corner_d,
     corner_spirals,
     gamma_max,
     smooth,
 )
+from methods.g2cbs.equations import d_half_pi
 from methods.g2cbs.paper import crossed_leg, printed_steps
 from methods.geometry import CubicBezier
 from scenarios import Obstacle, Scenario
@@ -115,6 +117,43 @@ def test_erratum_6_corner_cut_exceeds_a_fillets():
         # the curve runs inside the corner (towards the inside of the turn)
         inward = np.array([math.cos(g / 2 + math.pi / 2), math.sin(g / 2 + math.pi / 2)])
         assert np.dot(B[3], inward) > 0
+
+
+@pytest.mark.parametrize("deg", [3, 20, 60, 90, 140, 170])
+@pytest.mark.parametrize("kappa", [0.05, 0.5, 2.0])
+def test_corner_cut_is_the_distance_from_the_corner_to_the_curve(deg, kappa):
+    """corner_cut against an independent measure: the least distance from the corner point to 20001 points
+    of each spiral of the smoothed corner, and against errata 6's approximation 0.5089 tan^2(gamma/2) /
+    kappa (good to 1e-3 up to 140 degrees, the approximation's own range)."""
+    g = math.radians(deg)
+    B, E = printed_corner(g, kappa, k_with_cos=True, e3_sign=-1)  # eqs. (1)-(19) from this file, corner at 0
+    t = np.linspace(0.0, 1.0, 20001)[:, None]
+    bern = np.hstack([(1 - t) ** 3, 3 * (1 - t) ** 2 * t, 3 * (1 - t) * t ** 2, t ** 3])
+    dense = min(np.min(np.hypot(*(bern @ P).T)) for P in (B, E))
+    cut = corner_cut(g, kappa)
+    assert cut == pytest.approx(dense, rel=1e-9, abs=1e-12)  # the nearest point is the joint, a sample
+    assert cut <= dense + 1e-12
+    if deg <= 140:
+        assert cut == pytest.approx(0.5089 * math.tan(g / 2) ** 2 / kappa, rel=1e-3)
+    # with a larger d the cut grows in proportion (every control point scales with d)
+    d = corner_d(g, kappa)
+    assert corner_cut(g, kappa, d=2.0 * d) == pytest.approx(2.0 * cut, rel=1e-12)
+
+
+def test_corner_cut_edges_and_bad_input():
+    assert corner_cut(0.0, 0.5) == 0.0  # straight: no spirals, the curve passes the corner
+    with pytest.raises(ValueError):
+        corner_cut(math.pi, 0.5)  # U-turn
+    with pytest.raises(ValueError):
+        corner_cut(1.0, -0.5)
+    with pytest.raises(ValueError):
+        corner_cut(1.0, 0.5, d=0.0)
+
+
+def test_eq22_is_eq19_at_a_right_angle():
+    for c2 in ("exact", "paper"):
+        for kappa in (0.1, 0.5, 3.0):
+            assert d_half_pi(kappa, constants(c2)[3]) == pytest.approx(corner_d(math.pi / 2, kappa, c2), rel=1e-14)
 
 
 def test_erratum_7_preconditions():
@@ -248,3 +287,38 @@ def test_strategy_on_random_routes_mostly_fails_and_never_clears():
     assert counts["ok"] > 0
     assert np.all(np.array(ok_clearances) <= 1e-9)  # not one printed path keeps clear of the circle
     assert np.median(ok_clearances) < -1.0  # typically it cuts into the obstacle itself
+
+
+def test_strategy_eq30_is_the_interior_angle():
+    """Eq. (30) as printed measures the angle between W_h - W_i and W_f - W_i: pi for a route running
+    straight through W_i, so d_eta is infinite and check (31) always fails; the deflection reading
+    (eta="deflection") gives 0 there, as eq. (32) does for alpha."""
+    W = np.array([[-50.0, 0.0], [0.0, 0.0], [80.0, 0.0], [80.0, 60.0]])  # W_h, W_i, W_f, W_g: straight at W_i
+    ob = Obstacle([35.0, 1.0], 5.0, 1.0)
+    printed = printed_steps(W, ob, 0.5, leg=1)
+    assert printed.eta == pytest.approx(math.pi) and math.isinf(printed.d_eta) and printed.failed_check == 31
+    reading = printed_steps(W, ob, 0.5, leg=1, eta_form="deflection")
+    assert reading.eta == pytest.approx(0.0, abs=1e-12) and reading.d_eta == 0.0 and reading.failed_check != 31
+    sc = Scenario(W, [ob], 0.5)
+    assert get_method("g2cbs-paper").plan(sc).status == "infeasible"
+    assert get_method("g2cbs-paper", eta="deflection").plan(sc).info["failed_check"] != 31
+
+
+def test_strategy_eq21_eq27_a_i_shrinks_as_w_i_moves_away():
+    """a_i = min(chord/2, dm_i) with dm_i from gamma_m = arctan(2 d_p / |Pm_i - W_i|) (eqs. 21, 27): the
+    farther W_i is from the circle, the smaller gamma_m, dm_i and a_i, while the deflection the printed
+    W0-W1 leg really makes stays the same; so W1W2 = 2 a_i gets shorter than its two corners need."""
+    ob = Obstacle([0.0, 1.0], 5.0, 1.0)
+    a, turn, need = [], [], []
+    for start in (-20.0, -40.0, -80.0, -160.0):
+        W = np.array([[start, 0.0], [60.0, 0.0], [60.0, 60.0]])
+        st = printed_steps(W, ob, 0.5, leg=0)
+        assert st.failed_check is None  # checks (31), (33) pass: they never look at W1W2
+        a.append(st.a_i)
+        g1 = math.atan2(abs((st.W1 - st.W0)[1]), (st.W1 - st.W0)[0])  # the turn at W1 (W1W2 is along u)
+        g2 = math.atan2(abs((st.W3 - st.W2)[1]), (st.W3 - st.W2)[0])  # the turn at W2
+        turn.append(g1)
+        need.append(corner_d(g1, 0.5) + corner_d(g2, 0.5))  # what W1W2 must hold
+    assert all(x > y for x, y in zip(a, a[1:], strict=False))  # a_i halves as the distance doubles
+    assert max(turn) - min(turn) < 1e-9 and math.degrees(turn[0]) == pytest.approx(57.6, abs=0.1)
+    assert 2 * a[0] > need[0] and all(2 * x < y for x, y in zip(a[1:], need[1:], strict=True))

@@ -207,3 +207,35 @@ def test_bad_input_raises_smoothing_error(bad):
 
 def test_corner_d_is_infinite_for_a_u_turn():
     assert corner_d(math.pi, 0.5) == math.inf
+
+
+# -- the float engine against the readable reference ----------------------------------------------------------
+_polyline = st.lists(st.tuples(st.floats(-200, 200), st.floats(-200, 200)), min_size=2, max_size=7)
+
+
+@settings(max_examples=200, deadline=None)
+@given(_polyline, st.floats(0.01, 5.0), st.sampled_from(["exact", "paper"]))
+@example([(0.0, 0.0), (50.0, 0.0), (0.0, 1e-12)], 0.5, "exact")  # a U-turn to rounding
+@example([(0.0, 0.0), (10.0, 0.0), (10.0, 10.0)], 5.0, "exact")  # legs that hold their corners
+def test_engine_gives_the_reference_corners_and_errors(pts, kappa, c2):
+    """``engine.smooth_corners_min`` (plain floats, no checks) builds the very corners of the readable
+    ``smooth_corners`` (every float equal), and fails with the same error on the same waypoint or leg."""
+    from methods.g2cbs import engine
+
+    W = np.array(pts, dtype=float)
+    if np.any(np.hypot(*np.diff(W, axis=0).T) == 0.0):
+        with pytest.raises(SmoothingError):
+            smooth_corners(W, kappa, c2)
+        return
+    try:
+        ref = smooth_corners(W, kappa, c2)
+    except (LegTooShortError, UTurnError) as e:
+        with pytest.raises(type(e)) as got:
+            engine.smooth_corners_min(W.tolist(), kappa, c2)
+        assert str(got.value) == str(e)
+        return
+    fast = engine.smooth_corners_min(W.tolist(), kappa, c2)
+    assert [c.__reduce__() for c in fast] == [c.__reduce__() for c in ref]
+    frames, dl = engine.min_distances(W.tolist(), kappa, constants(c2)[3])
+    gam, d = corner_distances(W, kappa, c2)
+    assert [f[0] for f in frames] == gam.tolist() and dl[1:-1] == d.tolist()
