@@ -322,3 +322,24 @@ def test_strategy_eq21_eq27_a_i_shrinks_as_w_i_moves_away():
     assert all(x > y for x, y in zip(a, a[1:], strict=False))  # a_i halves as the distance doubles
     assert max(turn) - min(turn) < 1e-9 and math.degrees(turn[0]) == pytest.approx(57.6, abs=0.1)
     assert 2 * a[0] > need[0] and all(2 * x < y for x, y in zip(a[1:], need[1:], strict=True))
+
+
+def test_paper_method_interpretations_where_the_text_is_silent():
+    """g2cbs-paper's readings (docs/errata.md): the first crossed leg, a tangent circle does not cross, no
+    contact point on the leg is `failed`, a centre on the route goes left, several crossing circles are
+    `failed`."""
+    m = get_method("g2cbs-paper")
+    W = np.array([[0.0, 0.0], [80.0, 0.0], [80.0, 80.0]])
+    r = m.plan(Scenario(W, [Obstacle([80.0, 40.0], 5.0, 1.0)], 0.5))  # crosses the second leg only
+    assert r.info["leg"] == 1
+    tangent = m.plan(Scenario(W, [Obstacle([40.0, 6.0], 5.0, 1.0)], 0.5))  # centre exactly R from the leg
+    assert tangent.status == "ok" and "no safety circle crosses" in tangent.message
+    inside = m.plan(Scenario(W, [Obstacle([4.0, 1.0], 5.0, 1.0)], 0.5))  # W_i inside the safety circle
+    assert inside.status == "failed" and "inside the safety circle" in inside.message
+    st = printed_steps(W, Obstacle([40.0, 0.0], 5.0, 1.0), 0.5, leg=0)  # centre on the route: a tie
+    assert st.side == "left" and st.Pt == pytest.approx([40.0, 6.0])
+    two = m.plan(Scenario(np.array([[0.0, 0.0], [160.0, 0.0]]), [Obstacle([40.0, 1.0], 5.0, 1.0),
+                                                               Obstacle([120.0, -1.0], 5.0, 1.0)], 0.5))
+    assert two.status == "failed" and "one obstacle" in two.message
+    assert m.skip(Scenario(np.array([[0.0, 0.0], [160.0, 0.0]]), [Obstacle([40.0, 1.0], 5.0, 1.0),
+                                                                Obstacle([120.0, -1.0], 5.0, 1.0)], 0.5))

@@ -30,7 +30,7 @@ import numpy as np
 from scenarios import Scenario
 
 from ..base import PlanResult
-from ..g2cbs.equations import GAMMA_STRAIGHT, UTURN_MARGIN
+from ..g2cbs.equations import GAMMA_STRAIGHT, UTURN_MARGIN, corner_frame
 from ..geometry import Arc, Line, Path
 from .follow import CLEARANCE_TOL, WaypointFollower
 
@@ -74,10 +74,11 @@ def fillet_corners(polyline, radius: float) -> list[FilletCorner]:
     u = legs / lengths[:, None]
     tangent = np.zeros(n)
     corners: list[FilletCorner] = []
+    Wl = W.tolist()
     for i in range(1, n - 1):
         a, b = u[i - 1], u[i]
-        gamma = math.atan2(a[0] * b[1] - a[1] * b[0], a[0] * b[0] + a[1] * b[1])  # eq. (20) via atan2
-        g = abs(gamma)
+        g, cross, _, _ = corner_frame(Wl[i - 1], Wl[i], Wl[i + 1])  # eq. (20); cross = u1 x u2 = -(a x b)
+        gamma = g if cross < 0.0 else -g  # signed: + for a left turn
         if g < GAMMA_STRAIGHT:
             continue
         if g > math.pi - UTURN_MARGIN:

@@ -67,8 +67,8 @@ def uturn_message(index: int, gamma: float) -> str:
 def first_short_leg(Wl: list, dl: list[float], rtol: float) -> tuple[int, float, float] | None:
     """The first leg that cannot hold its corners, as (leg index, needed m, leg length m), or None: leg j of
     the polyline ``Wl`` (a list of (x, y) floats) must hold d_j + d_{j+1} <= |W_j W_{j+1}| (1 + rtol), ``dl``
-    the d (m) at every waypoint (0 at the ends and at straight corners). The one check of errata 7 that
-    every G2CBS user makes."""
+    the d (m) at every waypoint (0 at the ends and at straight corners). The one check of erratum E7
+    (docs/errata.md) that every G2CBS user makes."""
     for j in range(len(Wl) - 1):
         leg = math.hypot(Wl[j + 1][0] - Wl[j][0], Wl[j + 1][1] - Wl[j][1])
         need = dl[j] + dl[j + 1]
@@ -231,8 +231,9 @@ def _distances(W: np.ndarray, gam: np.ndarray, kappa_max: float, c2, d_policy: s
 
 def smooth_corners(waypoints, kappa_max: float, c2: C2Choice | float = "exact",
                    d_policy: Literal["min", "max-fit"] = "min", rtol: float = 1e-9) -> list[Corner]:
-    """The G2CBS corners of a polyline (m), after checking that every leg holds its corners (errata 7):
-    d_i + d_{i+1} <= |W_i W_{i+1}| (and d <= the first and last legs), to relative tolerance ``rtol``.
+    """The G2CBS corners of a polyline (m), after checking that every leg holds its corners (erratum E7 of
+    docs/errata.md): d_i + d_{i+1} <= |W_i W_{i+1}| (and d <= the first and last legs), to relative tolerance
+    ``rtol``.
 
     Raises ``LegTooShortError`` or ``UTurnError`` (or ``SmoothingError`` for bad input: non-finite or
     badly shaped waypoints, kappa_max not > 0). Straight corners (gamma < ``GAMMA_STRAIGHT``) are skipped.

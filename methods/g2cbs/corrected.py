@@ -13,9 +13,10 @@ Construction (``docs/g2cbs-corrected.md`` has the derivation and every departure
   condition, linear in W1, W2 and h). For each (theta1, theta2) on a grid the least h and the W positions
   follow in closed form; the pair with the shortest estimated path is taken first.
 * Every candidate is smoothed and certified: each leg holds its corners (smooth_corners), the peak
-  curvature of every corner is c4 sin(gamma/2) / (d cos^2(gamma/2)) <= kappa_max (errata 5, checked), the
-  joints are G2, and every safety circle is cleared by the continuous curve, proved by rigorous lower
-  bounds (convex hulls of de Casteljau halves) and, where those are not enough, by the exact distance.
+  curvature of every corner is c4 sin(gamma/2) / (d cos^2(gamma/2)) <= kappa_max (erratum E5 of
+  docs/errata.md, checked), the joints are G2, and every safety circle is cleared by the continuous
+  curve, proved by rigorous lower bounds (convex hulls of de Casteljau halves) and, where those are not
+  enough, by the exact distance.
 * Several obstacles: processed along the route; those on one leg whose detours would overlap form one
   enclosing detour; an obstacle that crosses two legs, or that the smoothed route corner hits, is handled
   by cutting the route corner (the waypoint is replaced by points on its two legs) and planning again.

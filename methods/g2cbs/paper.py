@@ -1,8 +1,8 @@
 """Method ``g2cbs-paper``: the seed paper's avoidance strategy, steps a-p (eqs. 21-33), exactly as printed.
 
-Only the G2CBS typos of the smoothing (step p) are mended (errata 1-2: k with cos(gamma/2), E3 with a
-minus), since without them the curve is not even continuous. Everything else is literal, including what
-the errata notes show to be wrong:
+Only the G2CBS typos of the smoothing (step p) are mended (errata E1-E2 of docs/errata.md: k with
+cos(gamma/2), E3 with a minus), since without them the curve is not even continuous. Everything else is
+literal, including what docs/errata.md shows to be wrong:
 
 * eq. (23) may give a negative step, putting W0 past Pc1 inside the safety circle;
 * eq. (25) uses a_i (symmetry suggests a_f) and eq. (26) subtracts (``Pc2 - min(...) u``);
@@ -172,7 +172,7 @@ def printed_steps(waypoints: np.ndarray, obstacle: Obstacle, kappa_max: float, l
 
 
 class G2CBSPaper(Method):
-    """The seed paper's strategy as printed (steps a-p), G2CBS errata 1-2 mended; see the module doc."""
+    """The seed paper's strategy as printed (steps a-p), G2CBS errata E1-E2 mended; see the module doc."""
 
     name = "g2cbs-paper"
     parameters = {

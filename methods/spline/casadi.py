@@ -65,8 +65,8 @@ __all__ = ["CasadiBSpline", "SplineNLP"]
 #: minimum along-ray offset of P1 from P0 (normalised units: the initial guess's length)
 A_MIN = 1e-3
 #: IPOPT options of every NLP (besides quiet output and the limits); the study varies them
-#: (the initial point is a least-squares fit to a nearby path, so IPOPT starts from it as a warm start:
-#: this halved the median iteration count on the ``single`` family)
+#: (the initial point is a least-squares fit to a nearby path, so IPOPT starts from it as a warm start;
+#: results/casadi-study.md)
 IPOPT_OPTIONS: dict[str, Any] = {"ipopt.tol": 1e-7, "ipopt.acceptable_tol": 1e-5, "ipopt.mu_strategy": "adaptive",
                                  "ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-6,
                                  "ipopt.warm_start_mult_bound_push": 1e-6}

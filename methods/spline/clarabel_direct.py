@@ -61,8 +61,8 @@ class DirectClarabel:
         settings = clarabel.DefaultSettings()
         settings.verbose = False
         settings.presolve_enable = False  # data updates need the unreduced problem
-        # no iterative refinement of the KKT solves: halves the solve time (0.75 vs 1.3 ms median on
-        # 'single'), same 193 ok and the same lengths there; the certificate is re-checked on the result
+        # no iterative refinement of the KKT solves (its effect on time and results: results/convex-bspline.md);
+        # the certificate is re-checked on the result
         settings.iterative_refinement_enable = False
         self.settings, self._clarabel, self.solver = settings, clarabel, None
         self.status_map = dict(CLARABEL.STATUS_MAP)
