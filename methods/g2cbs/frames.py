@@ -17,17 +17,23 @@ __all__ = ["LegFrame", "contact_points", "lateral_distances", "paper_side", "tan
 
 
 class LegFrame:
-    """Local frame of the leg A -> B: origin A (m), unit direction u, unit left normal v, length L (m).
+    """Local frame of the leg A -> B (points (x, y), m): origin A, unit direction u, unit left normal v,
+    length L (m); ``ValueError`` when A = B.
 
     ``floats`` = (Ax, Ay, ux, uy) as floats, for the scalar fast paths; the arrays ``A``, ``u``, ``v`` are
     built on first use (planners mostly need the floats), read-only."""
 
     __slots__ = ("floats", "L", "_arrays")
 
-    def __init__(self, A, u, v, L: float):
-        self.floats = (float(A[0]), float(A[1]), float(u[0]), float(u[1]))
-        self.L = float(L)
-        self._arrays = frozen(A, u, v)
+    def __init__(self, A, B):
+        ax, ay = float(A[0]), float(A[1])
+        dx, dy = float(B[0]) - ax, float(B[1]) - ay
+        L = math.hypot(dx, dy)
+        if L <= 0.0:
+            raise ValueError("a leg frame needs two distinct waypoints")
+        self.floats = (ax, ay, dx / L, dy / L)
+        self.L = L
+        self._arrays = None
 
     def __repr__(self) -> str:
         ax, ay, ux, uy = self.floats
@@ -35,16 +41,8 @@ class LegFrame:
 
     @classmethod
     def of(cls, A, B) -> LegFrame:
-        ax, ay = float(A[0]), float(A[1])
-        dx, dy = float(B[0]) - ax, float(B[1]) - ay
-        L = math.hypot(dx, dy)
-        if L <= 0.0:
-            raise ValueError("a leg frame needs two distinct waypoints")
-        self = cls.__new__(cls)
-        self.floats = (ax, ay, dx / L, dy / L)
-        self.L = L
-        self._arrays = None
-        return self
+        """The frame of the leg A -> B (the same as ``LegFrame(A, B)``)."""
+        return cls(A, B)
 
     def _arr(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         if self._arrays is None:
@@ -84,11 +82,6 @@ class LegFrame:
         """World point(s) of leg-frame coordinates (x, y) (m); (2,) or (n, 2)."""
         xy = np.asarray(xy, dtype=float)
         return self.A + xy[..., :1] * self.u + xy[..., 1:2] * self.v
-
-    def direction_local(self, d) -> np.ndarray:
-        """A world direction vector expressed in the leg frame."""
-        d = np.asarray(d, dtype=float)
-        return np.array((d @ self.u, d @ self.v))
 
 
 def contact_points(A, B, center, radius: float) -> tuple[np.ndarray, np.ndarray] | None:
