@@ -98,7 +98,7 @@ class DubinsMethod(WaypointFollower):
                          "words": words, "rejected": rejected, **_prefixed(winfo)})
                 cand, c = alt
                 alternatives_used += 1
-            pieces += cand._piece_list()
+            pieces += cand.pieces_view()
             words.append(cand.word)
             segments.append(cand.segments)
             clearances.append(c)

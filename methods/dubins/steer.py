@@ -190,8 +190,8 @@ class DubinsPath:
         self.states()
         return list(self._pieces)  # type: ignore[arg-type]
 
-    def _piece_list(self) -> list[Arc | Line]:
-        """``pieces()`` without the copy (the method's hot path; callers must not modify it)."""
+    def pieces_view(self) -> list[Arc | Line]:
+        """``pieces()`` without the copy, for callers that only read it (the dubins method)."""
         self.states()
         return self._pieces  # type: ignore[return-value]
 

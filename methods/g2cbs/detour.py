@@ -88,6 +88,10 @@ class _Rows(NamedTuple):
 
 def _circles(circles) -> _Circles:
     rows = circles.tolist() if isinstance(circles, np.ndarray) else circles
+    if len(rows) == 1:  # the common case, without the comprehensions (the same floats)
+        c = rows[0]
+        y, R = float(c[1]), float(c[2]) + DESIGN_MARGIN
+        return _Circles([float(c[0])], [y], [R], max(y + R, 1e-9))
     x = [float(c[0]) for c in rows]
     y = [float(c[1]) for c in rows]
     R = [float(c[2]) + DESIGN_MARGIN for c in rows]

@@ -93,7 +93,7 @@ def _route(W: np.ndarray, obstacles, kappa: float, side_mode: str, d_policy: str
             if math.hypot(Wl[end][0] - cx, Wl[end][1] - cy) < R:
                 raise AvoidanceInfeasible(f"route {'start' if end == 0 else 'end'} waypoint lies inside the "
                                           f"safety circle of obstacle {k}")
-    return Route(W, Wl, Frames(W), circles, [0.0, *(f[0] for f in frames), 0.0], d, chain_table(c2), kappa,
+    return Route(W, Wl, Frames(W), circles, [0.0, *[f[0] for f in frames], 0.0], d, chain_table(c2), kappa,
                  side_mode, d_policy, c2)
 
 
@@ -237,7 +237,7 @@ def _solve_groups(route: Route, groups: list[Group]) -> Avoidance:
                 raise AvoidanceInfeasible(f"leg {e.leg} cannot hold its corners") from None
             _next_or_unfit(groups[bad], f"its last candidate left leg {e.leg} too short for its corners")
             continue
-        sm = Smoothed(Wp, np.array([0.0, *(f[0] for f in frames), 0.0]), d_at_vertices(corners, len(Wp)), corners)
+        sm = Smoothed(Wp, np.array([0.0, *[f[0] for f in frames], 0.0]), d_at_vertices(corners, len(Wp)), corners)
         cert = certify(sm, route.circles)
         fails = [(k, m, where) for k, m, where in cert if m < -CLEAR_TOL]
         if not fails:
