@@ -229,7 +229,7 @@ class _Infeasible(ValueError):
 
 
 def _stand_in_avoidance(scenario, **params):
-    """A simple trapezoid detour on the first leg crossing an obstacle (stand-in for g2cbs_corrected)."""
+    """A simple trapezoid detour on the first leg crossing an obstacle (stand-in for methods.g2cbs.corrected)."""
     W = np.asarray(scenario.waypoints, float)
     out = [W[0]]
     for A, B in zip(W[:-1], W[1:], strict=True):
