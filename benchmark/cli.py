@@ -54,7 +54,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def config_from_args(args: argparse.Namespace) -> dict:
     """The run config: the file (or defaults) with the flags applied on top."""
-    from .config import load_config, normalise
+    from .harness.config import load_config, normalise
 
     cfg = load_config(args.config)
     if args.methods:
@@ -108,7 +108,7 @@ def _list(args=None) -> int:
 
 
 def _run(args) -> int:
-    from .runner import run
+    from .harness.runner import run
 
     cfg = config_from_args(args)
     retry = ("error", "timeout") if args.retry_failed else ()
@@ -129,7 +129,7 @@ def _report(args) -> int:
 
 
 def _case(args) -> int:
-    from .casefig import plot_case  # written by the lead; imported only for this verb
+    from .report.casefig import plot_case  # imported only for this verb
 
     if args.methods:
         plot_case(args.name, args.plot, methods=args.methods)

@@ -88,9 +88,9 @@ def test_retry_failed_reruns_only_error_rows(tmp_path, capsys):
 
 def test_case_verb_calls_casefig_plot_case(tmp_path, monkeypatch):
     calls = []
-    fake = types.ModuleType("benchmark.casefig")
+    fake = types.ModuleType("benchmark.report.casefig")
     fake.plot_case = lambda name, file, methods="casefig default": calls.append((name, file, methods))
-    monkeypatch.setitem(sys.modules, "benchmark.casefig", fake)
+    monkeypatch.setitem(sys.modules, "benchmark.report.casefig", fake)
     out = str(tmp_path / "c.png")
     assert main(["case", "paper-I", "--plot", out, "--method", "g2cbs", "dubins"]) == 0
     assert calls == [("paper-I", out, ["g2cbs", "dubins"])]

@@ -173,7 +173,7 @@ def test_self_intersection_matches_brute_force_on_random_walks(seed, n):
 def test_valid_share_excludes_ok_paths_that_fail_the_harness_checks():
     import pandas as pd
 
-    from benchmark.report import valid_mask
+    from benchmark.report.tables import valid_mask
 
     base = {"status": "ok", "kappa_violation": False, "safety_violation": False, "collision": False,
             "folds": False, "start_pos_error": 0.0, "end_pos_error": 0.0, "start_heading_error": 0.0,

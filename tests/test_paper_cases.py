@@ -68,7 +68,7 @@ def test_rounded_c2_option_reproduces_printed_gap():
 
 
 def test_case_figure_is_drawn(tmp_path):
-    from benchmark.casefig import plot_case
+    from benchmark.report.casefig import plot_case
 
     out = tmp_path / "paper-I.png"
     res = plot_case("paper-I", out, methods=["g2cbs-paper", "g2cbs"])

@@ -16,10 +16,10 @@ import pandas as pd
 import pytest
 
 import methods
-from benchmark.config import normalise
-from benchmark.jobs import build_jobs, resolve_methods
+from benchmark.harness.config import normalise
+from benchmark.harness.jobs import build_jobs, resolve_methods
+from benchmark.harness.runner import run
 from benchmark.report import write_report
-from benchmark.runner import run
 from scenarios import case_names
 from scenarios.generators import degenerate_names
 
@@ -228,8 +228,8 @@ def test_report_writes_tables_figures_and_degenerate_outcomes(tmp_path):
 
 
 def test_resume_refuses_a_different_row_config(tmp_path):
-    from benchmark.config import ConfigError, normalise
-    from benchmark.runner import run
+    from benchmark.harness.config import ConfigError, normalise
+    from benchmark.harness.runner import run
 
     cfg = normalise({"methods": [hm.POLYLINE], "imports": ["helpers_methods"], "backend": "serial",
                      "families": {"single": {"n": 2}}, "track": False})

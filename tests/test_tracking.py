@@ -15,9 +15,9 @@ import scipy.linalg
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from benchmark.guidance import GuidanceError, GuidanceParams, HeadingGains, SampledPaths
-from benchmark.tracking import METRIC_KEYS, TrackConfig, simulate, simulate_many, track_metrics, track_metrics_many
-from benchmark.vehicle import FOSSEN, REMUS100, VehicleError, VehicleParams, get_vehicle
+from benchmark.sim.guidance import GuidanceError, GuidanceParams, HeadingGains, SampledPaths
+from benchmark.sim.tracking import METRIC_KEYS, TrackConfig, simulate, simulate_many, track_metrics, track_metrics_many
+from benchmark.sim.vehicle import FOSSEN, REMUS100, VehicleError, VehicleParams, get_vehicle
 from methods.geometry import Arc, CubicBezier, Line, Path
 from scenarios import Obstacle, Scenario
 
@@ -405,7 +405,7 @@ def test_deterministic_and_batched_api_agrees():
 # -- report ----------------------------------------------------------------------------------------------------
 
 def test_scaled_scenario_is_similar():
-    from benchmark.tracking_report import flyable_factor, scaled_scenario
+    from benchmark.report.tracking import flyable_factor, scaled_scenario
     from scenarios import load_case
 
     sc = load_case("paper-I")
@@ -425,7 +425,7 @@ def test_report_section_table_and_figures(tmp_path):
 
     import pandas as pd
 
-    from benchmark.tracking import report_section
+    from benchmark.report.tracking import report_section
     from methods import get_method
     from scenarios import load_case
 

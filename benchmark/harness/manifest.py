@@ -19,7 +19,7 @@ _PACKAGES = ("uuvbench", "numpy", "scipy", "pandas", "matplotlib", "casadi", "cv
 
 
 def _git(*args: str) -> str:
-    root = FsPath(__file__).resolve().parents[1]
+    root = FsPath(__file__).resolve().parents[2]
     try:
         return subprocess.run(["git", *args], cwd=root, capture_output=True, text=True, timeout=10,
                               check=True).stdout.strip()

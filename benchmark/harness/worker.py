@@ -23,12 +23,12 @@ from typing import Any
 import numpy as np
 
 import methods
+from benchmark.metrics import empty_metrics, path_metrics
 from methods.base import PlanResult
 from scenarios import Scenario
 from scenarios.generators import make_scenario
 
 from .jobs import Job
-from .metrics import empty_metrics, path_metrics
 from .timing import JobTimeout, TimingSettings, Watchdog, call_with_limit, pin_threads, time_plan
 
 __all__ = ["WorkerSettings", "run_job", "run_batch", "scenario_columns", "error_row"]
@@ -150,10 +150,10 @@ def _keep_path(path, n_max: int) -> dict[str, list[float]]:
 
 def _track(path, sc: Scenario) -> dict[str, Any]:
     try:
-        tracking = importlib.import_module("benchmark.tracking")
+        tracking = importlib.import_module("benchmark.sim.tracking")
         fn = tracking.track_metrics
     except (ImportError, AttributeError) as e:
-        return {"track_error": f"benchmark.tracking unavailable: {_short(e)}"}
+        return {"track_error": f"benchmark.sim.tracking unavailable: {_short(e)}"}
     t0 = time.perf_counter()
     try:
         vals = fn(path, sc)

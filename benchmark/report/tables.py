@@ -15,7 +15,6 @@ on six representative scenarios, their curvature profiles.
 
 from __future__ import annotations
 
-import importlib
 import json
 import math
 from pathlib import Path as FsPath
@@ -279,13 +278,9 @@ def _tracking_section(df: pd.DataFrame, out: FsPath) -> str:
             errs = errs[errs != ""]
             if len(errs):
                 return f"Tracking was requested but produced no values: {errs.iloc[0]}"
-        return "No tracking columns in this run (tracking off, or `benchmark.tracking` unavailable)."
-    try:
-        tracking = importlib.import_module("benchmark.tracking")
-        section = tracking.report_section
-    except (ImportError, AttributeError):
-        return (f"Tracking columns present ({', '.join(track_cols)}), but `benchmark.tracking.report_section` "
-                "is unavailable to summarise them.")
+        return "No tracking columns in this run (tracking off)."
+    from .tracking import report_section as section
+
     try:
         return str(section(df, out))
     except Exception as e:  # noqa: BLE001 - a failing section must not lose the rest of the report

@@ -15,9 +15,8 @@ import json
 import math
 from pathlib import Path as FsPath
 
+from benchmark.sim.tracking import METRIC_KEYS, TrackConfig, simulate
 from scenarios import Obstacle, Scenario
-
-from .tracking import METRIC_KEYS, TrackConfig, simulate
 
 __all__ = ["report_section", "scaled_scenario", "flyable_factor", "replan"]
 

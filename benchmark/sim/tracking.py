@@ -44,11 +44,11 @@ from methods.geometry import Path
 from scenarios import Obstacle, Scenario
 
 from .guidance import GuidanceError, GuidanceParams, HeadingGains, SampledPaths, ilos_rate, los_course, rudder_command
-from .tracking_scalar import run_one
+from .scalar_engine import run_one
 from .vehicle import N_STATES, VehicleParams, get_vehicle, rk4_step
 
 __all__ = ["TrackConfig", "TrackResult", "METRIC_KEYS", "simulate_many", "simulate", "track_metrics",
-           "track_metrics_many", "report_section"]
+           "track_metrics_many"]
 
 METRIC_KEYS = ("max_cte", "rms_cte", "iae_cte", "rudder_saturation", "min_clearance", "min_clearance_obstacle",
                "collision", "time_to_finish", "finished")
@@ -360,12 +360,4 @@ def track_metrics_many(items: Sequence[tuple[Path, Scenario]], params: dict | No
         res = simulate_many([p for p, _ in chunk], cfg, speeds=speeds, obstacles=[s.obstacles for _, s in chunk])
         out.extend(r.metrics for r in res)
     return out
-
-
-def report_section(df, out_dir, track_params: dict | None = None, flyable: bool = True) -> str:
-    """Markdown section of the tracking metrics by method, with one figure per paper case (PNG files in
-    ``out_dir``) and the paper cases scaled to a curvature the vehicle can fly; see
-    ``benchmark.tracking_report.report_section``."""
-    from .tracking_report import report_section as _rs
-    return _rs(df, out_dir, track_params=track_params, flyable=flyable)
 

@@ -1,7 +1,7 @@
 """Speed and outcome of ``convex-bspline`` on the ``single`` family, against ``g2cbs`` (success) and
 ``casadi-bspline`` (length).
 
-    .venv/bin/python -m benchmark.bench_convex --n 200 --seed 0 --repeats 5 [--out results/convex-bspline.md]
+    .venv/bin/python -m benchmark.speed.bench_convex --n 200 --seed 0 --repeats 5 [--out results/convex-bspline.md]
 
 Measured, single thread (BLAS/OpenMP pinned to one thread), on this machine:
 
@@ -32,7 +32,7 @@ import time
 
 import numpy as np
 
-from benchmark.timing import pin_threads
+from benchmark.harness.timing import pin_threads
 
 
 def _quartiles(xs):

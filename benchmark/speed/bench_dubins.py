@@ -1,6 +1,6 @@
 """Speed of the Dubins primitive and of the ``dubins`` / ``dubins-fillet`` plans.
 
-    .venv/bin/python -m benchmark.bench_dubins [--pairs 20000] [--batch 10000 100000] [--repeats 7]
+    .venv/bin/python -m benchmark.speed.bench_dubins [--pairs 20000] [--batch 10000 100000] [--repeats 7]
                                                [--scenarios 40] [--json results/bench_dubins.json]
 
 Measured (single thread: BLAS/OpenMP pinned to one thread; ``time.perf_counter``):
@@ -147,7 +147,7 @@ def main(argv=None) -> dict:
     global _clock
     _clock = CLOCK[args.clock]
     try:
-        from benchmark.timing import pin_threads
+        from benchmark.harness.timing import pin_threads
 
         pin_threads()
     except ImportError:

@@ -1,6 +1,6 @@
 """Speed of the corrected G2CBS strategy (method ``g2cbs``), and what ``d_policy="max-fit"`` changes.
 
-    .venv/bin/python -m benchmark.bench_g2cbs [--n 200] [--repeats 7] [--clock wall|cpu] [--seed 0]
+    .venv/bin/python -m benchmark.speed.bench_g2cbs [--n 200] [--repeats 7] [--clock wall|cpu] [--seed 0]
                                               [--json results/bench_g2cbs.json]
 
 Timing (single thread: BLAS/OpenMP pinned to one thread): for each scenario one untimed warm-up ``plan()``,
@@ -107,7 +107,7 @@ def main(argv=None) -> dict:
     ap.add_argument("--no-max-fit", action="store_true", help="skip the max-fit comparison")
     ap.add_argument("--json", default=None, help="also write the figures to this file")
     args = ap.parse_args(argv)
-    from benchmark.timing import pin_threads
+    from benchmark.harness.timing import pin_threads
 
     pin_threads()
     load0 = os.getloadavg()

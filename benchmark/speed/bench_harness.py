@@ -1,7 +1,7 @@
 """Speed of the harness itself (issue 3): overhead per job beyond ``plan``, -j 2 against -j 1, and 10x the
 scenarios against 10x the time. Writes ``results/harness-speed.md``.
 
-    .venv/bin/python -m benchmark.bench_harness [--quick] [--out results/harness-speed.md]
+    .venv/bin/python -m benchmark.speed.bench_harness [--quick] [--out results/harness-speed.md]
 
 Methods used (defined here, so that fresh worker processes import them through the job's ``module``):
 ``bench-null`` returns straight lines through the waypoints at once (plan ~ 20 us), so a job's wall time
@@ -23,10 +23,9 @@ from pathlib import Path as FsPath
 import pandas as pd
 
 import methods
+from benchmark.harness.runner import run
 from methods import Method, Param, PlanResult
 from methods.geometry import Path
-
-from .runner import run
 
 
 @methods.register
@@ -154,9 +153,8 @@ def growth(n: int, reps: int, spin: float) -> dict:
 def metrics_cost(n: int) -> list[dict]:
     """Median time (ms) of ``path_metrics`` on the ok paths of each available method over ``n`` single
     scenarios, and the share of it spent in the geometry's exact max |kappa| and max |dkappa/ds|."""
+    from benchmark.metrics import path_metrics
     from scenarios.generators import generate
-
-    from .metrics import path_metrics
 
     out = []
     scen = generate("single", n, seed=1)
@@ -271,6 +269,6 @@ if __name__ == "__main__":
     # methods again from the importable module of the same code
     for _n in ("bench-null", "bench-spin"):
         methods.unregister(_n)
-    from benchmark import bench_harness as _bh
+    from benchmark.speed import bench_harness as _bh
 
     raise SystemExit(_bh.main())

@@ -1,6 +1,6 @@
 """Study for ``casadi-bspline``: control points x collocation density against success, plan time and length.
 
-    OPENBLAS_NUM_THREADS=1 .venv/bin/python -m benchmark.study_casadi --n 100 --seed 1
+    OPENBLAS_NUM_THREADS=1 .venv/bin/python -m benchmark.speed.study_casadi --n 100 --seed 1
 
 On a sample of the ``single`` family (``scenarios.generators.generate("single", n, seed)``), for every
 (n_ctrl, colloc_per_ctrl) of the grid: one instance, ``setup()`` timed apart, one untimed warm-up plan, then
@@ -28,7 +28,7 @@ import pandas as pd  # noqa: E402
 from methods import get_method  # noqa: E402
 from scenarios.generators import generate  # noqa: E402
 
-RESULTS = FsPath(__file__).resolve().parent.parent / "results"
+RESULTS = FsPath(__file__).resolve().parents[2] / "results"
 GRID_CTRL = (10, 13, 16, 20, 26)
 GRID_COLLOC = (5, 8, 12)
 

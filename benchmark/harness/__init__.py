@@ -1,0 +1,1 @@
+"""The run harness: config, jobs, dispatch, workers, timing, shards and the manifest."""

@@ -1,0 +1,1 @@
+"""The closed-loop tracking simulation: vehicle model, LOS guidance, tracking engines and metrics."""
