@@ -173,7 +173,7 @@ def test_self_intersection_matches_brute_force_on_random_walks(seed, n):
 def test_valid_share_excludes_ok_paths_that_fail_the_harness_checks():
     import pandas as pd
 
-    from benchmark.report.tables import valid_mask
+    from benchmark.metrics.validity import valid_mask
 
     base = {"status": "ok", "kappa_violation": False, "safety_violation": False, "collision": False,
             "folds": False, "start_pos_error": 0.0, "end_pos_error": 0.0, "start_heading_error": 0.0,
@@ -192,3 +192,174 @@ def test_nan_distances_count_as_violations():
     path.min_distance = lambda c: float("nan")  # a broken distance must not pass as clear
     m = path_metrics(path, s)
     assert m["collision"] and m["safety_violation"]
+
+
+# -- the metric registry ----------------------------------------------------------------------------------------
+def _paths_and_scenarios():
+    """A few paths of every piece kind, with and without obstacles, some of them flawed."""
+    sc = Scenario([[0.0, 0.0], [100.0, 0.0]], [Obstacle((50.0, 8.0), 5.0, 1.0)], 0.5)
+    smooth = _line_arc_line(5.0, 0.5)
+    yield Path.from_polyline([[0.0, 0.0], [100.0, 0.0]]), sc
+    yield Path.from_polyline([[0.0, 0.0], [60.0, 0.0], [40.0, 0.0], [100.0, 0.0]]), sc.with_(obstacles=[])
+    yield smooth, Scenario([[0.0, 0.0], smooth.end.tolist()], [Obstacle((10.0, -4.0), 1.0, 0.5)], 0.1)
+    yield Path([CubicBezier([[0, 0], [10, 10], [20, -10], [30, 0]])]), Scenario([[0, 0], [30, 0]], [], 0.05)
+
+
+def test_every_value_has_its_declared_type_and_every_column_is_returned_once():
+    from benchmark.metrics import empty_metrics, registry
+
+    cols = list(registry.columns())
+    assert [c.name for c in cols] == list(METRIC_COLUMNS) and len({c.name for c in cols}) == len(cols)
+    kinds = {"float": (float,), "int": (int,), "bool": (bool,), "str": (str,)}
+    for path, sc in _paths_and_scenarios():
+        m = path_metrics(path, sc)
+        assert list(m) == list(METRIC_COLUMNS)
+        for c in cols:
+            v = m[c.name]
+            assert isinstance(v, kinds[c.dtype]) and (c.dtype != "int" or not isinstance(v, bool)), (c.name, v)
+    empty = empty_metrics()
+    assert [k for k, v in empty.items() if v is None] == [c.name for c in cols if c.dtype == "bool"]
+    assert all(math.isnan(empty[c.name]) for c in cols if c.dtype in ("float", "int"))
+    # units: the ones the harness's docs promise
+    assert (METRIC_COLUMNS["max_kappa"], METRIC_COLUMNS["clearance_safety"], METRIC_COLUMNS["folds"]) == \
+        ("1/m", "m", "bool")
+
+
+def test_joints_and_samples_are_computed_once_per_path():
+    from benchmark.metrics import context
+
+    path, sc = next(_paths_and_scenarios())
+    calls = {"joints": 0, "samples": 0}
+    joints, sample = path.joints, context.sample_points
+
+    def counting_joints():
+        calls["joints"] += 1
+        return joints()
+
+    def counting_samples(p, step):
+        calls["samples"] += 1
+        return sample(p, step)
+
+    path.joints = counting_joints
+    context.sample_points = counting_samples
+    try:
+        m = path_metrics(path, sc)
+    finally:
+        context.sample_points = sample
+    # three groups read the joints (joints, route turning, folds) and two the samples (route, folds)
+    assert calls == {"joints": 1, "samples": 1}
+    assert m["max_heading_jump"] == 0.0 and m["max_route_deviation"] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_settings_reach_their_groups_and_unknown_ones_are_refused():
+    from benchmark.metrics import MetricError, metric_settings
+
+    assert metric_settings() == {"step": 0.25, "kappa_rtol": 1e-6, "clearance_tol": 1e-6}
+    r = 4.0
+    p = Path([Arc.from_pose((0.0, 0.0), 0.0, 1.0 / r, 2.0)])
+    sc = Scenario([[0.0, 0.0], p.end.tolist()], [Obstacle((1.0, 1.5), 1.0, 0.0)], kappa_max=0.249)
+    # |kappa| = 0.25 is 0.4 % over 0.249: a violation at the default tolerance, none at kappa_rtol = 1e-2
+    assert path_metrics(p, sc)["kappa_violation"] and not path_metrics(p, sc, kappa_rtol=1e-2)["kappa_violation"]
+    clear = path_metrics(p, sc)["clearance_obstacle"]
+    assert path_metrics(p, sc)["collision"] == (clear < -1e-6)
+    assert path_metrics(p, sc, clearance_tol=-clear + 1e-9)["collision"] is False
+    with pytest.raises(MetricError, match=r"unknown metric setting\(s\) \['stpe'\].*allowed.*step"):
+        path_metrics(p, sc, stpe=0.5)
+
+
+def test_malformed_groups_are_refused_with_the_reason():
+    from benchmark.metrics.registry import Check, Column, MetricError, MetricGroup, groups, register
+
+    col = Column("toy_x", "m", "float", "a toy")
+    with pytest.raises(MetricError, match="dtype must be one of"):
+        Column("toy_x", "m", "double", "a toy")
+    with pytest.raises(MetricError, match="only a bool column has a flag"):
+        Column("toy_x", "m", "float", "a toy", flag="x")
+    with pytest.raises(MetricError, match="identifier"):
+        Column("toy x", "m", "float", "a toy")
+    with pytest.raises(MetricError, match="declares a column twice"):
+        MetricGroup("toy", "d", (col, col), lambda ctx: {})
+    with pytest.raises(MetricError, match="both an invalid_reason and a check"):
+        MetricGroup("toy", "d", (col,), lambda ctx: {}, invalid_reason="toy")
+    with pytest.raises(MetricError, match=r"reads \['length'\], which are not its columns"):
+        MetricGroup("toy", "d", (col,), lambda ctx: {}, invalid_reason="toy", check=Check(false=("length",)))
+    with pytest.raises(MetricError, match="finite number"):
+        Check(at_most={"toy_x": math.nan})
+    with pytest.raises(MetricError, match="already registered"):
+        register(MetricGroup("size", "d", (col,), lambda ctx: {}))
+    with pytest.raises(MetricError, match=r"column\(s\) \['length'\] already belong to \['size'\]"):
+        register(MetricGroup("toy", "d", (Column("length", "m", "float", "x"),), lambda ctx: {}))
+    with pytest.raises(MetricError, match="'step' defaults to 1.0, but 0.25"):
+        register(MetricGroup("toy", "d", (col,), lambda ctx: {}, settings={"step": 1.0}))
+    assert "toy" not in [g.name for g in groups()]  # a refused group leaves the registry as it was
+
+
+def test_a_group_returning_other_columns_than_it_declares_is_an_error():
+    from benchmark.metrics.registry import Column, MetricError, MetricGroup, register, unregister
+
+    register(MetricGroup("toy-wrong", "d", (Column("toy_a", "-", "int", "a"),), lambda ctx: {"toy_b": 1}))
+    try:
+        path, sc = next(_paths_and_scenarios())
+        with pytest.raises(MetricError, match=r"'toy-wrong' returned \['toy_b'\], but declares \['toy_a'\]"):
+            path_metrics(path, sc)
+    finally:
+        unregister("toy-wrong")
+    assert "toy_a" not in METRIC_COLUMNS
+
+
+def test_checks_fail_missing_values_and_skip_absent_columns():
+    import pandas as pd
+
+    from benchmark.metrics.registry import Check
+
+    df = pd.DataFrame({"a": [False, True, None, False], "b": [True, True, True, None], "x": [0.5, 0.5, 2.0, math.nan]})
+    assert Check(false=("a",)).passes(df).tolist() == [True, False, False, True]
+    assert Check(true=("b",)).passes(df).tolist() == [True, True, True, False]
+    assert Check(at_most={"x": 1.0}).passes(df).tolist() == [True, True, False, False]
+    assert Check(false=("a",), at_most={"x": 1.0}).passes(df).tolist() == [True, False, False, False]
+    assert Check(false=("not_there",)).passes(df).all()
+    assert Check(false=("a",), true=("b",), at_most={"x": 1.0}).describe({"x": "m"}) == \
+        "`a` false and `b` true and `x` <= 1 m"
+
+
+def test_invalid_reasons_name_every_failed_check():
+    import pandas as pd
+
+    from benchmark.metrics.validity import invalid_reasons, valid_mask
+
+    base = {"status": "ok", "kappa_violation": False, "safety_violation": False, "collision": False,
+            "folds": False, "start_pos_error": 0.0, "end_pos_error": 0.0, "start_heading_error": 0.0,
+            "end_heading_error": 0.0}
+    rows = [dict(base), dict(base, kappa_violation=True, folds=True), dict(base, collision=True),
+            dict(base, end_heading_error=0.01), dict(base, status="failed", folds=True)]
+    df = pd.DataFrame(rows)
+    assert invalid_reasons(df).tolist() == ["", "kappa,fold", "clearance", "ends", ""]
+    assert valid_mask(df).tolist() == [r == "" and s == "ok" for r, s in zip(invalid_reasons(df), df["status"],
+                                                                              strict=True)]
+
+
+def test_results_readme_documents_every_registered_column():
+    from pathlib import Path as FsPath
+
+    from benchmark.metrics import reference, registry
+
+    text = (FsPath(__file__).resolve().parents[1] / "results" / "README.md").read_text(encoding="utf-8")
+    section = reference.readme_section(text)
+    # generated from the registry: run `python -m benchmark.metrics.reference` when this fails
+    assert section == reference.columns_markdown()
+    for c in registry.columns():
+        assert f"| `{c.name}` | {c.unit} | {c.dtype} |" in section
+    for g in registry.groups():
+        if g.decides_validity:
+            assert f"- `{g.invalid_reason}`: " in section
+
+
+def test_metrics_import_neither_the_harness_nor_the_report_nor_the_simulation():
+    import subprocess
+    import sys
+
+    code = ("import sys, benchmark.metrics, benchmark.metrics.validity; benchmark.metrics.registry.groups(); "
+            "print([m for m in sys.modules if m.startswith(('benchmark.harness', 'benchmark.report', "
+            "'benchmark.sim'))])")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"

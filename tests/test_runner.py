@@ -239,3 +239,43 @@ def test_resume_refuses_a_different_row_config(tmp_path):
     with pytest.raises(ConfigError, match="track"):
         run(changed, out, resume=True, progress=False)
     assert run(cfg, out, resume=True, progress=False).exit_code == 0  # the same config resumes
+
+
+def test_a_plugin_metric_group_is_a_column_of_every_row_and_decides_validity(tmp_path):
+    """Adding a metric = one module that registers a group (here named in `imports`, so the loky workers
+    import it too): its column in every row, its setting from [metrics], its check in `valid`."""
+    import plugins_bench
+
+    from benchmark.metrics.validity import invalid_reasons, valid_mask
+
+    plugins_bench.register_all()
+    try:
+        cfg = _cfg(methods=[hm.POLYLINE, "g2cbs-paper"], families={"paper": {}, "single": {"n": 3}},
+                   imports=["helpers_methods", "plugins_bench"], backend="loky", metrics={"toy_max_joints": 2})
+        run(cfg, tmp_path, progress=False)
+        df = pd.read_parquet(tmp_path / "runs.parquet")
+        man = json.loads((tmp_path / "manifest.json").read_text())
+        assert man["config"]["metrics"]["toy_max_joints"] == 2 and man["config"]["metrics"]["step"] == 0.25
+        ok = df["status"] == "ok"
+        assert ok.sum() >= 8 and (~ok).sum() >= 1  # g2cbs-paper fails on a paper case: a row without a path
+        # a path of n pieces has n - 1 joints
+        assert (df.loc[ok, "toy_n_joints"] == df.loc[ok, "n_pieces"] - 1).all()
+        assert df.loc[~ok, "toy_n_joints"].isna().all() and df.loc[~ok, "toy_few_joints"].isna().all()
+        few = df["n_pieces"] - 1 <= 2
+        assert (df.loc[ok, "toy_few_joints"] == few[ok]).all()
+        # the toy check decides validity beside the shipped ones, recomputed here from the flags
+        shipped = ok & ~df["kappa_violation"].astype(bool) & ~df["safety_violation"].astype(bool) & \
+            ~df["collision"].astype(bool) & ~df["folds"].astype(bool) & \
+            (df[["start_pos_error", "end_pos_error", "start_heading_error", "end_heading_error"]] <= 1e-3).all(axis=1)
+        assert (valid_mask(df) == (shipped & few)).all()
+        assert ((invalid_reasons(df).str.contains("toy")) == (ok & ~few)).all() and (ok & ~few).any()
+        write_report(tmp_path, figures=False)
+        mt = pd.read_csv(tmp_path / "table_methods.csv")
+        groups = df[df["status"] != "skipped"].groupby(["method_label", "family", "kappa_max"])
+        assert len(groups) == len(mt) >= 4
+        for (label, fam, k), g in groups:
+            row = mt[(mt["method"] == label) & (mt["family"] == fam) & (mt["kappa_max"] == k)]
+            assert row["valid_pct"].item() == pytest.approx(100.0 * float((shipped & few)[g.index].mean()))
+        assert "`toy_few_joints` true (toy)" in (tmp_path / "summary.md").read_text()
+    finally:
+        plugins_bench.unregister_all()

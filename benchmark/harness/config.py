@@ -7,13 +7,15 @@
     scheduler = ""             # dask scheduler address; "" = a local cluster of `jobs` workers
     time_limit = 30.0          # s per plan call (and for the metrics of one path)
     replicates = 1             # independent repetitions of every job (column `replicate`)
-    imports = []               # extra modules to import (they may register methods; test-only methods)
+    imports = []               # modules imported before the config is checked (they may register methods,
+                               # metric groups or families: plugins, test-only methods)
     python_path = []           # directories put on sys.path in the parent and in every worker
-    track = false              # call benchmark.tracking.track_metrics on the tracking subset
+    track = false              # call benchmark.sim.tracking.track_metrics on the tracking subset
     chunk = 0                  # jobs per dispatched task; 0 = automatic
 
     [timing]   warmup = 1, repeats = 5, min_repeats = 1, budget = 0.05 (s), grace = 5.0 (s)
-    [metrics]  step = 0.25 (m), kappa_rtol = 1e-6, clearance_tol = 1e-6 (m)
+    [metrics]  step = 0.25 (m), kappa_rtol = 1e-6, clearance_tol = 1e-6 (m), and the settings of any
+               registered metric group (benchmark.metrics.metric_settings())
     [families.<name>]  n = ... (random families), params = { ... } (generator overrides)
     [[variants]]  method = "g2cbs", params = { d_policy = "max-fit" }   # extra parametrisations
     [tracking] first = 5, families = [...]   # paper cases + the first K scenarios of each random family
@@ -23,13 +25,17 @@
 from __future__ import annotations
 
 import copy
+import importlib
+import os
+import sys
 import tomllib
 from pathlib import Path as FsPath
 from typing import Any
 
+from benchmark.metrics import metric_settings
 from scenarios.generators import FAMILIES
 
-__all__ = ["DEFAULT_CONFIG", "ConfigError", "load_config", "merge", "normalise"]
+__all__ = ["DEFAULT_CONFIG", "ConfigError", "load_config", "merge", "normalise", "import_modules"]
 
 
 class ConfigError(ValueError):
@@ -50,14 +56,45 @@ DEFAULT_CONFIG: dict[str, Any] = {
     "track": False,
     "chunk": 0,
     "timing": {"warmup": 1, "repeats": 5, "min_repeats": 1, "budget": 0.05, "grace": 5.0},
-    "metrics": {"step": 0.25, "kappa_rtol": 1e-6, "clearance_tol": 1e-6},
+    "metrics": {},  # filled from the metric registry's defaults by normalise
     "families": {"paper": {}, "degenerate": {}, "single": {"n": 20}},
     "tracking": {"first": 5, "families": ["paper", "single", "lawnmower", "multi", "degenerate"]},
     "paths": {"first": 6, "max_points": 1000},
 }
 
 _TOP = set(DEFAULT_CONFIG)
-_SUB = {k: set(v) for k, v in DEFAULT_CONFIG.items() if isinstance(v, dict) and k != "families"}
+_SUB = {k: set(v) for k, v in DEFAULT_CONFIG.items() if isinstance(v, dict) and k not in ("families", "metrics")}
+
+
+def import_modules(names: list[str], paths: list[str] = ()) -> None:
+    """Put ``paths`` on sys.path and import ``names`` (idempotent)."""
+    for p in paths:
+        if p not in sys.path:
+            sys.path.insert(0, p)
+    for m in names:
+        importlib.import_module(m)
+
+
+def _imports(cfg: dict) -> None:
+    """Import the config's plugin modules, so that what they register is known to the checks below."""
+    for key in ("imports", "python_path"):
+        v = cfg[key]
+        if not (isinstance(v, list) and all(isinstance(x, str) for x in v)):
+            raise ConfigError(f"{key} must be a list of strings, got {v!r}")
+    try:
+        import_modules(list(cfg["imports"]), [os.path.abspath(p) for p in cfg["python_path"]])
+    except ImportError as e:
+        raise ConfigError(f"imports: {type(e).__name__}: {e}") from None
+
+
+def _metrics(cfg: dict) -> None:
+    given = cfg["metrics"]
+    if not isinstance(given, dict):
+        raise ConfigError(f"[metrics] must be a table, got {given!r}")
+    try:
+        cfg["metrics"] = metric_settings(**given)
+    except ValueError as e:
+        raise ConfigError(f"[metrics]: {e}") from None
 
 
 def merge(base: dict, over: dict) -> dict:
@@ -77,6 +114,8 @@ def normalise(cfg: dict) -> dict:
     if unknown:
         raise ConfigError(f"unknown config key(s) {sorted(unknown)}; allowed: {sorted(_TOP)}")
     cfg = merge(DEFAULT_CONFIG, cfg)
+    _imports(cfg)
+    _metrics(cfg)
     for sec, keys in _SUB.items():
         bad = set(cfg[sec]) - keys
         if bad:

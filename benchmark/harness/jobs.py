@@ -8,9 +8,7 @@ importing ``module`` first (which lets a worker find a method registered by a mo
 from __future__ import annotations
 
 import hashlib
-import importlib
 import json
-import sys
 import warnings
 from dataclasses import asdict, dataclass, field
 from typing import Any
@@ -61,14 +59,6 @@ class MethodSpec:
     module: str | None
     capabilities: dict = field(default_factory=dict)
     error: str = ""
-
-
-def import_modules(names: list[str], paths: list[str] = ()) -> None:
-    for p in paths:
-        if p not in sys.path:
-            sys.path.insert(0, p)
-    for m in names:
-        importlib.import_module(m)
 
 
 def resolve_methods(cfg: dict) -> list[MethodSpec]:

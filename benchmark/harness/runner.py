@@ -23,8 +23,8 @@ import numpy as np
 import pandas as pd
 
 from . import manifest as mf
-from .config import ConfigError, normalise
-from .jobs import Job, build_jobs, import_modules, resolve_methods
+from .config import ConfigError, import_modules, normalise
+from .jobs import Job, build_jobs, resolve_methods
 from .shards import ShardWriter, assemble, finished_ids
 from .timing import THREAD_ENV, TimingSettings
 from .worker import WorkerSettings, error_row, run_batch

@@ -39,7 +39,7 @@ _MAX_MESSAGE = 200
 @dataclass(frozen=True)
 class WorkerSettings:
     timing: TimingSettings = field(default_factory=TimingSettings)
-    metrics: dict = field(default_factory=lambda: {"step": 0.25, "kappa_rtol": 1e-6, "clearance_tol": 1e-6})
+    metrics: dict = field(default_factory=dict)  # metric settings (the registry's defaults for those missing)
     max_path_points: int = 400
     orphan_dir: str | None = None     # where the watchdog writes the row of a job it kills the worker for
     hard_kill: bool = False           # arm the watchdog (only in worker processes the runner can replace)

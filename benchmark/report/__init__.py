@@ -1,5 +1,65 @@
-"""The report of a run: tables, Markdown summary and figures (``uuvbench report RUN_DIR``)."""
+"""``uuvbench report RUN_DIR``: ``summary.md``, CSV tables and PNG figures from ``runs.parquet``.
 
-from .tables import degenerate_table, load_runs, method_table, paired_table, strata_table, write_report
+Tables: ``benchmark.report.tables`` (``table_methods.csv``, ``table_paired.csv``, ``table_degenerate.csv``,
+``table_strata.csv``); Markdown: ``benchmark.report.markdown``; figures (PNG: plan-time box plot (log),
+length-ratio and clearance distributions, every method's path on six representative scenarios, their
+curvature profiles): ``benchmark.report.figures``; the tracking section: ``benchmark.report.tracking``.
+Column names, units and validity: the metric registry (``benchmark.metrics.registry``).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path as FsPath
+
+import pandas as pd
+
+from .markdown import summary_md
+from .tables import degenerate_table, load_runs, method_table, paired_table, strata_table
 
 __all__ = ["write_report", "method_table", "paired_table", "degenerate_table", "strata_table", "load_runs"]
+
+
+def _tracking_section(df: pd.DataFrame, out: FsPath) -> str:
+    track_cols = [c for c in df.columns if c.startswith("track_") and c not in ("track_error", "track_time")]
+    if not track_cols:
+        if "track_error" in df and df["track_error"].notna().any():
+            errs = df["track_error"].dropna()
+            errs = errs[errs != ""]
+            if len(errs):
+                return f"Tracking was requested but produced no values: {errs.iloc[0]}"
+        return "No tracking columns in this run (tracking off)."
+    from .tracking import report_section
+
+    try:
+        return str(report_section(df, out))
+    except Exception as e:  # noqa: BLE001 - a failing section must not lose the rest of the report
+        return f"The tracking section failed: {type(e).__name__}: {e}"
+
+
+def _strata_labels(stratum: str) -> tuple:
+    from scenarios.generators import STRATA_BINS
+
+    return tuple(STRATA_BINS.get(stratum, ((), ()))[1])
+
+
+def write_report(run_dir: str | FsPath, figures: bool = True) -> FsPath:
+    """Write the tables, figures and ``summary.md`` of a run; returns the summary's path."""
+    out = FsPath(run_dir)
+    df = load_runs(out)
+    try:
+        man = json.loads((out / "manifest.json").read_text())
+    except (OSError, ValueError):
+        man = {}
+    tables = {"methods": method_table(df), "paired": paired_table(df), "degenerate": degenerate_table(df),
+              "strata": strata_table(df)}
+    for name, t in tables.items():
+        t.to_csv(out / f"table_{name}.csv", index=False)
+    figs = []
+    if figures:
+        from .figures import write_figures
+        figs = write_figures(df, out)
+    track_note = _tracking_section(df, out)
+    p = out / "summary.md"
+    p.write_text(summary_md(df, tables, man, figs, track_note, _strata_labels), encoding="utf-8")
+    return p
