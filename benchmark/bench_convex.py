@@ -56,7 +56,7 @@ def run(n: int, seed: int, repeats: int, setup_repeats: int, params: dict | None
     pin_threads()
     from methods import get_method
     from methods.convex_bspline import CLEARANCE_ATOL, KAPPA_RTOL
-    from scenarios.generators import generate
+    from scenarios.families import generate
 
     scenarios = generate("single", n, seed)
 

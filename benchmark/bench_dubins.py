@@ -89,7 +89,7 @@ def _scenarios(n_random: int, seed: int) -> list:
     out = [load_case(c) for c in case_names()]
     if n_random:
         try:
-            from scenarios.generators import generate
+            from scenarios.families import generate
         except ImportError:  # generators not written: paper cases only
             return out
         out += generate("single", n_random, seed=seed)

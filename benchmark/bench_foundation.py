@@ -70,7 +70,7 @@ def main(argv=None) -> int:
         res = m.plan(s)
         ts = per_call(lambda s=s: m.plan(s), 200, args.repeats)
         rows.append((f"`g2cbs-paper` plan, {name} ({res.status})", summary(ts), 200.0))
-    from scenarios.generators import generate
+    from scenarios.families import generate
 
     singles = generate("single", 200, 1)
     per_scenario = []

@@ -6,7 +6,7 @@
 Timing (single thread: BLAS/OpenMP pinned to one thread): for each scenario one untimed warm-up ``plan()``,
 then ``--repeats`` timed calls; the median per scenario, then the median (and 90th percentile) over the
 scenarios of a set. Sets: the paper's cases I-V; ``--n`` scenarios of the ``single`` family (one obstacle,
-``scenarios.generators``), split into those whose route the obstacle blocks (a detour is designed) and those
+``scenarios.families``), split into those whose route the obstacle blocks (a detour is designed) and those
 it does not (the route is smoothed and certified only); ``--n`` of the ``multi`` family. The returned
 ``Path`` is lazy (arc lengths are computed on first use, by whoever grades it), so the figures are the
 construction, certification and piece building. ``--clock cpu`` uses ``time.process_time`` (this process's
@@ -57,7 +57,7 @@ def _summary(rows) -> dict:
 def bench_speed(n: int, repeats: int, seed: int, clock) -> dict:
     from methods import get_method
     from scenarios import case_names, load_case
-    from scenarios.generators import generate
+    from scenarios.families import generate
 
     m = get_method("g2cbs")
     m.setup()
@@ -78,7 +78,7 @@ def bench_speed(n: int, repeats: int, seed: int, clock) -> dict:
 
 def bench_max_fit(n: int, seed: int) -> dict:
     from methods import get_method
-    from scenarios.generators import generate
+    from scenarios.families import generate
 
     a, b = get_method("g2cbs"), get_method("g2cbs", d_policy="max-fit")
     L, K, dK, kept = [], [], [], 0

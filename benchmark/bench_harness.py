@@ -154,7 +154,7 @@ def growth(n: int, reps: int, spin: float) -> dict:
 def metrics_cost(n: int) -> list[dict]:
     """Median time (ms) of ``path_metrics`` on the ok paths of each available method over ``n`` single
     scenarios, and the share of it spent in the geometry's exact max |kappa| and max |dkappa/ds|."""
-    from scenarios.generators import generate
+    from scenarios.families import generate
 
     from .metrics import path_metrics
 

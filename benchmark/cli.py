@@ -18,9 +18,6 @@ import traceback
 
 __all__ = ["main", "build_parser", "config_from_args"]
 
-RANDOM = ("single", "lawnmower", "multi")
-
-
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="uuvbench", description="Benchmark of curvature-bounded UUV avoidance")
     sub = p.add_subparsers(dest="verb", required=True)
@@ -54,7 +51,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 def config_from_args(args: argparse.Namespace) -> dict:
     """The run config: the file (or defaults) with the flags applied on top."""
+    from scenarios.families import get_family
+
     from .config import load_config, normalise
+
+    def _random(name: str) -> bool:
+        return get_family(name).random  # an unknown name raises ScenarioError listing the families
 
     cfg = load_config(args.config)
     if args.methods:
@@ -64,12 +66,12 @@ def config_from_args(args: argparse.Namespace) -> dict:
         fams = {}
         for f in args.family:
             fams[f] = dict(cfg["families"].get(f, {}))
-            if f in RANDOM and "n" not in fams[f]:
-                fams[f]["n"] = args.n if args.n is not None else 20
+            if _random(f) and "n" not in fams[f]:
+                fams[f]["n"] = args.n if args.n is not None else get_family(f).default_n
         cfg["families"] = fams
     if args.n is not None:
         for f in cfg["families"]:
-            if f in RANDOM:
+            if _random(f):
                 cfg["families"][f]["n"] = args.n
     for key in ("seed", "jobs", "backend", "scheduler", "track", "time_limit"):
         v = getattr(args, key)
@@ -82,7 +84,7 @@ def config_from_args(args: argparse.Namespace) -> dict:
 
 def _list(args=None) -> int:
     import methods
-    from scenarios.generators import DEFAULTS, FAMILIES, family_size
+    from scenarios.families import family_names, get_family
 
     print("methods:")
     for name in methods.available():
@@ -100,10 +102,10 @@ def _list(args=None) -> int:
                 rng += f" range=[{prm.low}, {prm.high}]"
             print(f"      {pname} = {prm.default!r}{rng}  {prm.doc}")
     print("families:")
-    for f in FAMILIES:
-        size = family_size(f)
-        print(f"  {f}: " + (f"{size} fixed scenarios" if size is not None
-                             else "random; parameters " + ", ".join(f"{k}={v}" for k, v in DEFAULTS[f].items())))
+    for f in family_names():
+        fam = get_family(f)
+        print(f"  {f}: {fam.doc}; " + (f"{fam.size} fixed scenarios" if not fam.random else "random; parameters "
+                                        + ", ".join(f"{k}={v}" for k, v in fam.defaults.items())))
     return 0
 
 

@@ -27,7 +27,8 @@ import tomllib
 from pathlib import Path as FsPath
 from typing import Any
 
-from scenarios.generators import FAMILIES
+from scenarios import ScenarioError
+from scenarios.families import get_family
 
 __all__ = ["DEFAULT_CONFIG", "ConfigError", "load_config", "merge", "normalise"]
 
@@ -95,12 +96,14 @@ def normalise(cfg: dict) -> dict:
     if not isinstance(fams, dict) or not fams:
         raise ConfigError("families must be a table of at least one family")
     for name, spec in fams.items():
-        if name not in FAMILIES:
-            raise ConfigError(f"unknown family {name!r}; allowed: {list(FAMILIES)}")
+        try:
+            fam = get_family(name)
+        except ScenarioError as e:
+            raise ConfigError(str(e)) from None
         bad = set(spec) - {"n", "params"}
         if bad:
             raise ConfigError(f"unknown key(s) {sorted(bad)} in [families.{name}]; allowed: n, params")
-        if name in ("single", "lawnmower", "multi") and not (isinstance(spec.get("n"), int) and spec["n"] >= 0):
+        if fam.random and not (isinstance(spec.get("n"), int) and spec["n"] >= 0):
             raise ConfigError(f"family {name!r} needs n = an integer >= 0, got {spec.get('n')!r}")
     for v in cfg["variants"]:
         if not isinstance(v, dict) or "method" not in v or set(v) - {"method", "params"}:

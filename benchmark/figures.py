@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from scenarios.generators import make_scenario  # noqa: E402
+from scenarios.families import make_scenario  # noqa: E402
 
 __all__ = ["write_figures", "representative"]
 

@@ -16,7 +16,7 @@ from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import methods
-from scenarios.generators import family_size
+from scenarios.families import family_size
 
 __all__ = ["Job", "MethodSpec", "resolve_methods", "build_jobs", "job_id"]
 

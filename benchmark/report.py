@@ -190,7 +190,7 @@ def _strata_md(stt: pd.DataFrame) -> list[str]:
            "`end` = distance of the obstacle's foot point to the nearer end of its leg (in safety radii), "
            "`kr` = kappa_max x safety radius. All of `table_strata.csv` has the safety-circle entries too.", ""]
     for stratum, g in stt.groupby("stratum", sort=False):
-        from scenarios.generators import STRATA_BINS
+        from scenarios.families import STRATA_BINS
         labels = STRATA_BINS.get(stratum, ((), ()))[1]
         vals = [v for v in labels if v in set(g["value"])] + sorted(set(g["value"]) - set(labels))
         rows = []

@@ -2,7 +2,7 @@
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python -m benchmark.study_casadi --n 100 --seed 1
 
-On a sample of the ``single`` family (``scenarios.generators.generate("single", n, seed)``), for every
+On a sample of the ``single`` family (``scenarios.families.generate("single", n, seed)``), for every
 (n_ctrl, colloc_per_ctrl) of the grid: one instance, ``setup()`` timed apart, one untimed warm-up plan, then
 every scenario planned once (``time.perf_counter`` around ``plan``), single-threaded BLAS. Each ok path is
 re-verified here, independently of the method's own check, with the geometry home's exact functions:
@@ -26,7 +26,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from methods import get_method  # noqa: E402
-from scenarios.generators import generate  # noqa: E402
+from scenarios.families import generate  # noqa: E402
 
 RESULTS = FsPath(__file__).resolve().parent.parent / "results"
 GRID_CTRL = (10, 13, 16, 20, 26)

@@ -25,7 +25,7 @@ import numpy as np
 import methods
 from methods.base import PlanResult
 from scenarios import Scenario
-from scenarios.generators import make_scenario
+from scenarios.families import make_scenario
 
 from .jobs import Job
 from .metrics import empty_metrics, path_metrics

@@ -12,7 +12,7 @@ import pytest
 
 from methods import ParameterError, get_method
 from scenarios import Obstacle, Scenario
-from scenarios.generators import generate
+from scenarios.families import generate
 
 
 @pytest.fixture(scope="module")

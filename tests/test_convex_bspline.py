@@ -340,7 +340,7 @@ def test_refinement_and_both_guides_stay_certified():
 @pytest.mark.parametrize("seed", [3, 11])
 def test_generated_single_family_results_are_certified(method, seed):
     """The benchmark's own random family: every ok result certified; every other one explained."""
-    from scenarios.generators import generate
+    from scenarios.families import generate
 
     n_ok = 0
     for sc in generate("single", 8, seed):
@@ -359,7 +359,7 @@ def test_direct_clarabel_backend_solves_the_same_program_as_cvxpy():
     """The direct re-solve (CVXPY's compiled parameter map into one persistent Clarabel solver) and
     ``problem.solve(solver=CLARABEL)`` give the same spline, scenario after scenario (the persistent
     solver's data are really replaced each time)."""
-    from scenarios.generators import generate
+    from scenarios.families import generate
 
     a = get_method("convex-bspline", backend="direct", setup_shapes_max=0)
     b = get_method("convex-bspline", backend="cvxpy", setup_shapes_max=0)

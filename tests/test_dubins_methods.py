@@ -305,7 +305,7 @@ def test_paper_cases_with_the_real_avoidance_waypoints(name, case):
 
 @pytest.mark.parametrize("family, n", [("single", 12), ("multi", 8), ("lawnmower", 4), ("degenerate", None)])
 def test_generated_scenarios_ok_with_valid_geometry_or_a_reason(family, n):
-    from scenarios.generators import generate
+    from scenarios.families import generate
 
     counts = {}
     for sc in generate(family, n, seed=3):

@@ -280,7 +280,7 @@ def test_mirrored_scenario_gives_mirrored_path(seed, n):
 # -- against the printed steps -------------------------------------------------------------------------------
 
 def test_succeeds_wherever_printed_steps_are_collision_free():
-    from scenarios.generators import generate
+    from scenarios.families import generate
 
     paper = get_method("g2cbs-paper")
     free = 0
@@ -396,7 +396,7 @@ def test_detour_waypoints_never_cross_on_generated_families():
     # issue 4: obstacles whose detours would overlap are handled together "rather than producing crossing
     # waypoints"; multi-00037 (seed 20261212) produced a self-crossing polyline before the check existed
     from methods.geometry.polyline import first_crossing
-    from scenarios.generators import generate, make_scenario
+    from scenarios.families import generate, make_scenario
 
     m = get_method("g2cbs")
     scenarios = [make_scenario("multi", 20261212, 37)] + generate("multi", 60, 7) + generate("lawnmower", 20, 7)

@@ -10,12 +10,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from scenarios import Scenario, ScenarioError, case_names
-from scenarios.generators import (
-    DEFAULTS,
-    FAMILIES,
+from scenarios.families import (
     degenerate_names,
+    family_names,
     family_size,
     generate,
+    get_family,
     make_scenario,
     scenario_seed,
 )
@@ -112,7 +112,7 @@ def test_lawnmower_turns_are_right_angles():
         lanes, transits = sc.leg_lengths[0::2], sc.leg_lengths[1::2]
         assert np.allclose(lanes, lanes[0]) and 60 <= lanes[0] <= 150
         assert np.all((transits >= 10) & (transits <= 40))
-        assert len(sc.obstacles) == DEFAULTS["lawnmower"]["n_obstacles"]
+        assert len(sc.obstacles) == get_family("lawnmower").defaults["n_obstacles"]
 
 
 def test_multi_has_two_or_three_disjoint_obstacles():
@@ -154,13 +154,13 @@ def test_fixed_families():
     assert family_size("paper") == len(case_names())
     for i, s in enumerate(generate("paper")):
         assert s.name == case_names()[i]
-    assert set(FAMILIES) == {"paper", "single", "lawnmower", "multi", "degenerate"}
+    assert set(family_names()) >= {"paper", "single", "lawnmower", "multi", "degenerate"}
     with pytest.raises(ScenarioError):
         generate("single")  # a random family needs n
 
 
 def test_relaxed_constraints_are_labelled_not_silent():
-    from scenarios.generators import generate
+    from scenarios.families import generate
 
     # ordinary draws relax nothing
     for fam in ("single", "lawnmower", "multi"):

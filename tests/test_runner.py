@@ -21,7 +21,7 @@ from benchmark.jobs import build_jobs, resolve_methods
 from benchmark.report import write_report
 from benchmark.runner import run
 from scenarios import case_names
-from scenarios.generators import degenerate_names
+from scenarios.families import degenerate_names
 
 TESTS = str(FsPath(__file__).resolve().parent)
 ROOT = FsPath(TESTS).parent
@@ -214,7 +214,7 @@ def test_report_writes_tables_figures_and_degenerate_outcomes(tmp_path):
         assert (tmp_path / f).stat().st_size > 0
     deg = pd.read_csv(tmp_path / "table_degenerate.csv")
     assert list(deg["scenario"]) == degenerate_names()
-    from scenarios.generators import generate
+    from scenarios.families import generate
     has_obstacle = [bool(sc.obstacles) for sc in generate("degenerate")]
     assert list(deg[hm.RAISES].str.startswith("error: RuntimeError: boom")) == has_obstacle
     assert deg.loc[~np.array(has_obstacle), hm.RAISES].str.startswith("ok").all()

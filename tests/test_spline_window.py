@@ -23,7 +23,7 @@ from methods.spline_window import (
     route_stations,
 )
 from scenarios import Obstacle, Scenario
-from scenarios.generators import generate
+from scenarios.families import generate
 
 
 def straight(obstacles, kappa=0.5, L=100.0):
