@@ -3,6 +3,12 @@
 Frame: right-handed planar frame, metres; headings CCW from +x in radians; curvature in 1/m.
 Both classes are frozen, validated value objects: arrays are stored read-only, equality and hashing are
 by value, and bad input raises ``ScenarioError`` saying what was wrong and what is allowed.
+
+Numbers are ints or floats (Python or numpy); booleans and strings are refused, not converted. Supported
+coordinates: within +-``COORD_LIMIT`` = 1e9 m of the origin (there a float's spacing is 1.2e-7 m, still below
+the benchmark's 1e-6 m tolerances; translate a scenario given in a larger frame to a local one). A leg must
+be longer than ``LEG_RESOLUTION`` = 1e-9 x the coordinates' scale (max |coordinate|, at least 1 m): below
+that its direction is round-off.
 """
 
 from __future__ import annotations
@@ -13,32 +19,79 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Obstacle", "Scenario", "ScenarioError"]
+__all__ = ["COORD_LIMIT", "LEG_RESOLUTION", "Obstacle", "Scenario", "ScenarioError"]
+
+#: largest |coordinate| (m) a scenario may have
+COORD_LIMIT = 1e9
+#: shortest leg, relative to the coordinates' scale (max |coordinate|, at least 1 m)
+LEG_RESOLUTION = 1e-9
 
 
 class ScenarioError(ValueError):
     """A scenario or obstacle was built from invalid data."""
 
 
+def _is_number(x: Any) -> bool:
+    """An int or float (Python or numpy), not a bool."""
+    return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, (bool, np.bool_))
+
+
+def _short(value: Any) -> str:
+    r = repr(value)
+    return r if len(r) <= 80 else r[:77] + "..."
+
+
 def _finite_number(value: Any, what: str) -> float:
-    if isinstance(value, bool):
-        raise ScenarioError(f"{what} must be a real number, got {value!r}")
+    if not _is_number(value):
+        raise ScenarioError(f"{what} must be a real number (int or float), got {_short(value)} "
+                            f"({type(value).__name__})")
     try:
         x = float(value)
-    except (TypeError, ValueError):
-        raise ScenarioError(f"{what} must be a real number, got {value!r}") from None
+    except OverflowError:
+        raise ScenarioError(f"{what} is too large for a float, got {_short(value)}") from None
     if not math.isfinite(x):
-        raise ScenarioError(f"{what} must be finite, got {value!r}")
+        raise ScenarioError(f"{what} must be finite, got {_short(value)}")
     return x
 
 
+def _non_number(value: Any) -> Any:
+    """The first leaf of a nested sequence that is not a real number (None when all are)."""
+    if isinstance(value, np.ndarray):
+        if value.dtype.kind in "iuf":
+            return None
+        value = value.tolist()
+    if isinstance(value, (str, bytes)) or not isinstance(value, (list, tuple)):
+        return None if _is_number(value) else value
+    for v in value:
+        bad = _non_number(v)
+        if bad is not None:
+            return bad
+    return None
+
+
 def _frozen_array(value: Any, shape_desc: str, what: str) -> np.ndarray:
+    bad = _non_number(value)
+    if bad is not None:
+        raise ScenarioError(f"{what} must be {shape_desc} of real numbers, got {_short(bad)} "
+                            f"({type(bad).__name__}) in {_short(value)}")
     try:
         a = np.array(value, dtype=float)
+    except OverflowError:
+        raise ScenarioError(f"{what} hold a number too large for a float: {_short(value)}") from None
     except (TypeError, ValueError):
-        raise ScenarioError(f"{what} must be {shape_desc} of numbers, got {value!r}") from None
+        raise ScenarioError(f"{what} must be {shape_desc} of real numbers, got {_short(value)}") from None
     a.flags.writeable = False
     return a
+
+
+def _check_range(a: np.ndarray, what: str) -> None:
+    if not np.all(np.isfinite(a)):
+        raise ScenarioError(f"{what} must be finite, got {_short(a.tolist())}")
+    big = float(np.max(np.abs(a))) if a.size else 0.0
+    if big > COORD_LIMIT:
+        raise ScenarioError(f"{what} must lie within +-{COORD_LIMIT:g} m of the origin (float spacing beyond "
+                            f"it exceeds the 1e-6 m tolerances); got |coordinate| = {big:.6g} m: translate the "
+                            "scenario to a local frame")
 
 
 class Obstacle:
@@ -51,14 +104,16 @@ class Obstacle:
         c = _frozen_array(center, "a point (x, y)", "obstacle centre")
         if c.shape != (2,):
             raise ScenarioError(f"obstacle centre must be a point (x, y) in metres, got shape {c.shape}")
-        if not np.all(np.isfinite(c)):
-            raise ScenarioError(f"obstacle centre must be finite, got {c.tolist()}")
+        _check_range(c, "obstacle centre")
         r = _finite_number(radius, "obstacle radius")
         if r <= 0.0:
             raise ScenarioError(f"obstacle radius must be > 0 m, got {r}")
         m = _finite_number(margin, "obstacle margin")
         if m < 0.0:
             raise ScenarioError(f"obstacle margin must be >= 0 m, got {m}")
+        if r + m > COORD_LIMIT:
+            raise ScenarioError(f"obstacle safety radius (radius + margin) must be <= {COORD_LIMIT:g} m, got "
+                                f"{r + m:.6g} m")
         object.__setattr__(self, "center", c)
         object.__setattr__(self, "radius", r)
         object.__setattr__(self, "margin", m)
@@ -112,10 +167,14 @@ class Scenario:
         if not np.all(np.isfinite(w)):
             bad = np.argwhere(~np.isfinite(w))[0]
             raise ScenarioError(f"waypoints must be finite; waypoint {bad[0]} is {w[bad[0]].tolist()}")
+        _check_range(w, "waypoints")
         legs = np.hypot(*np.diff(w, axis=0).T)
-        if np.any(legs <= 0.0):
-            k = int(np.argmax(legs <= 0.0))
-            raise ScenarioError(f"waypoints {k} and {k + 1} coincide: every leg must have length > 0 m")
+        floor = LEG_RESOLUTION * max(float(np.max(np.abs(w))), 1.0)
+        if np.any(legs <= floor):
+            k = int(np.argmax(legs <= floor))
+            what = "coincide" if legs[k] == 0.0 else f"are {legs[k]:.3g} m apart"
+            raise ScenarioError(f"waypoints {k} and {k + 1} {what}: every leg must be longer than {floor:.3g} m "
+                                f"({LEG_RESOLUTION:g} x the coordinates' scale)")
         try:
             obs = tuple(obstacles)
         except TypeError:
@@ -130,7 +189,12 @@ class Scenario:
         if v <= 0.0:
             raise ScenarioError(f"speed must be > 0 m/s, got {v}")
         if not isinstance(name, str):
-            raise ScenarioError(f"name must be a string, got {name!r}")
+            raise ScenarioError(f"name must be a string, got {_short(name)}")
+        if meta is not None and not isinstance(meta, Mapping):
+            raise ScenarioError(f"meta must be a mapping of labels (or None), got {_short(meta)} "
+                                f"({type(meta).__name__})")
+        if meta and not all(isinstance(key, str) for key in meta):
+            raise ScenarioError(f"meta keys must be strings, got {sorted(map(repr, meta))}")
         object.__setattr__(self, "waypoints", w)
         object.__setattr__(self, "obstacles", obs)
         object.__setattr__(self, "kappa_max", k)
@@ -212,18 +276,43 @@ class Scenario:
                 "speed": self.speed, "meta": self.meta}
 
     @classmethod
-    def from_dict(cls, d: Mapping[str, Any]) -> Scenario:
+    def from_dict(cls, d: Mapping[str, Any], source: str = "scenario description",
+                  extra: Iterable[str] = ()) -> Scenario:
+        """A scenario from a mapping with ``waypoints``, ``kappa_max`` and optional ``obstacles`` (each
+        ``{center, radius, margin}``), ``name``, ``speed``, ``meta``; ``extra`` names further keys the
+        caller reads itself (a case file's text fields). Every problem raises ``ScenarioError`` naming
+        ``source`` and the field."""
         if not isinstance(d, Mapping):
-            raise ScenarioError(f"a scenario description must be a mapping, got {type(d).__name__}")
+            raise ScenarioError(f"{source} must be a mapping, got {type(d).__name__}")
+        allowed = {"waypoints", "kappa_max", "obstacles", "name", "speed", "meta", *extra}
+        unknown = sorted(set(d) - allowed)
+        if unknown:
+            raise ScenarioError(f"{source}: unknown field(s) {unknown}; allowed: {sorted(allowed)}")
+        missing = [k for k in ("waypoints", "kappa_max") if k not in d]
+        if missing:
+            raise ScenarioError(f"{source} lacks the field(s) {missing}")
+        raw = d.get("obstacles", [])
+        if not isinstance(raw, (list, tuple)):
+            raise ScenarioError(f"{source}: obstacles must be a list of {{center, radius, margin}}, got "
+                                f"{_short(raw)}")
+        obs = []
+        for i, o in enumerate(raw):
+            where = f"{source}: obstacle {i}"
+            if not isinstance(o, Mapping):
+                raise ScenarioError(f"{where} must be a mapping with center, radius and optional margin, got "
+                                    f"{_short(o)}")
+            bad = sorted(set(o) - {"center", "radius", "margin"})
+            if bad or "center" not in o or "radius" not in o:
+                raise ScenarioError(f"{where} needs center and radius (and optional margin), got fields "
+                                    f"{sorted(o)}")
+            try:
+                obs.append(Obstacle(o["center"], o["radius"], o.get("margin", 0.0)))
+            except ScenarioError as e:
+                raise ScenarioError(f"{where}: {e}") from None
         try:
-            obs = [Obstacle(o["center"], o["radius"], o.get("margin", 0.0)) for o in d.get("obstacles", [])]
-            return cls(d["waypoints"], obs, d["kappa_max"], d.get("name", ""), d.get("speed", 1.67),
-                       d.get("meta"))
-        except KeyError as e:
-            raise ScenarioError(f"scenario description lacks the field {e.args[0]!r}") from None
-        except (TypeError, AttributeError):
-            raise ScenarioError("each obstacle must be a mapping with 'center', 'radius' and optional "
-                                "'margin'") from None
+            return cls(d["waypoints"], obs, d["kappa_max"], d.get("name", ""), d.get("speed", 1.67), d.get("meta"))
+        except ScenarioError as e:
+            raise ScenarioError(f"{source}: {e}") from None
 
 
 def _rebuild_scenario(w, obs, k, name, speed, meta):
