@@ -26,7 +26,7 @@ import methods
 from benchmark.metrics import empty_metrics, path_metrics
 from methods.base import PlanResult
 from scenarios import Scenario
-from scenarios.generators import make_scenario
+from scenarios.families import make_scenario
 
 from .jobs import Job
 from .timing import JobTimeout, TimingSettings, Watchdog, call_with_limit, pin_threads, time_plan

@@ -38,7 +38,7 @@ def _tracking_section(df: pd.DataFrame, out: FsPath) -> str:
 
 
 def _strata_labels(stratum: str) -> tuple:
-    from scenarios.generators import STRATA_BINS
+    from scenarios.families import STRATA_BINS
 
     return tuple(STRATA_BINS.get(stratum, ((), ()))[1])
 

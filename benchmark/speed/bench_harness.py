@@ -154,7 +154,7 @@ def metrics_cost(n: int) -> list[dict]:
     """Median time (ms) of ``path_metrics`` on the ok paths of each available method over ``n`` single
     scenarios, and the share of it spent in the geometry's exact max |kappa| and max |dkappa/ds|."""
     from benchmark.metrics import path_metrics
-    from scenarios.generators import generate
+    from scenarios.families import generate
 
     out = []
     scen = generate("single", n, seed=1)
