@@ -53,12 +53,19 @@ def config_from_args(args: argparse.Namespace) -> dict:
     """The run config: the file (or defaults) with the flags applied on top."""
     from scenarios.families import get_family
 
-    from .harness.config import load_config, normalise
+    from .harness.config import ConfigError, load_config, normalise
+    from .plugins import import_modules
 
     def _random(name: str) -> bool:
         return get_family(name).random  # an unknown name raises ScenarioError listing the families
 
     cfg = load_config(args.config)
+    if args.imports:  # first: the modules may register the families named below
+        cfg["imports"] = list(cfg["imports"]) + list(args.imports)
+        try:
+            import_modules(args.imports, cfg["python_path"])
+        except ImportError as e:
+            raise ConfigError(f"--import: {type(e).__name__}: {e}") from None
     if args.methods:
         cfg["methods"] = list(args.methods)
         cfg["variants"] = [v for v in cfg["variants"] if v["method"] in args.methods]
@@ -77,8 +84,6 @@ def config_from_args(args: argparse.Namespace) -> dict:
         v = getattr(args, key)
         if v is not None:
             cfg[key] = v
-    if args.imports:
-        cfg["imports"] = list(cfg["imports"]) + list(args.imports)
     return normalise(cfg)
 
 

@@ -96,3 +96,49 @@ def test_case_verb_calls_casefig_plot_case(tmp_path, monkeypatch):
     assert calls == [("paper-I", out, ["g2cbs", "dubins"])]
     assert main(["case", "paper-II", "--plot", out]) == 0
     assert calls[-1] == ("paper-II", out, "casefig default")
+
+
+def test_a_plugin_family_runs_through_uuvbench_run_list_and_report(tmp_path, capsys):
+    """Adding a family = one module that registers it (here a plugin named by --import): the config, -n, job
+    expansion, the loky workers, `list` and the figures read it from the registry."""
+    import json
+
+    import plugins_bench
+
+    from scenarios import make_scenario
+
+    plugins_bench.unregister_all()
+    sys.modules.pop("plugins_bench")  # as in a fresh process: only importing it registers the family
+    try:
+        out = tmp_path / "run"
+        cfg_file = tmp_path / "c.toml"
+        cfg_file.write_text(f"python_path = [{TESTS!r}]\nbackend = 'loky'\njobs = 2\n")
+        args = ["run", "--config", str(cfg_file), "--methods", hm.POLYLINE, "g2cbs", "--family", "toy-line",
+                "--seed", "4", "--no-progress", "--out", str(out)]
+        assert main(args) == 1  # not registered yet: a clear error naming the known families
+        err = capsys.readouterr().err
+        assert "unknown scenario family 'toy-line'" in err and "degenerate" in err and "Traceback" not in err
+        assert main([*args, "-n", "3", "--import", "helpers_methods", "plugins_bench"]) == 0
+        df = pd.read_parquet(out / "runs.parquet")
+        assert len(df) == 6 and set(df["family"]) == {"toy-line"} and set(df["index"]) == {0, 1, 2}
+        for _, r in df.iterrows():  # each row's scenario is the registry's scenario of that (seed, index)
+            sc = make_scenario("toy-line", 4, int(r["index"]))
+            assert r["scenario"] == sc.name and r["route_length"] == sc.route_length == 60.0
+            assert r["meta_toy_offset"] == sc.meta["toy_offset"] and r["scenario_seed"] == sc.meta["scenario_seed"]
+        assert (df.loc[df["method"] == hm.POLYLINE, "status"] == "ok").all()
+        assert len(set(df["pid"])) >= 1 and set(df["backend"]) == {"loky"}
+        # the family's default n when --family names it without -n
+        cfg = config_from_args(build_parser().parse_args(["run", "--family", "toy-line"]))
+        assert cfg["families"] == {"toy-line": {"n": sys.modules["plugins_bench"].TOY_FAMILY.default_n}}
+        assert main(["list"]) == 0
+        assert "toy-line: one straight leg blocked by one obstacle (test plugin); random; parameters length=60.0, " \
+               "radius=4.0" in capsys.readouterr().out
+        # the report, in a fresh process, imports the run's plugins and draws the family's scenarios
+        import subprocess
+        rep = subprocess.run([sys.executable, "-m", "benchmark.cli", "report", str(out)], capture_output=True,
+                             text=True, cwd=FsPath(TESTS).parent, timeout=300)
+        assert rep.returncode == 0 and "warning" not in rep.stderr, rep.stderr
+        assert (out / "paths_overlay.png").stat().st_size > 0 and "toy-line" in (out / "summary.md").read_text()
+        assert json.loads((out / "manifest.json").read_text())["config"]["families"] == {"toy-line": {"n": 3}}
+    finally:
+        sys.modules.get("plugins_bench", plugins_bench).unregister_all()

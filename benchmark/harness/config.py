@@ -1,79 +1,36 @@
 """Run configuration: a TOML file whose keys mirror ``uuvbench run``'s flags.
 
-    seed = 20261212            # base seed of every random family
-    methods = ["*"]            # registry names; "*" = every name in methods.available()
-    jobs = 2                   # -j: worker processes
-    backend = "loky"           # "loky" | "dask" | "serial" (in-process, for debugging)
-    scheduler = ""             # dask scheduler address; "" = a local cluster of `jobs` workers
-    time_limit = 30.0          # s per plan call (and for the metrics of one path)
-    replicates = 1             # independent repetitions of every job (column `replicate`)
-    imports = []               # modules imported before the config is checked (they may register methods,
-                               # metric groups or families: plugins, test-only methods)
-    python_path = []           # directories put on sys.path in the parent and in every worker
-    track = false              # call benchmark.sim.tracking.track_metrics on the tracking subset
-    chunk = 0                  # jobs per dispatched task; 0 = automatic
-
-    [timing]   warmup = 1, repeats = 5, min_repeats = 1, budget = 0.05 (s), grace = 5.0 (s)
-    [metrics]  step = 0.25 (m), kappa_rtol = 1e-6, clearance_tol = 1e-6 (m), and the settings of any
-               registered metric group (benchmark.metrics.metric_settings())
-    [families.<name>]  n = ... (random families), params = { ... } (generator overrides)
-    [[variants]]  method = "g2cbs", params = { d_policy = "max-fit" }   # extra parametrisations
-    [tracking] first = 5, families = [...]   # paper cases + the first K scenarios of each random family
-    [paths]    first = 6, max_points = 1000   # rows that keep a sampled path (for the figures)
+Every key, its meaning and its default: ``benchmark/configs/base.toml`` (``DEFAULT_CONFIG`` is read from it);
+a config file overrides any of them, the command line overrides the file. Families are checked against the
+scenario Family registry, ``[metrics]`` against the metric registry, after the config's ``imports`` (plugin
+modules that may register methods, metric groups or families) are imported.
 """
 
 from __future__ import annotations
 
 import copy
-import importlib
-import os
-import sys
 import tomllib
 from pathlib import Path as FsPath
 from typing import Any
 
 from benchmark.metrics import metric_settings
+from benchmark.plugins import import_modules
 from scenarios import ScenarioError
-from scenarios.families import get_family
+from scenarios.families import family_names, get_family
 
-__all__ = ["DEFAULT_CONFIG", "ConfigError", "load_config", "merge", "normalise", "import_modules"]
+__all__ = ["DEFAULT_CONFIG", "ConfigError", "load_config", "merge", "normalise"]
 
 
 class ConfigError(ValueError):
     """A run configuration has an unknown key or a bad value."""
 
 
-DEFAULT_CONFIG: dict[str, Any] = {
-    "seed": 20261212,
-    "methods": ["*"],
-    "variants": [],
-    "jobs": 2,
-    "backend": "loky",
-    "scheduler": "",
-    "time_limit": 30.0,
-    "replicates": 1,
-    "imports": [],
-    "python_path": [],
-    "track": False,
-    "chunk": 0,
-    "timing": {"warmup": 1, "repeats": 5, "min_repeats": 1, "budget": 0.05, "grace": 5.0},
-    "metrics": {},  # filled from the metric registry's defaults by normalise
-    "families": {"paper": {}, "degenerate": {}, "single": {"n": 20}},
-    "tracking": {"first": 5, "families": ["paper", "single", "lawnmower", "multi", "degenerate"]},
-    "paths": {"first": 6, "max_points": 1000},
-}
+#: the defaults of every config (``benchmark/configs/base.toml``)
+DEFAULT_CONFIG: dict[str, Any] = tomllib.loads((FsPath(__file__).resolve().parents[1] / "configs" / "base.toml")
+                                               .read_text(encoding="utf-8"))
 
 _TOP = set(DEFAULT_CONFIG)
 _SUB = {k: set(v) for k, v in DEFAULT_CONFIG.items() if isinstance(v, dict) and k not in ("families", "metrics")}
-
-
-def import_modules(names: list[str], paths: list[str] = ()) -> None:
-    """Put ``paths`` on sys.path and import ``names`` (idempotent)."""
-    for p in paths:
-        if p not in sys.path:
-            sys.path.insert(0, p)
-    for m in names:
-        importlib.import_module(m)
 
 
 def _imports(cfg: dict) -> None:
@@ -83,7 +40,7 @@ def _imports(cfg: dict) -> None:
         if not (isinstance(v, list) and all(isinstance(x, str) for x in v)):
             raise ConfigError(f"{key} must be a list of strings, got {v!r}")
     try:
-        import_modules(list(cfg["imports"]), [os.path.abspath(p) for p in cfg["python_path"]])
+        import_modules(cfg["imports"], cfg["python_path"])
     except ImportError as e:
         raise ConfigError(f"imports: {type(e).__name__}: {e}") from None
 
@@ -98,8 +55,35 @@ def _metrics(cfg: dict) -> None:
         raise ConfigError(f"[metrics]: {e}") from None
 
 
+def _families(cfg: dict) -> None:
+    """The families to run and the family lists of [tracking] and [paths], against the Family registry."""
+    fams = cfg["families"]
+    if not isinstance(fams, dict) or not fams:
+        raise ConfigError("families must be a table of at least one family")
+    for name, spec in fams.items():
+        try:
+            fam = get_family(name)
+        except ScenarioError as e:
+            raise ConfigError(str(e)) from None
+        if not isinstance(spec, dict):
+            raise ConfigError(f"[families.{name}] must be a table (n, params), got {spec!r}")
+        bad = set(spec) - {"n", "params"}
+        if bad:
+            raise ConfigError(f"unknown key(s) {sorted(bad)} in [families.{name}]; allowed: n, params")
+        if fam.random and not (isinstance(spec.get("n"), int) and spec["n"] >= 0):
+            raise ConfigError(f"family {name!r} needs n = an integer >= 0, got {spec.get('n')!r}")
+    known = family_names()
+    for sec, key in (("tracking", "families"), ("tracking", "all_of"), ("paths", "all_of")):
+        v = cfg[sec][key]
+        if not (isinstance(v, list) and all(isinstance(x, str) for x in v)):
+            raise ConfigError(f"{sec}.{key} must be a list of family names, got {v!r}")
+        unknown = [x for x in v if x not in known]
+        if unknown:
+            raise ConfigError(f"{sec}.{key}: unknown scenario family(s) {unknown}; allowed: {known}")
+
+
 def merge(base: dict, over: dict) -> dict:
-    """Recursive merge: dicts merged key by key, everything else replaced."""
+    """Recursive merge: dicts merged key by key, everything else replaced (``families`` as a whole)."""
     out = copy.deepcopy(base)
     for k, v in over.items():
         if isinstance(v, dict) and isinstance(out.get(k), dict) and k != "families":
@@ -131,19 +115,7 @@ def normalise(cfg: dict) -> dict:
         raise ConfigError(f"replicates must be an integer >= 1, got {cfg['replicates']!r}")
     if isinstance(cfg["methods"], str):
         cfg["methods"] = [cfg["methods"]]
-    fams = cfg["families"]
-    if not isinstance(fams, dict) or not fams:
-        raise ConfigError("families must be a table of at least one family")
-    for name, spec in fams.items():
-        try:
-            fam = get_family(name)
-        except ScenarioError as e:
-            raise ConfigError(str(e)) from None
-        bad = set(spec) - {"n", "params"}
-        if bad:
-            raise ConfigError(f"unknown key(s) {sorted(bad)} in [families.{name}]; allowed: n, params")
-        if fam.random and not (isinstance(spec.get("n"), int) and spec["n"] >= 0):
-            raise ConfigError(f"family {name!r} needs n = an integer >= 0, got {spec.get('n')!r}")
+    _families(cfg)
     for v in cfg["variants"]:
         if not isinstance(v, dict) or "method" not in v or set(v) - {"method", "params"}:
             raise ConfigError(f"a variant is {{method = NAME, params = {{...}}}}, got {v!r}")

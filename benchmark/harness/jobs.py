@@ -14,7 +14,7 @@ from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import methods
-from scenarios.families import family_size
+from scenarios.families import get_family
 
 __all__ = ["Job", "MethodSpec", "resolve_methods", "build_jobs", "job_id"]
 
@@ -89,8 +89,10 @@ def resolve_methods(cfg: dict) -> list[MethodSpec]:
 
 
 def _family_indices(cfg: dict, family: str) -> list[int]:
+    """Indices of the family's scenarios a run takes: ``n`` of a random family; all of a fixed one, or its
+    first ``n`` when given."""
     spec = cfg["families"][family]
-    size = family_size(family)
+    size = get_family(family).size
     n = spec.get("n", size) if size is not None else spec["n"]
     n = size if n is None else (min(int(n), size) if size is not None else int(n))
     return list(range(n))
@@ -103,17 +105,17 @@ def build_jobs(cfg: dict, specs: list[MethodSpec]) -> list[Job]:
     per scenario: a declined job is a row with status ``skipped`` and the reason, never a failure."""
     jobs: list[Job] = []
     seed = int(cfg["seed"])
-    track_first = int(cfg["tracking"]["first"])
+    track_first, track_all = int(cfg["tracking"]["first"]), set(cfg["tracking"]["all_of"])
     track_fams = set(cfg["tracking"]["families"])
-    keep_first = int(cfg["paths"]["first"])
+    keep_first, keep_all = int(cfg["paths"]["first"]), set(cfg["paths"]["all_of"])
     for family in cfg["families"]:
         overrides = _json(cfg["families"][family].get("params", {}))
         indices = _family_indices(cfg, family)
         for spec in specs:
             pj = _json(spec.params)
             for i in indices:
-                tracked = bool(cfg["track"]) and family in track_fams and (family == "paper" or i < track_first)
-                keep = family == "paper" or i < keep_first
+                tracked = bool(cfg["track"]) and family in track_fams and (family in track_all or i < track_first)
+                keep = family in keep_all or i < keep_first
                 for r in range(int(cfg["replicates"])):
                     jid = job_id(spec.name, pj, family, seed, i, overrides, r)
                     jobs.append(Job(jid, spec.name, spec.label, pj, family, seed, i, r, overrides, spec.module,

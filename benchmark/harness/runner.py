@@ -23,7 +23,7 @@ import numpy as np
 import pandas as pd
 
 from . import manifest as mf
-from .config import ConfigError, import_modules, normalise
+from .config import ConfigError, normalise
 from .jobs import Job, build_jobs, resolve_methods
 from .shards import ShardWriter, assemble, finished_ids
 from .timing import THREAD_ENV, TimingSettings
@@ -195,7 +195,6 @@ def run(cfg: dict, out_dir: str | os.PathLike, resume: bool = False, retry: tupl
         for f in ("runs.parquet", "manifest.json"):
             (out / f).unlink(missing_ok=True)
     out.mkdir(parents=True, exist_ok=True)
-    import_modules(list(cfg["imports"]), [os.path.abspath(p) for p in cfg["python_path"]])
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         specs = resolve_methods(cfg)

@@ -10,9 +10,12 @@ Column names, units and validity: the metric registry (``benchmark.metrics.regis
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path as FsPath
 
 import pandas as pd
+
+from benchmark.plugins import import_modules
 
 from .markdown import summary_md
 from .tables import degenerate_table, load_runs, method_table, paired_table, strata_table
@@ -43,6 +46,17 @@ def _strata_labels(stratum: str) -> tuple:
     return tuple(STRATA_BINS.get(stratum, ((), ()))[1])
 
 
+def _plugins(man: dict) -> None:
+    """Import the run's plugin modules (its config's ``imports``): the report then knows the metric groups
+    and families they register. One that no longer imports is reported as a warning, not a failure."""
+    cfg = man.get("config", {})
+    try:
+        import_modules(cfg.get("imports", []), cfg.get("python_path", []))
+    except Exception as e:  # noqa: BLE001 - the run's rows are still there to report
+        print(f"uuvbench: warning: the run's plugin modules do not import ({type(e).__name__}: {e}); "
+              "their families are left out of the figures", file=sys.stderr)
+
+
 def write_report(run_dir: str | FsPath, figures: bool = True) -> FsPath:
     """Write the tables, figures and ``summary.md`` of a run; returns the summary's path."""
     out = FsPath(run_dir)
@@ -51,6 +65,7 @@ def write_report(run_dir: str | FsPath, figures: bool = True) -> FsPath:
         man = json.loads((out / "manifest.json").read_text())
     except (OSError, ValueError):
         man = {}
+    _plugins(man)
     tables = {"methods": method_table(df), "paired": paired_table(df), "degenerate": degenerate_table(df),
               "strata": strata_table(df)}
     for name, t in tables.items():

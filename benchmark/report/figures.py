@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from scenarios.families import make_scenario  # noqa: E402
+from scenarios.families import family_names, make_scenario  # noqa: E402
 
 __all__ = ["write_figures", "representative"]
 
@@ -40,24 +40,25 @@ def _box(df, col, title, fname, out, log=False, ok_only=True):
     return fname
 
 
-def representative(df: pd.DataFrame, k: int = 6) -> list[tuple[str, int]]:
-    """(family, index) of up to ``k`` scenarios with stored paths: paper cases first, then one of each
-    random family, then the degenerate family, then more random ones."""
+def representative(df: pd.DataFrame, k: int = 6, lead: int = 3) -> list[tuple[str, int]]:
+    """(family, index) of up to ``k`` scenarios with stored paths, families in registry order: up to ``lead``
+    of the first family (the paper cases), then one of each other family, then more of them."""
     if "path_x" not in df:
         return []
     d = df[df["path_x"].notna()]
-    keys = d[["family", "index"]].drop_duplicates()
-    order = {"paper": 0, "single": 1, "lawnmower": 2, "multi": 3, "degenerate": 5}
+    names = family_names()
+    keys = d.loc[d["family"].isin(names), ["family", "index"]].drop_duplicates()  # scenarios it can rebuild
+    order = {f: i for i, f in enumerate(names)}
     firsts = keys.sort_values("index").groupby("family").head(1)
     rest = keys.drop(firsts.index)
     pick = []
     for src in (firsts, rest):
-        src = src.assign(o=src["family"].map(order).fillna(9)).sort_values(["o", "index"])
+        src = src.assign(o=src["family"].map(order).fillna(len(names))).sort_values(["o", "index"])
         pick += [(f, int(i)) for f, i in zip(src["family"], src["index"], strict=True)]
-    # paper cases first, but at most 3 of them, so the random families show
-    paper = [p for p in pick if p[0] == "paper"][:3]
-    others = [p for p in pick if p[0] != "paper"]
-    return (paper + others)[:k]
+    first = names[0] if names else None
+    head = [p for p in pick if p[0] == first][:lead]
+    others = [p for p in pick if p[0] != first]
+    return (head + others)[:k]
 
 
 def _scenario_of(df, fam, idx):

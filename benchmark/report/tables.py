@@ -120,12 +120,17 @@ def _outcome(r) -> str:
 
 
 def degenerate_table(df: pd.DataFrame) -> pd.DataFrame:
-    d = df[df["family"] == "degenerate"]
+    """Each method's outcome (status, flags or message) on each scenario of the families whose scenarios say
+    what edge case they test (scenario meta ``what``: the degenerate family): one row per scenario."""
+    if "meta_what" not in df:
+        return pd.DataFrame()
+    d = df[df["family"].isin(df.loc[df["meta_what"].notna(), "family"].unique())]
     if d.empty:
         return pd.DataFrame()
     d = d.assign(outcome=[_outcome(r) for _, r in d.iterrows()])
-    t = d.pivot_table(index=["index", "scenario"], columns="method_label", values="outcome", aggfunc="first")
-    return t.reset_index().drop(columns="index")
+    t = d.pivot_table(index=["family", "index", "scenario"], columns="method_label", values="outcome",
+                      aggfunc="first")
+    return t.reset_index().drop(columns=["family", "index"])
 
 
 def strata_table(df: pd.DataFrame) -> pd.DataFrame:

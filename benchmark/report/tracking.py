@@ -226,13 +226,82 @@ def _case_runs(scenario: Scenario, methods: list[tuple[str, str, dict]], cfg: Tr
     return runs, notes, rows
 
 
+def _case_methods(rows) -> tuple[list[tuple[str, str, dict]], list[tuple[str, str, dict]]]:
+    """(every method variant of the rows, those that solved the case), each as (label, name, params)."""
+    lab = _label_column(rows)
+    methods = [(str(row[lab]), str(row["method"]), _params_of(row))
+               for _, row in rows.drop_duplicates(lab).sort_values(lab).iterrows()]
+    solved = [m for m in methods if "status" not in rows.columns or (rows[rows[lab] == m[0]]["status"] == "ok").any()]
+    return methods, solved
+
+
+def _paper_case(case: str, rows, cfg: TrackConfig, out_dir: FsPath, flyable: bool):
+    """The figure lines of one paper case and, with ``flyable``, its scaled case's (case, f, kappa, rows)."""
+    from scenarios import load_case
+
+    methods, solved = _case_methods(rows)
+    try:
+        sc = load_case(case)
+    except Exception as exc:  # noqa: BLE001
+        return [f"- {case}: cannot load the case ({exc})"], None
+    lines = []
+    runs, notes, _ = _case_runs(sc, solved, cfg)
+    if runs:
+        fname = f"tracking-{case}.png"
+        _figure(sc, runs, out_dir / fname, f"{case} (κmax = {sc.kappa_max:g} 1/m)")
+        lines += [f"![{case}: planned and tracked paths, cross-track error]({fname})", ""]
+    if notes:
+        lines += [f"{case}, not drawn: " + "; ".join(notes), ""]
+    if not flyable:
+        return lines, None
+    f = flyable_factor(sc, cfg)
+    scs = scaled_scenario(sc, f)
+    alt = dataclasses.replace(cfg, guidance=dataclasses.replace(cfg.guidance, feedforward=not cfg.guidance.feedforward))
+    fruns, _, frows = _case_runs(scs, methods, cfg, alt)
+    if fruns:
+        _figure(scs, fruns, out_dir / f"tracking-{case}-flyable.png",
+                f"{case} scaled ×{f:.2f} (κmax = {scs.kappa_max:.4f} 1/m)")
+    return lines, (case, f, scs.kappa_max, frows)
+
+
+def _flyable_md(flyable_rows, cfg: TrackConfig) -> list[str]:
+    v = cfg.vehicle
+    ff_now = "on" if cfg.guidance.feedforward else "off"
+    ff_alt = "feed-forward off" if cfg.guidance.feedforward else "feed-forward on"
+    lines = ["### The same cases at a curvature the vehicle can fly", "",
+             f"Each paper case scaled up (every length × f) until κmax = {FLYABLE_SHARE:g} × K δmax / U = "
+             f"{FLYABLE_SHARE * v.max_curvature:.4f} 1/m, re-planned by every method of the run and tracked "
+             f"(curvature feed-forward {ff_now}; the column “{ff_alt}” repeats the track with it "
+             f"{ff_alt.split()[-1]}). The path columns give the cause: the largest curvature jump at a joint "
+             f"and the largest curvature rate inside a piece (a G2 path has no jump but may ramp its "
+             f"curvature faster than yaw dynamics with T = {v.T:g} s follow). "
+             f"Figures: `tracking-<case>-flyable.png`.", "",
+             f"| case | scale f | method | status | max κ jump (1/m) | max dκ/ds (1/m²) | max \\|y_e\\| (m) | "
+             f"{ff_alt}: max \\|y_e\\| (m) | RMS y_e (m) | rudder saturated | "
+             "planned path's clearance to safety circle (m) | track's clearance to safety circle (m) | "
+             "track collision |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for case, f, _k, frows in flyable_rows:
+        for label, status, m in frows:
+            if m is None:
+                lines.append(f"| {case} | {f:.2f} | {label} | {status} | – | – | – | – | – | – | – | – | – |")
+            else:
+                lines.append(f"| {case} | {f:.2f} | {label} | {status} | {_fmt(m['kappa_jump'], 4)} | "
+                             f"{_fmt(m['kappa_rate'], 4)} | {_fmt(m['max_cte'])} | {_fmt(m['alt_max_cte'])} | "
+                             f"{_fmt(m['rms_cte'])} | {_fmt(m['rudder_saturation'])} | "
+                             f"{_fmt(m['planned_clearance'])} | {_fmt(m['min_clearance'])} | "
+                             f"{'yes' if m['collision'] else 'no'} |")
+    return [*lines, ""]
+
+
 def report_section(df, out_dir, track_params: dict | None = None, flyable: bool = True) -> str:
     """Markdown of the tracking results in ``df`` (harness rows with ``method``, ``family``, ``scenario``,
     ``status``, ``track_*`` columns and, when present, ``method_label`` (variants are grouped by it) and
     ``method_params`` or ``params`` (JSON; the figures re-plan with them)) and one PNG per paper case in ``out_dir``
     (``tracking-<case>.png``; with ``flyable`` also ``tracking-<case>-flyable.png`` for the case scaled to a
-    curvature the vehicle can fly). ``track_params`` as for ``track_metrics`` (default: the defaults)."""
-    from scenarios import load_case
+    curvature the vehicle can fly). The paper cases are the rows whose scenario is a shipped case
+    (``scenarios.case_names()``). ``track_params`` as for ``track_metrics`` (default: the defaults)."""
+    from scenarios import case_names
 
     out_dir = FsPath(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -246,10 +315,9 @@ def report_section(df, out_dir, track_params: dict | None = None, flyable: bool 
     lines.append("")
     lines += _flyability_note(df, cfg)
     lines += _paired_table(df)
-
-    if "family" not in df.columns or "scenario" not in df.columns:
+    if "scenario" not in df.columns:
         return "\n".join(lines)
-    paper = df[df["family"] == "paper"]
+    paper = df[df["scenario"].isin(case_names())]
     cases = sorted(paper["scenario"].dropna().unique().tolist())
     if not cases:
         return "\n".join(lines)
@@ -262,62 +330,10 @@ def report_section(df, out_dir, track_params: dict | None = None, flyable: bool 
               f"run, and re-simulate.", ""]
     flyable_rows = []
     for case in cases:
-        rows = paper[paper["scenario"] == case]
-        lab = _label_column(rows)
-        methods = []
-        for _, row in rows.drop_duplicates(lab).sort_values(lab).iterrows():
-            methods.append((str(row[lab]), str(row["method"]), _params_of(row)))
-        solved = [m for m in methods
-                  if "status" not in rows.columns or (rows[rows[lab] == m[0]]["status"] == "ok").any()]
-        try:
-            sc = load_case(case)
-        except Exception as exc:  # noqa: BLE001
-            lines.append(f"- {case}: cannot load the case ({exc})")
-            continue
-        runs, notes, _ = _case_runs(sc, solved, cfg)
-        if runs:
-            fname = f"tracking-{case}.png"
-            _figure(sc, runs, out_dir / fname, f"{case} (κmax = {sc.kappa_max:g} 1/m)")
-            lines.append(f"![{case}: planned and tracked paths, cross-track error]({fname})")
-            lines.append("")
-        if notes:
-            lines.append(f"{case}, not drawn: " + "; ".join(notes))
-            lines.append("")
-        if flyable:
-            f = flyable_factor(sc, cfg)
-            scs = scaled_scenario(sc, f)
-            alt = dataclasses.replace(cfg, guidance=dataclasses.replace(cfg.guidance,
-                                                                        feedforward=not cfg.guidance.feedforward))
-            fruns, fnotes, frows = _case_runs(scs, methods, cfg, alt)
-            flyable_rows.append((case, f, scs.kappa_max, frows))
-            if fruns:
-                fname = f"tracking-{case}-flyable.png"
-                _figure(scs, fruns, out_dir / fname, f"{case} scaled ×{f:.2f} (κmax = {scs.kappa_max:.4f} 1/m)")
-    if flyable and flyable_rows:
-        ff_now = "on" if cfg.guidance.feedforward else "off"
-        ff_alt = "feed-forward off" if cfg.guidance.feedforward else "feed-forward on"
-        lines += ["### The same cases at a curvature the vehicle can fly", "",
-                  f"Each paper case scaled up (every length × f) until κmax = {FLYABLE_SHARE:g} × K δmax / U = "
-                  f"{FLYABLE_SHARE * v.max_curvature:.4f} 1/m, re-planned by every method of the run and tracked "
-                  f"(curvature feed-forward {ff_now}; the column “{ff_alt}” repeats the track with it "
-                  f"{ff_alt.split()[-1]}). The path columns give the cause: the largest curvature jump at a joint "
-                  f"and the largest curvature rate inside a piece (a G2 path has no jump but may ramp its "
-                  f"curvature faster than yaw dynamics with T = {v.T:g} s follow). "
-                  f"Figures: `tracking-<case>-flyable.png`.", "",
-                  f"| case | scale f | method | status | max κ jump (1/m) | max dκ/ds (1/m²) | max \\|y_e\\| (m) | "
-                  f"{ff_alt}: max \\|y_e\\| (m) | RMS y_e (m) | rudder saturated | "
-                  "planned path's clearance to safety circle (m) | track's clearance to safety circle (m) | "
-                  "track collision |",
-                  "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
-        for case, f, _k, frows in flyable_rows:
-            for label, status, m in frows:
-                if m is None:
-                    lines.append(f"| {case} | {f:.2f} | {label} | {status} | – | – | – | – | – | – | – | – | – |")
-                else:
-                    lines.append(f"| {case} | {f:.2f} | {label} | {status} | {_fmt(m['kappa_jump'], 4)} | "
-                                 f"{_fmt(m['kappa_rate'], 4)} | {_fmt(m['max_cte'])} | {_fmt(m['alt_max_cte'])} | "
-                                 f"{_fmt(m['rms_cte'])} | {_fmt(m['rudder_saturation'])} | "
-                                 f"{_fmt(m['planned_clearance'])} | {_fmt(m['min_clearance'])} | "
-                                 f"{'yes' if m['collision'] else 'no'} |")
-        lines.append("")
+        case_lines, fly = _paper_case(case, paper[paper["scenario"] == case], cfg, out_dir, flyable)
+        lines += case_lines
+        if fly is not None:
+            flyable_rows.append(fly)
+    if flyable_rows:
+        lines += _flyable_md(flyable_rows, cfg)
     return "\n".join(lines)
