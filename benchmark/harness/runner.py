@@ -1,5 +1,6 @@
-"""Run a config: build the jobs, dispatch them (loky, dask or in-process), write rows as shards as they
-finish, resume an interrupted run, and assemble ``runs.parquet`` + ``manifest.json``.
+"""Run a config: build the jobs, dispatch them (loky, dask or in-process: ``benchmark.harness.dispatch``),
+write rows as shards as they finish, resume an interrupted run, and assemble ``runs.parquet`` +
+``manifest.json``.
 
 Time limits: each plan call is limited in the worker (``benchmark.timing``). With loky, a call stuck in
 C code is ended by the worker's watchdog, which writes the job's ``timeout`` row and exits; the runner
@@ -15,7 +16,6 @@ import shutil
 import sys
 import time
 import warnings
-from concurrent.futures import FIRST_COMPLETED, wait
 from dataclasses import dataclass, field
 from pathlib import Path as FsPath
 
@@ -24,10 +24,11 @@ import pandas as pd
 
 from . import manifest as mf
 from .config import ConfigError, normalise
-from .jobs import Job, build_jobs, resolve_methods
+from .dispatch import DISPATCH, chunked, collect_orphans
+from .jobs import Job, MethodSpec, build_jobs, resolve_methods
 from .shards import ShardWriter, assemble, finished_ids
-from .timing import THREAD_ENV, TimingSettings
-from .worker import WorkerSettings, error_row, run_batch
+from .timing import TimingSettings
+from .worker import WorkerSettings, error_row
 
 __all__ = ["RunSummary", "run", "chunked", "NOT_OK"]
 
@@ -45,10 +46,6 @@ class RunSummary:
     exit_code: int = 0
 
 
-def chunked(jobs: list[Job], size: int) -> list[list[Job]]:
-    return [jobs[i:i + size] for i in range(0, len(jobs), size)]
-
-
 def _settings(cfg: dict, orphan_dir: str, backend: str) -> WorkerSettings:
     t = cfg["timing"]
     timing = TimingSettings(warmup=int(t["warmup"]), repeats=int(t["repeats"]), min_repeats=int(t["min_repeats"]),
@@ -57,99 +54,6 @@ def _settings(cfg: dict, orphan_dir: str, backend: str) -> WorkerSettings:
                           orphan_dir=orphan_dir, hard_kill=backend == "loky",
                           python_path=tuple(os.path.abspath(p) for p in cfg["python_path"]),
                           imports=tuple(cfg["imports"]), backend=backend)
-
-
-# -- dispatchers: each calls on_rows(rows) as chunks finish ----------------------------------------------------
-def _serial(chunks, settings, on_rows, **_):
-    for c in chunks:
-        on_rows(run_batch(c, settings))
-
-
-def _collect_orphans(orphan_dir: FsPath) -> list[dict]:
-    rows = []
-    for f in sorted(orphan_dir.glob("*.json")):
-        try:
-            rows.append(json.loads(f.read_text()))
-        except (OSError, ValueError):
-            continue
-        f.unlink(missing_ok=True)
-    return rows
-
-
-def _loky(chunks, settings, on_rows, n_workers: int, chunk_size: int, **_):
-    from joblib.externals.loky import get_reusable_executor
-    from joblib.externals.loky.process_executor import BrokenProcessPool, TerminatedWorkerError
-
-    orphan_dir = FsPath(settings.orphan_dir)
-    pending = [c for c in chunks]
-    received: set[str] = set()
-    stalls = 0
-    while pending:
-        ex = get_reusable_executor(max_workers=n_workers, timeout=60, reuse=True, env=THREAD_ENV)
-        futs = {ex.submit(run_batch, c, settings): c for c in pending}
-        pending = []
-        broken = False
-        progressed = False
-        not_done = set(futs)
-        while not_done and not broken:
-            done, not_done = wait(not_done, return_when=FIRST_COMPLETED)
-            for f in done:
-                try:
-                    rows = f.result()
-                except (TerminatedWorkerError, BrokenProcessPool):
-                    broken = True
-                    continue
-                except Exception as e:  # noqa: BLE001 - e.g. a job that does not pickle
-                    rows = [error_row(j, "error", f"harness: dispatch failed: {type(e).__name__}: {e}", settings)
-                            for j in futs[f]]
-                received.update(r["job_id"] for r in rows)
-                progressed = progressed or bool(rows)
-                on_rows(rows)
-        if broken:
-            orphans = _collect_orphans(orphan_dir)
-            received.update(r["job_id"] for r in orphans)
-            if orphans:
-                on_rows(orphans)
-                progressed = True
-            ex.shutdown(wait=True, kill_workers=True)
-            left = [j for c in futs.values() for j in c if j.job_id not in received]
-            stalls = 0 if progressed else stalls + 1
-            if stalls >= 3:
-                # a worker dies on these jobs without a watchdog record (a crash, not a hang)
-                rows = [error_row(j, "error", "harness: the worker process died on this job or beside it",
-                                  settings) for j in left]
-                on_rows(rows)
-                return
-            pending = chunked(left, max(1, chunk_size // 2 if stalls else chunk_size))
-
-
-def _dask(chunks, settings, on_rows, n_workers: int, scheduler: str, **_):
-    from distributed import Client, LocalCluster, as_completed
-
-    cluster = None
-    if scheduler:
-        client = Client(scheduler)
-    else:
-        cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=40, env=THREAD_ENV)
-        client = Client(cluster)
-    try:
-        futs = client.map(run_batch, chunks, settings=settings, pure=False)
-        index = {f.key: c for f, c in zip(futs, chunks, strict=True)}
-        for f in as_completed(futs):
-            try:
-                rows = f.result()
-            except Exception as e:  # noqa: BLE001 - a task lost with its worker
-                rows = [error_row(j, "error", f"harness: dask task failed: {type(e).__name__}: {e}", settings)
-                        for j in index[f.key]]
-            on_rows(rows)
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
-
-
-_DISPATCH = {"serial": _serial, "loky": _loky, "dask": _dask}
 
 
 def _balanced(jobs: list[Job], seed: int) -> list[Job]:
@@ -180,55 +84,40 @@ def _check_resumable(manifest_path, cfg) -> None:
                           "mix; resume with the same config or write to a new --out directory")
 
 
-def run(cfg: dict, out_dir: str | os.PathLike, resume: bool = False, retry: tuple[str, ...] = (),
-        progress: bool = True, argv: list[str] | None = None) -> RunSummary:
-    """Run ``cfg`` into ``out_dir``. Without ``resume`` an earlier run there is removed first; with it,
-    jobs that already have a row are skipped (``retry`` statuses are run again). Returns a summary whose
-    ``exit_code`` is 0 (all rows fine) or 2 (some rows error/timeout)."""
-    t_start = time.perf_counter()
-    cfg = normalise(cfg)
-    out = FsPath(out_dir)
-    shard_dir, orphan_dir = out / "shards", out / "orphans"
+def _fresh(out: FsPath, resume: bool) -> None:
+    """Without ``resume``, remove an earlier run's rows and manifest from ``out``; create ``out``."""
     if not resume:
-        for p in (shard_dir, orphan_dir):
+        for p in (out / "shards", out / "orphans"):
             shutil.rmtree(p, ignore_errors=True)
         for f in ("runs.parquet", "manifest.json"):
             (out / f).unlink(missing_ok=True)
     out.mkdir(parents=True, exist_ok=True)
+
+
+def _specs_and_jobs(cfg: dict) -> tuple[list[MethodSpec], list[Job]]:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         specs = resolve_methods(cfg)
     for w in caught:
         print(f"uuvbench: warning: {w.message}", file=sys.stderr)
     jobs = build_jobs(cfg, specs)
-    all_ids = {j.job_id for j in jobs}
-    if len(all_ids) != len(jobs):
+    if len({j.job_id for j in jobs}) != len(jobs):
         raise RuntimeError("duplicate job ids: two jobs have the same identity")
-    if resume:
-        _check_resumable(out / "manifest.json", cfg)
-    done = finished_ids(shard_dir, retry) if resume else set()
-    # rows from a watchdog that fired after the last shard was written
-    writer = ShardWriter(shard_dir)
-    orphans = _collect_orphans(orphan_dir) if orphan_dir.exists() else []
-    writer.add(orphans)
-    done |= {r["job_id"] for r in orphans}
-    backend = cfg["backend"]
-    settings = _settings(cfg, str(orphan_dir), backend)
-    todo = [j for j in jobs if j.job_id not in done]
-    broken = {s.label: s.error for s in specs if s.error}
-    pre = [error_row(j, "error", "method unavailable: " + broken[j.label], settings)
-           for j in todo if j.label in broken]
-    todo = _balanced([j for j in todo if j.label not in broken], cfg["seed"])
-    man = {"status": "running", "started": mf.now(), "command": argv if argv is not None else sys.argv,
-           "out_dir": str(out), "resume": resume, "seed": cfg["seed"], "config": cfg,
-           "methods": [{"name": s.name, "label": s.label, "params": s.params, "module": s.module,
-                        "capabilities": s.capabilities, "error": s.error}
-                       for s in specs],
-           "n_jobs": len(jobs), "n_already_done": len(done & all_ids),
-           "backend": backend, "workers": cfg["jobs"], "scheduler": cfg["scheduler"],
-           "provenance": mf.provenance()}
-    mf.write_manifest(out / "manifest.json", man)
-    writer.add(pre)
+    return specs, jobs
+
+
+def _manifest(cfg: dict, out: FsPath, resume: bool, argv, specs: list[MethodSpec], n_jobs: int,
+              n_done: int) -> dict:
+    return {"status": "running", "started": mf.now(), "command": argv if argv is not None else sys.argv,
+            "out_dir": str(out), "resume": resume, "seed": cfg["seed"], "config": cfg,
+            "methods": [{"name": s.name, "label": s.label, "params": s.params, "module": s.module,
+                         "capabilities": s.capabilities, "error": s.error} for s in specs],
+            "n_jobs": n_jobs, "n_already_done": n_done, "backend": cfg["backend"], "workers": cfg["jobs"],
+            "scheduler": cfg["scheduler"], "provenance": mf.provenance()}
+
+
+def _dispatch(cfg: dict, todo: list[Job], settings: WorkerSettings, writer: ShardWriter, progress: bool) -> bool:
+    """Run ``todo`` on the config's backend, writing rows as they come; returns whether it was interrupted."""
     n_workers = int(cfg["jobs"])
     chunk = int(cfg["chunk"]) or max(1, min(25, math.ceil(len(todo) / (n_workers * 8)) if todo else 1))
     bar = None
@@ -242,17 +131,49 @@ def run(cfg: dict, out_dir: str | os.PathLike, resume: bool = False, retry: tupl
         if bar is not None:
             bar.update(len(rows))
 
-    interrupted = False
     try:
         if todo:
-            _DISPATCH[backend](chunked(todo, chunk), settings, on_rows, n_workers=n_workers, chunk_size=chunk,
-                               scheduler=cfg["scheduler"])
+            DISPATCH[cfg["backend"]](chunked(todo, chunk), settings, on_rows, n_workers=n_workers, chunk_size=chunk,
+                                     scheduler=cfg["scheduler"])
     except KeyboardInterrupt:
-        interrupted = True
+        return True
     finally:
         writer.close()
         if bar is not None:
             bar.close()
+    return False
+
+
+def run(cfg: dict, out_dir: str | os.PathLike, resume: bool = False, retry: tuple[str, ...] = (),
+        progress: bool = True, argv: list[str] | None = None) -> RunSummary:
+    """Run ``cfg`` into ``out_dir``. Without ``resume`` an earlier run there is removed first; with it,
+    jobs that already have a row are skipped (``retry`` statuses are run again). Returns a summary whose
+    ``exit_code`` is 0 (all rows fine) or 2 (some rows error/timeout)."""
+    t_start = time.perf_counter()
+    cfg = normalise(cfg)
+    out = FsPath(out_dir)
+    shard_dir, orphan_dir = out / "shards", out / "orphans"
+    _fresh(out, resume)
+    specs, jobs = _specs_and_jobs(cfg)
+    all_ids = {j.job_id for j in jobs}
+    if resume:
+        _check_resumable(out / "manifest.json", cfg)
+    done = finished_ids(shard_dir, retry) if resume else set()
+    # rows from a watchdog that fired after the last shard was written
+    writer = ShardWriter(shard_dir)
+    orphans = collect_orphans(orphan_dir) if orphan_dir.exists() else []
+    writer.add(orphans)
+    done |= {r["job_id"] for r in orphans}
+    settings = _settings(cfg, str(orphan_dir), cfg["backend"])
+    todo = [j for j in jobs if j.job_id not in done]
+    broken = {s.label: s.error for s in specs if s.error}
+    pre = [error_row(j, "error", "method unavailable: " + broken[j.label], settings)
+           for j in todo if j.label in broken]
+    todo = _balanced([j for j in todo if j.label not in broken], cfg["seed"])
+    man = _manifest(cfg, out, resume, argv, specs, len(jobs), len(done & all_ids))
+    mf.write_manifest(out / "manifest.json", man)
+    writer.add(pre)
+    interrupted = _dispatch(cfg, todo, settings, writer, progress)
     df = _fix_lists(assemble(shard_dir, all_ids))
     counts = {str(k): int(v) for k, v in df["status"].value_counts().items()} if len(df) else {}
     if not interrupted:

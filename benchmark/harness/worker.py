@@ -149,14 +149,12 @@ def _keep_path(path, n_max: int) -> dict[str, list[float]]:
 
 
 def _track(path, sc: Scenario) -> dict[str, Any]:
-    try:
-        tracking = importlib.import_module("benchmark.sim.tracking")
-        fn = tracking.track_metrics
-    except (ImportError, AttributeError) as e:
-        return {"track_error": f"benchmark.sim.tracking unavailable: {_short(e)}"}
+    """The tracking metrics of the path (``track_*`` columns), or ``track_error`` saying why there are none."""
+    from benchmark.sim.tracking import track_metrics  # the simulation is loaded only by workers that track
+
     t0 = time.perf_counter()
     try:
-        vals = fn(path, sc)
+        vals = track_metrics(path, sc)
         out = {f"track_{k}": float(v) for k, v in vals.items()}
         out["track_error"] = ""
     except Exception as e:  # noqa: BLE001
@@ -165,44 +163,88 @@ def _track(path, sc: Scenario) -> dict[str, Any]:
     return out
 
 
+def _guard(job: Job, settings: WorkerSettings, sc: Scenario):
+    """The watchdog arm for this job (None when the worker cannot be replaced) and the timeout row it writes
+    if it fires: ``guard(seconds)`` arms it for a call of that limit (plus the grace period)."""
+    limit = settings.timing.time_limit
+    if not (settings.hard_kill and settings.orphan_dir and limit):
+        return None, None
+    dog = Watchdog.get()
+    dead = error_row(job, "timeout", f"plan exceeded the {limit} s limit (stuck; worker replaced)", settings, sc)
+
+    def guard(lim):
+        dog.arm(time.monotonic() + lim + settings.timing.grace, dead, settings.orphan_dir)
+    return guard, dead
+
+
+def _instance(job: Job, settings: WorkerSettings, guard, dead):
+    """``_method`` under the watchdog when this process has not set the method up yet (a first setup stuck
+    in C code is ended like a stuck plan)."""
+    if (job.method, job.params_json) in _METHODS or guard is None:
+        return _method(job, settings)
+    limit = settings.timing.time_limit
+    dead["message"] = f"setup exceeded the {limit} s limit (stuck; worker replaced)"
+    guard(limit)
+    try:
+        return _method(job, settings)
+    finally:
+        Watchdog.get().disarm()
+        dead["message"] = f"plan exceeded the {limit} s limit (stuck; worker replaced)"
+
+
+def _grade(row: dict[str, Any], job: Job, settings: WorkerSettings, sc: Scenario, result, guard) -> None:
+    """The outcome columns of a planned job: status and message, the metrics of an ok path (an error row when
+    they fail or run past the limit), its stored samples and tracking metrics when the job asks for them."""
+    limit = settings.timing.time_limit
+    if not isinstance(result, PlanResult):
+        row.update(status="error", message=f"plan returned {type(result).__name__}, not a PlanResult",
+                   metrics_time=math.nan, **empty_metrics())
+        return
+    if result.status != "ok":
+        row.update(status=result.status, message=_short(result.message), metrics_time=math.nan, **empty_metrics())
+        return
+    t0 = time.perf_counter()
+    try:
+        if guard is not None:
+            guard(limit)
+        m = call_with_limit(lambda: path_metrics(result.path, sc, **settings.metrics), limit)
+        row.update(status="ok", message=_short(result.message), **m)
+    except JobTimeout:
+        row.update(status="error", message=f"harness: metrics exceeded the {limit} s limit", **empty_metrics())
+    except Exception as e:  # noqa: BLE001 - e.g. a path with NaN pieces
+        row.update(status="error", message="harness: metrics failed on the path: " + _short(e), **empty_metrics())
+    row["metrics_time"] = time.perf_counter() - t0
+    if row["status"] == "ok":
+        if job.keep_path:
+            row.update(_keep_path(result.path, settings.max_path_points))
+        if job.track:
+            row.update(_track(result.path, sc))
+
+
 def run_job(job: Job, settings: WorkerSettings) -> dict[str, Any]:
     """The row of one job. Never raises for a method's failure: exceptions become ``error`` rows, calls past
-    the time limit ``timeout`` rows."""
+    the time limit ``timeout`` rows, a scenario the method declines (``Method.skip``) a ``skipped`` row."""
     _prepare(settings)
     try:
         sc = make_scenario(job.family, job.seed, job.index, **json.loads(job.overrides_json))
     except Exception as e:  # noqa: BLE001 - a generator bug must not stop the run either
         return error_row(job, "error", "scenario could not be built: " + _short(e), settings)
-    limit = settings.timing.time_limit
-    guard = None
-    if settings.hard_kill and settings.orphan_dir and limit:
-        dog = Watchdog.get()
-        dead = error_row(job, "timeout", f"plan exceeded the {limit} s limit (stuck; worker replaced)",
-                         settings, sc)
-
-        def guard(lim):
-            dog.arm(time.monotonic() + lim + settings.timing.grace, dead, settings.orphan_dir)
-    if (job.method, job.params_json) not in _METHODS and guard is not None:
-        # a first setup stuck in C code is ended like a stuck plan
-        dead["message"] = f"setup exceeded the {limit} s limit (stuck; worker replaced)"
-        guard(limit)
-        try:
-            inst, setup_time, err = _method(job, settings)
-        finally:
-            Watchdog.get().disarm()
-        dead["message"] = f"plan exceeded the {limit} s limit (stuck; worker replaced)"
-    else:
-        inst, setup_time, err = _method(job, settings)
+    guard, dead = _guard(job, settings, sc)
+    inst, setup_time, err = _instance(job, settings, guard, dead)
     if inst is None:
         return error_row(job, "timeout" if "exceeded" in err else "error", err, settings, sc)
+
+    def failed(status: str, message: str) -> dict[str, Any]:
+        r = error_row(job, status, message, settings, sc)
+        r["setup_time"] = setup_time
+        return r
+
     try:
         reason = inst.skip(sc)
     except Exception as e:  # noqa: BLE001 - a broken skip hook is the method's error, not the run's
         return error_row(job, "error", "skip() failed: " + _short(e), settings, sc)
     if reason:
-        r = error_row(job, "skipped", str(reason), settings, sc)
-        r["setup_time"] = setup_time
-        return r
+        return failed("skipped", str(reason))
     row = _identity(job, settings)
     row.update(scenario_columns(sc))
     try:
@@ -213,39 +255,11 @@ def run_job(job: Job, settings: WorkerSettings) -> dict[str, Any]:
             result, timing = time_plan(lambda: inst.plan(sc), settings.timing, guard, warmup=warm)
             _LAST[key] = timing["plan_time_min"]
         except JobTimeout:
-            r = error_row(job, "timeout", f"plan exceeded the {limit} s limit", settings, sc)
-            r["setup_time"] = setup_time
-            return r
+            return failed("timeout", f"plan exceeded the {settings.timing.time_limit} s limit")
         except Exception as e:  # noqa: BLE001
-            r = error_row(job, "error", _short(e), settings, sc)
-            r["setup_time"] = setup_time
-            return r
+            return failed("error", _short(e))
         row.update(setup_time=setup_time, **timing)
-        if not isinstance(result, PlanResult):
-            row.update(status="error", message=f"plan returned {type(result).__name__}, not a PlanResult",
-                       metrics_time=math.nan, **empty_metrics())
-        elif result.status == "ok":
-            t0 = time.perf_counter()
-            try:
-                if guard is not None:
-                    guard(limit)
-                m = call_with_limit(lambda: path_metrics(result.path, sc, **settings.metrics), limit)
-                row.update(status="ok", message=_short(result.message), **m)
-            except JobTimeout:
-                row.update(status="error", message=f"harness: metrics exceeded the {limit} s limit",
-                           **empty_metrics())
-            except Exception as e:  # noqa: BLE001 - e.g. a path with NaN pieces
-                row.update(status="error", message="harness: metrics failed on the path: " + _short(e),
-                           **empty_metrics())
-            row["metrics_time"] = time.perf_counter() - t0
-            if row["status"] == "ok":
-                if job.keep_path:
-                    row.update(_keep_path(result.path, settings.max_path_points))
-                if job.track:
-                    row.update(_track(result.path, sc))
-        else:
-            row.update(status=result.status, message=_short(result.message), metrics_time=math.nan,
-                       **empty_metrics())
+        _grade(row, job, settings, sc, result, guard)
     finally:
         if guard is not None:
             Watchdog.get().disarm()

@@ -1,10 +1,11 @@
 """Closed-loop tracking check: a REMUS-100-class vehicle follows a planned path under LOS guidance.
 
 The paper's argument is that a path without continuous curvature makes the vehicle deviate; this module
-measures it. Vehicle model in ``benchmark.vehicle``, guidance and autopilot in ``benchmark.guidance``.
+measures it. Vehicle model in ``benchmark.sim.vehicle``, guidance and autopilot in ``benchmark.sim.guidance``.
 
-Simulation (deterministic; a numpy engine vectorised over many tracks and a plain-float engine for one
-track at a time, ``benchmark.tracking_scalar``, which the tests check agree)
+Simulation (deterministic; a numpy engine vectorised over many tracks, ``benchmark.sim.vector_engine``, and
+a plain-float engine for one track at a time, ``benchmark.sim.scalar_engine``, which the tests check agree;
+their shared inputs and accumulators in ``benchmark.sim.batch``)
     The autopilot is a digital controller sampled every ``dt`` s (default 0.05 s): at each sample it projects
     the vehicle on the path, computes the LOS course and the rudder command, and holds that command while
     the plant (kinematics, Nomoto yaw, rudder lag) is integrated over the step by classical RK4. The
@@ -17,7 +18,7 @@ track at a time, ``benchmark.tracking_scalar``, which the tests check agree)
 
 Defaults: the identified REMUS-100 set, LOS lookahead 10 m, no integral term, curvature feed-forward ON.
     Without feed-forward every turn of curvature kappa leaves a steady offset of about
-    Delta U kappa 2 zeta / omega_n (1.2 m at kappa = 0.053 1/m; derivation in ``benchmark.guidance``) that
+    Delta U kappa 2 zeta / omega_n (1.2 m at kappa = 0.053 1/m; derivation in ``benchmark.sim.guidance``) that
     is the same for any path shape and would hide the effect of curvature continuity, which is what this
     check is for; pass ``{"feedforward": False}`` for the textbook LOS loop (the report shows both).
 
@@ -43,9 +44,11 @@ import numpy as np
 from methods.geometry import Path
 from scenarios import Obstacle, Scenario
 
-from .guidance import GuidanceError, GuidanceParams, HeadingGains, SampledPaths, ilos_rate, los_course, rudder_command
+from .batch import TrackAccumulators, TrackBatch, prepare_batch
+from .guidance import GuidanceError, GuidanceParams, HeadingGains
 from .scalar_engine import run_one
-from .vehicle import N_STATES, VehicleParams, get_vehicle, rk4_step
+from .vector_engine import run_vector
+from .vehicle import VehicleParams, get_vehicle
 
 __all__ = ["TrackConfig", "TrackResult", "METRIC_KEYS", "simulate_many", "simulate", "track_metrics",
            "track_metrics_many"]
@@ -57,8 +60,9 @@ _VEHICLE_KEYS = ("U", "K", "T", "delta_max", "rudder_tau", "rudder_rate")
 _GUIDANCE_KEYS = ("lookahead", "ilos_gain", "feedforward", "omega_n", "zeta", "sample_step", "window_back",
                   "window_ahead")
 _SIM_KEYS = ("dt", "current", "time_limit_factor", "time_limit_extra", "vehicle")
-_SCALAR_BELOW = 48  # "auto" engine: fewer tracks than this run one by one in plain floats (measured crossover)
-_FAR = 1e12  # padding centre for tracks with fewer obstacles than the batch's widest
+#: the "auto" engine runs fewer tracks than this one by one in plain floats (the crossover measured in
+#: results/tracking-speed.md)
+SCALAR_BELOW = 48
 
 
 @dataclass(frozen=True)
@@ -131,31 +135,49 @@ class TrackResult:
     history: dict[str, np.ndarray] | None = None
 
 
-def _obstacle_arrays(obstacles: Sequence[Sequence[Obstacle]], n: int):
-    m = max((len(o) for o in obstacles), default=0)
-    cx = np.full((n, m), _FAR)
-    cy = np.full((n, m), _FAR)
-    rs = np.zeros((n, m))
-    rp = np.zeros((n, m))
-    for i, obs in enumerate(obstacles):
-        for j, o in enumerate(obs):
-            cx[i, j], cy[i, j] = o.center
-            rs[i, j] = o.safety_radius
-            rp[i, j] = o.radius
-    return cx, cy, rs, rp
+def _results(b: TrackBatch, acc: TrackAccumulators) -> list[TrackResult]:
+    """The metrics (``METRIC_KEYS``) of every track from the engines' accumulators."""
+    out = []
+    for i in range(b.n):
+        steps = max(int(acc.n_steps[i]), 1)
+        dur = steps * b.dt
+        if acc.clear.shape[1]:
+            cs = float(np.min(acc.clear[i] - b.ors[i])) if b.obstacles[i] else math.inf
+            cp = float(np.min(acc.clear[i] - b.orp[i])) if b.obstacles[i] else math.inf
+        else:
+            cs = cp = math.inf
+        fin = bool(np.isfinite(acc.t_finish[i]))
+        m = {
+            "max_cte": float(acc.max_ye[i]),
+            "rms_cte": float(math.sqrt(acc.int_ye2[i] / dur)),
+            "iae_cte": float(acc.int_abs[i]),
+            "rudder_saturation": float(acc.n_sat[i] / steps),
+            "min_clearance": cs,
+            "min_clearance_obstacle": cp,
+            "collision": 1.0 if cp < 0.0 else 0.0,
+            "time_to_finish": float(acc.t_finish[i]) if fin else math.nan,
+            "finished": 1.0 if fin else 0.0,
+        }
+        h = None
+        if acc.hist is not None:
+            rows = int(acc.n_steps[i])
+            h = {key: arr[:rows, i].copy() for key, arr in acc.hist.items()}
+        out.append(TrackResult(m, float(b.limit[i]), float(acc.t_end[i]), h))
+    return out
 
 
-def _chord_distance(ax, ay, bx, by, cx, cy):
-    """Distance (n, m) from centres (cx, cy) (n, m) to the chords a -> b (n,)."""
-    dx = (bx - ax)[:, None]
-    dy = (by - ay)[:, None]
-    qx = cx - ax[:, None]
-    qy = cy - ay[:, None]
-    L2 = dx * dx + dy * dy
-    t = np.clip((qx * dx + qy * dy) / np.where(L2 > 0, L2, 1.0), 0.0, 1.0)
-    ex = qx - t * dx
-    ey = qy - t * dy
-    return np.sqrt(ex * ex + ey * ey)
+def _run_scalar(b: TrackBatch, acc: TrackAccumulators) -> None:
+    """Every track of ``b`` one after the other with the plain-float engine, into ``acc``."""
+    for i in range(b.n):
+        res = run_one(b, i)
+        acc.max_ye[i], acc.int_ye2[i], acc.int_abs[i] = res["max_ye"], res["int_ye2"], res["int_abs"]
+        acc.n_sat[i], acc.n_steps[i], acc.t_finish[i], acc.t_end[i] = (res["n_sat"], res["n_steps"],
+                                                                       res["t_finish"], res["t_end"])
+        if b.obstacles[i]:
+            acc.clear[i, :len(b.obstacles[i])] = res["clear"]
+        if acc.hist is not None:
+            for key, val in res["hist"].items():
+                acc.hist[key][:len(val), i] = val
 
 
 def simulate_many(paths: Sequence[Path], config: TrackConfig | None = None, *, speeds: Sequence[float] | None = None,
@@ -167,158 +189,23 @@ def simulate_many(paths: Sequence[Path], config: TrackConfig | None = None, *, s
     clearance is measured to. starts: optional (n, 3) initial poses (x, y, psi) in m, m, rad (default: the
     path's start and start heading); the vehicle then starts trimmed (yaw rate U kappa(0), within the rudder
     limit). record: keep the per-sample history (memory ~ 9 floats per sample per track).
-    engine: "vector" (one numpy loop over all tracks at once), "scalar" (``benchmark.tracking_scalar``, one
-    track at a time in plain floats, ~20 ms CPU per 300 m track) or "auto" (scalar for fewer than 48
-    tracks, the measured crossover; the vectorised loop reaches ~15 ms per track at 64). Both run the same
+    engine: "vector" (``benchmark.sim.vector_engine``: one numpy loop over all tracks at once), "scalar"
+    (``benchmark.sim.scalar_engine``: one track at a time in plain floats) or "auto" (scalar for fewer than
+    ``SCALAR_BELOW`` tracks, the crossover measured in ``results/tracking-speed.md``). Both run the same
     algorithm and agree to rounding (tested).
     """
     if engine not in ("auto", "vector", "scalar"):
         raise GuidanceError(f"engine must be 'auto', 'vector' or 'scalar', got {engine!r}")
     cfg = config or TrackConfig()
-    v, gd, dt = cfg.vehicle, cfg.guidance, cfg.dt
-    gains = cfg.gains
-    n = len(paths)
-    if n == 0:
+    if len(paths) == 0:
         return []
-    sp = SampledPaths(paths, step=gd.sample_step, back=gd.window_back, ahead=gd.window_ahead)
-    U_all = np.full(n, v.U) if speeds is None else np.asarray(speeds, dtype=float).reshape(n)
-    if not np.all(np.isfinite(U_all) & (U_all > 0)):
-        raise GuidanceError(f"speeds must be finite and > 0 m/s, got {U_all.tolist()}")
-    obstacles = obstacles if obstacles is not None else [()] * n
-    if len(obstacles) != n:
-        raise GuidanceError(f"got {len(obstacles)} obstacle lists for {n} paths")
-    ocx, ocy, ors, orp = _obstacle_arrays(obstacles, n)
-    have_obs = ocx.shape[1] > 0
-    vx, vy = cfg.current
-    limit = cfg.time_limit_factor * sp.length / U_all + cfg.time_limit_extra
-
-    # initial state
-    X = np.zeros((N_STATES, n))
-    if starts is None:
-        X[0], X[1], X[2] = sp.x[sp.base], sp.y[sp.base], sp.heading[sp.base]
+    b = prepare_batch(paths, cfg, speeds, obstacles, starts, record)
+    acc = TrackAccumulators.empty(b)
+    if engine == "scalar" or (engine == "auto" and b.n < SCALAR_BELOW):
+        _run_scalar(b, acc)
     else:
-        st = np.asarray(starts, dtype=float)
-        if st.shape != (n, 3) or not np.all(np.isfinite(st)):
-            raise GuidanceError(f"starts must be a finite (n, 3) array of (x, y, psi), got shape {st.shape}")
-        X[0], X[1], X[2] = st[:, 0], st[:, 1], st[:, 2]
-    r0 = np.clip(U_all * sp.kappa[sp.base], -v.K * v.delta_max, v.K * v.delta_max)
-    X[3], X[4] = r0, r0 / v.K
-
-    # per-track accumulators (full size) and the active subset's working arrays
-    max_ye = np.zeros(n)
-    int_ye2 = np.zeros(n)
-    int_abs = np.zeros(n)
-    n_sat = np.zeros(n)
-    n_steps = np.zeros(n, dtype=np.int64)
-    t_finish = np.full(n, np.nan)
-    t_end = np.zeros(n)
-    clear_s = np.full((n, ocx.shape[1]), np.inf)
-    ids = np.arange(n)
-    idx = np.zeros(n, dtype=np.int64)
-    idx_far = np.zeros(n, dtype=np.int64)  # furthest sample reached: s* never goes back more than window_back
-    yint = np.zeros(n)
-    prev_beyond = np.full(n, -np.inf)  # beyond_end at the previous sample
-    U, lim = U_all.copy(), limit.copy()
-    cx, cy = ocx, ocy
-    hist = None
-    if record:
-        kmax = int(math.floor(limit.max() / dt + 1e-9)) + 2
-        hist = {k: np.full((kmax, n), np.nan) for k in ("t", "x", "y", "psi", "r", "delta", "delta_c", "s", "ye",
-                                                         "cte")}
-
-    if engine == "scalar" or (engine == "auto" and n < _SCALAR_BELOW):
-        for i in range(n):
-            res = run_one(sp, i, v, gains, lookahead=gd.lookahead, sigma=gd.ilos_gain, feedforward=gd.feedforward,
-                          dt=dt, U=float(U_all[i]), current=(vx, vy), start=tuple(float(q) for q in X[:, i]),
-                          limit=float(limit[i]), obstacles=[tuple(o.center.tolist()) for o in obstacles[i]],
-                          record=record)
-            max_ye[i], int_ye2[i], int_abs[i] = res["max_ye"], res["int_ye2"], res["int_abs"]
-            n_sat[i], n_steps[i], t_finish[i], t_end[i] = res["n_sat"], res["n_steps"], res["t_finish"], res["t_end"]
-            if obstacles[i]:
-                clear_s[i, :len(obstacles[i])] = res["clear"]
-            if record:
-                for key, val in res["hist"].items():
-                    hist[key][:len(val), i] = val
-        ids = ids[:0]
-
-    k = 0
-    while ids.size:
-        t = k * dt
-        pr = sp.project(X[0], X[1], idx, ids, idx_far)
-        # finished: passed the end plane this step (the first sample cannot finish)
-        done = (pr.on_last & (pr.beyond_end >= 0.0)) if k > 0 else np.zeros(ids.size, dtype=bool)
-        if done.any():
-            pb = prev_beyond[done]
-            bn = pr.beyond_end[done]
-            # crossing time within the last step, linear in the plane distance (pb < 0 <= bn)
-            frac = np.where(pb < 0.0, -pb / np.where(bn - pb > 0, bn - pb, 1.0), 1.0)
-            t_finish[ids[done]] = t - dt + dt * np.clip(frac, 0.0, 1.0)
-        timeout = (k + 1) * dt > lim + 1e-9
-        stop = done | timeout
-        if stop.any():
-            t_end[ids[stop]] = t
-            keep = ~stop
-            ids, X, idx, yint, U, lim = ids[keep], X[:, keep], pr.index[keep], yint[keep], U[keep], lim[keep]
-            idx_far = np.maximum(idx_far[keep], idx)
-            prev_beyond = pr.beyond_end[keep]
-            if have_obs:
-                cx, cy = cx[keep], cy[keep]
-            if not ids.size:
-                break
-            pr_s, ye, dist = pr.s[keep], pr.ye[keep], pr.dist[keep]
-            hd, kap = pr.heading[keep], pr.kappa[keep]
-        else:
-            idx, prev_beyond = pr.index, pr.beyond_end
-            idx_far = np.maximum(idx_far, idx)
-            pr_s, ye, dist, hd, kap = pr.s, pr.ye, pr.dist, pr.heading, pr.kappa
-
-        chi_d = los_course(hd, ye, yint, gd.lookahead, gd.ilos_gain)
-        dc = rudder_command(chi_d, X[2], X[3], kap, U, gains, v.K, gd.feedforward)
-        max_ye[ids] = np.maximum(max_ye[ids], dist)
-        int_ye2[ids] += dist * dist * dt
-        int_abs[ids] += dist * dt
-        n_sat[ids] += np.abs(dc) > v.delta_max
-        n_steps[ids] += 1
-        if hist is not None:
-            for key, val in (("t", t), ("x", X[0]), ("y", X[1]), ("psi", X[2]), ("r", X[3]), ("delta", X[4]),
-                             ("delta_c", dc), ("s", pr_s), ("ye", ye), ("cte", np.copysign(dist, ye))):
-                hist[key][k, ids] = val
-        if gd.ilos_gain > 0.0:
-            yint = yint + dt * ilos_rate(ye, yint, gd.lookahead, gd.ilos_gain)
-        Xn = rk4_step(X, dc, dt, v, U=U, vx=vx, vy=vy)
-        if have_obs:
-            d = _chord_distance(X[0], X[1], Xn[0], Xn[1], cx, cy)
-            clear_s[ids] = np.minimum(clear_s[ids], d)
-        X = Xn
-        k += 1
-
-    out = []
-    for i in range(n):
-        steps = max(int(n_steps[i]), 1)
-        dur = steps * dt
-        if clear_s.shape[1]:
-            cs = float(np.min(clear_s[i] - ors[i])) if obstacles[i] else math.inf
-            cp = float(np.min(clear_s[i] - orp[i])) if obstacles[i] else math.inf
-        else:
-            cs = cp = math.inf
-        fin = bool(np.isfinite(t_finish[i]))
-        m = {
-            "max_cte": float(max_ye[i]),
-            "rms_cte": float(math.sqrt(int_ye2[i] / dur)),
-            "iae_cte": float(int_abs[i]),
-            "rudder_saturation": float(n_sat[i] / steps),
-            "min_clearance": cs,
-            "min_clearance_obstacle": cp,
-            "collision": 1.0 if cp < 0.0 else 0.0,
-            "time_to_finish": float(t_finish[i]) if fin else math.nan,
-            "finished": 1.0 if fin else 0.0,
-        }
-        h = None
-        if hist is not None:
-            rows = int(n_steps[i])
-            h = {key: arr[:rows, i].copy() for key, arr in hist.items()}
-        out.append(TrackResult(m, float(limit[i]), float(t_end[i]), h))
-    return out
+        run_vector(b, acc)
+    return _results(b, acc)
 
 
 def simulate(path: Path, config: TrackConfig | None = None, *, speed: float | None = None,

@@ -1,7 +1,7 @@
 """Speed and outcome of ``convex-bspline`` on the ``single`` family, against ``g2cbs`` (success) and
 ``casadi-bspline`` (length).
 
-    .venv/bin/python -m benchmark.speed.bench_convex --n 200 --seed 0 --repeats 5 [--out results/convex-bspline.md]
+    .venv/bin/python -m benchmark.speed.bench_convex --n 200 --seed 0 --repeats 5 [--json FILE]
 
 Measured, single thread (BLAS/OpenMP pinned to one thread), on this machine:
 
@@ -52,49 +52,41 @@ def _try_method(name: str):
         return None, f"{type(e).__name__}: {e}"
 
 
-def run(n: int, seed: int, repeats: int, setup_repeats: int, params: dict | None = None) -> dict:
-    pin_threads()
-    from methods import get_method
+def _time_convex(m, scenarios, repeats: int) -> dict:
+    """Each scenario: one warm-up plan (also builds any other shape, e.g. a retry's), then ``repeats`` timed
+    plans; the per-scenario medians, the solver's own times, statuses, lengths and the re-verified violations."""
     from methods.convex_bspline import CLEARANCE_ATOL, KAPPA_RTOL
-    from scenarios.families import generate
 
-    scenarios = generate("single", n, seed)
-
-    setups = []
-    for _ in range(setup_repeats):
-        m = get_method("convex-bspline", **(params or {}))
-        t0 = time.perf_counter()
-        m.setup()
-        setups.append(time.perf_counter() - t0)
-    m._ready = True
-
-    plan_ms, solve_ms, n_solves, status, lengths, violations = [], [], [], collections.Counter(), {}, 0
-    n_ctrl, ref_ms = [], []
-    messages = collections.Counter()
+    r = {"plan_ms": [], "solve_ms": [], "n_solves": [], "status": collections.Counter(), "lengths": {},
+         "violations": 0, "n_ctrl": [], "ref_ms": [], "messages": collections.Counter()}
     for i, sc in enumerate(scenarios):
-        res = m.plan(sc)  # warm-up (also builds any other shape, e.g. a retry's)
+        res = m.plan(sc)
         ts = []
         for _ in range(repeats):
             t0 = time.perf_counter()
             res = m.plan(sc)
             ts.append(time.perf_counter() - t0)
-        plan_ms.append(1e3 * statistics.median(ts))
-        status[res.status] += 1
+        r["plan_ms"].append(1e3 * statistics.median(ts))
+        r["status"][res.status] += 1
         st = res.info.get("solve_times", [])
         if "reference_time" in res.info:
-            ref_ms.append(1e3 * res.info["reference_time"])
-        solve_ms += [1e3 * t for t in st]
-        n_solves.append(len(st))
+            r["ref_ms"].append(1e3 * res.info["reference_time"])
+        r["solve_ms"] += [1e3 * t for t in st]
+        r["n_solves"].append(len(st))
         if res.status == "ok":
-            lengths[i] = res.path.length
-            n_ctrl.append(res.info["n_ctrl"])
+            r["lengths"][i] = res.path.length
+            r["n_ctrl"].append(res.info["n_ctrl"])
             kmax = res.path.max_curvature()
             clear = res.path.clearance(sc.obstacles)
             if kmax > sc.kappa_max * (1 + KAPPA_RTOL) or clear < -CLEARANCE_ATOL:
-                violations += 1
+                r["violations"] += 1
         else:
-            messages[res.message.split(";")[0][:90]] += 1
+            r["messages"][res.message.split(";")[0][:90]] += 1
+    return r
 
+
+def _peers(scenarios) -> dict:
+    """Status, ok lengths and median plan time (one untimed-warm-up-free call each) of the peer methods."""
     peers = {}
     for name in ("g2cbs", "casadi-bspline"):
         pm, why = _try_method(name)
@@ -115,20 +107,11 @@ def run(n: int, seed: int, repeats: int, setup_repeats: int, params: dict | None
                 plen[i] = r.path.length
         peers[name] = {"status": dict(pst), "lengths": plen, "plan_ms_median": 1e3 * statistics.median(pt)
                        if pt else math.nan}
+    return peers
 
-    out = {
-        "when": _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
-        "commit": subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
-                                 text=True).stdout.strip(),
-        "python": platform.python_version(), "cpus": os.cpu_count(), "load_avg": os.getloadavg(),
-        "n": n, "seed": seed, "repeats": repeats, "params": params or {}, "label": m.label,
-        "n_ctrl_quartiles": _quartiles(n_ctrl),
-        "setup_ms": [1e3 * t for t in setups],
-        "plan_ms_quartiles": _quartiles(plan_ms), "solve_ms_quartiles": _quartiles(solve_ms),
-        "reference_ms_quartiles": _quartiles(ref_ms),
-        "solves_per_plan": dict(collections.Counter(n_solves)),
-        "status": dict(status), "violations": violations, "messages": dict(messages),
-    }
+
+def _compare(n: int, lengths: dict, peers: dict) -> dict:
+    out = {}
     g = peers.get("g2cbs", {})
     if "status" in g:
         both = [i for i in range(n) if i in lengths and i in g["lengths"]]
@@ -148,6 +131,38 @@ def run(n: int, seed: int, repeats: int, setup_repeats: int, params: dict | None
                                  "length_ratio_max": float(np.max(ratios)) if ratios else math.nan}
     else:
         out["casadi-bspline"] = c
+    return out
+
+
+def run(n: int, seed: int, repeats: int, setup_repeats: int, params: dict | None = None) -> dict:
+    pin_threads()
+    from methods import get_method
+    from scenarios.families import generate
+
+    scenarios = generate("single", n, seed)
+    setups = []
+    for _ in range(setup_repeats):
+        m = get_method("convex-bspline", **(params or {}))
+        t0 = time.perf_counter()
+        m.setup()
+        setups.append(time.perf_counter() - t0)
+    m._ready = True
+    r = _time_convex(m, scenarios, repeats)
+    peers = _peers(scenarios)
+    out = {
+        "when": _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
+        "commit": subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
+                                 text=True).stdout.strip(),
+        "python": platform.python_version(), "cpus": os.cpu_count(), "load_avg": os.getloadavg(),
+        "n": n, "seed": seed, "repeats": repeats, "params": params or {}, "label": m.label,
+        "n_ctrl_quartiles": _quartiles(r["n_ctrl"]),
+        "setup_ms": [1e3 * t for t in setups],
+        "plan_ms_quartiles": _quartiles(r["plan_ms"]), "solve_ms_quartiles": _quartiles(r["solve_ms"]),
+        "reference_ms_quartiles": _quartiles(r["ref_ms"]),
+        "solves_per_plan": dict(collections.Counter(r["n_solves"])),
+        "status": dict(r["status"]), "violations": r["violations"], "messages": dict(r["messages"]),
+    }
+    out.update(_compare(n, r["lengths"], peers))
     return out
 
 
