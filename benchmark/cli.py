@@ -91,6 +91,8 @@ def _list(args=None) -> int:
     import methods
     from scenarios.families import family_names, get_family
 
+    from .metrics import registry
+
     print("methods:")
     for name in methods.available():
         try:
@@ -111,6 +113,10 @@ def _list(args=None) -> int:
         fam = get_family(f)
         print(f"  {f}: {fam.doc}; " + (f"{fam.size} fixed scenarios" if not fam.random else "random; parameters "
                                         + ", ".join(f"{k}={v}" for k, v in fam.defaults.items())))
+    print("metric groups (columns of every row; [decides validity: label]):")
+    for g in registry.groups():
+        verdict = f" [decides validity: {g.invalid_reason}]" if g.decides_validity else ""
+        print(f"  {g.name}: {g.doc}{verdict}; " + ", ".join(f"{c.name} ({c.unit})" for c in g.columns))
     return 0
 
 

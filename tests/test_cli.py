@@ -27,6 +27,10 @@ def test_list_shows_methods_parameters_and_families(capsys):
     out = capsys.readouterr().out
     assert "g2cbs-paper" in out and "degenerate" in out and "kappa_set" in out
     assert f"{hm.POLYLINE}" in out and "scale = 1.0" in out and "one obstacle only" in out and "promises G2" in out
+    from benchmark.metrics import registry
+    for g in registry.groups():  # every metric group, with what it decides
+        assert f"  {g.name}: {g.doc}" in out
+    assert "curvature against kappa_max [decides validity: kappa]" in out and "max_kappa (1/m)" in out
 
 
 def test_flags_override_the_config_file(tmp_path):

@@ -279,3 +279,11 @@ def test_a_plugin_metric_group_is_a_column_of_every_row_and_decides_validity(tmp
         assert "`toy_few_joints` true (toy)" in (tmp_path / "summary.md").read_text()
     finally:
         plugins_bench.unregister_all()
+
+
+def test_the_harness_does_not_import_the_report():
+    code = ("import sys, benchmark.harness.runner, benchmark.harness.dispatch; "
+            "print(sorted(m for m in sys.modules if m.startswith(('benchmark.report', 'benchmark.cli', "
+            "'benchmark.speed'))))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT).stdout
+    assert out.strip() == "[]"

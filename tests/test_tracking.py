@@ -448,3 +448,17 @@ def test_report_section_table_and_figures(tmp_path):
     md2 = report_section(pd.DataFrame([dict(method="g2cbs", family="paper", scenario="paper-I", status="ok")]),
                          tmp_path, flyable=False)
     assert "tracking was off" in md2
+
+
+def test_the_simulation_never_imports_the_report_or_the_harness():
+    """The simulation is a library the harness and the report use, never the other way round (issue 12)."""
+    import subprocess
+    import sys
+
+    code = ("import sys; from benchmark.sim import N_STATES, GuidanceParams, HeadingGains, SampledPaths, TrackConfig, "
+            "VehicleParams, get_vehicle, los_course, rk4_step, rudder_command, simulate, simulate_many, "
+            "track_metrics, track_metrics_many; "
+            "print(sorted(m for m in sys.modules if m.startswith(('benchmark.report', 'benchmark.harness', "
+            "'benchmark.metrics', 'matplotlib'))))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"
