@@ -341,12 +341,12 @@ def test_invalid_reasons_name_every_failed_check():
 def test_results_readme_documents_every_registered_column():
     from pathlib import Path as FsPath
 
-    from benchmark.metrics import reference, registry
+    from benchmark.metrics import column_docs, registry
 
     text = (FsPath(__file__).resolve().parents[1] / "results" / "README.md").read_text(encoding="utf-8")
-    section = reference.readme_section(text)
-    # generated from the registry: run `python -m benchmark.metrics.reference` when this fails
-    assert section == reference.columns_markdown()
+    section = column_docs.readme_section(text)
+    # generated from the registry: run `python -m benchmark.metrics.column_docs` when this fails
+    assert section == column_docs.columns_markdown()
     for c in registry.columns():
         assert f"| `{c.name}` | {c.unit} | {c.dtype} |" in section
     for g in registry.groups():
