@@ -18,9 +18,6 @@ import traceback
 
 __all__ = ["main", "build_parser", "config_from_args"]
 
-RANDOM = ("single", "lawnmower", "multi")
-
-
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="uuvbench", description="Benchmark of curvature-bounded UUV avoidance")
     sub = p.add_subparsers(dest="verb", required=True)
@@ -54,9 +51,21 @@ def build_parser() -> argparse.ArgumentParser:
 
 def config_from_args(args: argparse.Namespace) -> dict:
     """The run config: the file (or defaults) with the flags applied on top."""
-    from .config import load_config, normalise
+    from scenarios.families import get_family
+
+    from .harness.config import ConfigError, load_config, normalise
+    from .plugins import import_modules
+
+    def _random(name: str) -> bool:
+        return get_family(name).random  # an unknown name raises ScenarioError listing the families
 
     cfg = load_config(args.config)
+    if args.imports:  # first: the modules may register the families named below
+        cfg["imports"] = list(cfg["imports"]) + list(args.imports)
+        try:
+            import_modules(args.imports, cfg["python_path"])
+        except ImportError as e:
+            raise ConfigError(f"--import: {type(e).__name__}: {e}") from None
     if args.methods:
         cfg["methods"] = list(args.methods)
         cfg["variants"] = [v for v in cfg["variants"] if v["method"] in args.methods]
@@ -64,25 +73,25 @@ def config_from_args(args: argparse.Namespace) -> dict:
         fams = {}
         for f in args.family:
             fams[f] = dict(cfg["families"].get(f, {}))
-            if f in RANDOM and "n" not in fams[f]:
-                fams[f]["n"] = args.n if args.n is not None else 20
+            if _random(f) and "n" not in fams[f]:
+                fams[f]["n"] = args.n if args.n is not None else get_family(f).default_n
         cfg["families"] = fams
     if args.n is not None:
         for f in cfg["families"]:
-            if f in RANDOM:
+            if _random(f):
                 cfg["families"][f]["n"] = args.n
     for key in ("seed", "jobs", "backend", "scheduler", "track", "time_limit"):
         v = getattr(args, key)
         if v is not None:
             cfg[key] = v
-    if args.imports:
-        cfg["imports"] = list(cfg["imports"]) + list(args.imports)
     return normalise(cfg)
 
 
 def _list(args=None) -> int:
     import methods
-    from scenarios.generators import DEFAULTS, FAMILIES, family_size
+    from scenarios.families import family_names, get_family
+
+    from .metrics import registry
 
     print("methods:")
     for name in methods.available():
@@ -100,15 +109,19 @@ def _list(args=None) -> int:
                 rng += f" range=[{prm.low}, {prm.high}]"
             print(f"      {pname} = {prm.default!r}{rng}  {prm.doc}")
     print("families:")
-    for f in FAMILIES:
-        size = family_size(f)
-        print(f"  {f}: " + (f"{size} fixed scenarios" if size is not None
-                             else "random; parameters " + ", ".join(f"{k}={v}" for k, v in DEFAULTS[f].items())))
+    for f in family_names():
+        fam = get_family(f)
+        print(f"  {f}: {fam.doc}; " + (f"{fam.size} fixed scenarios" if not fam.random else "random; parameters "
+                                        + ", ".join(f"{k}={v}" for k, v in fam.defaults.items())))
+    print("metric groups (columns of every row; [decides validity: label]):")
+    for g in registry.groups():
+        verdict = f" [decides validity: {g.invalid_reason}]" if g.decides_validity else ""
+        print(f"  {g.name}: {g.doc}{verdict}; " + ", ".join(f"{c.name} ({c.unit})" for c in g.columns))
     return 0
 
 
 def _run(args) -> int:
-    from .runner import run
+    from .harness.runner import run
 
     cfg = config_from_args(args)
     retry = ("error", "timeout") if args.retry_failed else ()
@@ -129,7 +142,7 @@ def _report(args) -> int:
 
 
 def _case(args) -> int:
-    from .casefig import plot_case  # written by the lead; imported only for this verb
+    from .report.casefig import plot_case  # imported only for this verb
 
     if args.methods:
         plot_case(args.name, args.plot, methods=args.methods)
