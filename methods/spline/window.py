@@ -39,9 +39,10 @@ import numpy as np
 
 from scenarios import Obstacle, Scenario
 
-from .g2cbs import GAMMA_STRAIGHT, C2Choice, corner_d, deflection, smooth
-from .geometry import Line, Path
-from .geometry.polyline import project_to_polyline
+from ..g2cbs import GAMMA_STRAIGHT, C2Choice, corner_d, deflection, smooth
+from ..geometry import Line, Path
+from ..geometry.polyline import project_to_polyline
+from .common import ray_controls
 
 __all__ = ["Window", "WindowError", "assemble", "assemble_windows", "between", "choose_window", "choose_windows",
            "end_condition_controls", "route_stations", "point_at_station", "project_to_route",
@@ -189,7 +190,7 @@ def _touching(scenario: Scenario, c2) -> list[tuple[Obstacle, float, float]]:
 def path_polyline(path: Path, per_piece: int = 16) -> np.ndarray:
     """A cheap polyline through a path (m): each line's end points, ``per_piece`` + 1 points uniform in the
     parameter of every other piece (Bézier t, or arc length for arcs). Needs no arc-length inversion."""
-    from .geometry import Bezier
+    from ..geometry import Bezier
 
     pts = [np.asarray(path.pieces[0].start, dtype=float)[None]]
     for piece in path.pieces:
@@ -389,11 +390,9 @@ def end_condition_controls(window: Window, n_ctrl: int, degree: int = 3,
         raise ValueError(f"step must be a finite number > 0 m, got {step!r}")
     if not (isinstance(ratio, (int, float)) and math.isfinite(ratio) and ratio > 0):
         raise ValueError(f"ratio must be a finite number > 0, got {ratio!r}")
-    te, tx = window.entry_tangent, window.exit_tangent
-    far = (1.0 + ratio) * step
-    head = np.array([window.entry, window.entry + step * te, window.entry + far * te])
-    tail = np.array([window.exit - far * tx, window.exit - step * tx, window.exit])
-    return head, tail
+    head, tail = ray_controls(window.entry, window.entry_tangent, window.exit, window.exit_tangent,
+                              (step, ratio * step, step, ratio * step))
+    return np.array(head), np.array(tail)
 
 
 # -- assembly --------------------------------------------------------------------------------------------
