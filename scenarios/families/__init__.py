@@ -1,10 +1,12 @@
-"""Scenario families behind one registry: ``paper``, ``single``, ``lawnmower``, ``multi``, ``degenerate``.
+"""Scenario families behind one registry: ``paper``, ``single``, ``lawnmower``, ``multi``, ``degenerate``,
+``leg``, ``leg-hard``.
 
     from scenarios.families import get_family, family_names, make_scenario, generate
     make_scenario("single", seed=7, index=123)     # rebuilt alone, the same as generate("single", 200, 7)[123]
 
-Adding a family: a new module here that defines ``FAMILY = Family(...)`` (see ``_registry.Family``), and its
-name in ``_MODULES`` below. The harness, the CLI, the config and the report read only this registry.
+Adding a family: a new module here that defines ``FAMILY = Family(...)`` (see ``_registry.Family``; a module
+with several lists them in ``FAMILIES``), and its name in ``_MODULES`` below. The harness, the CLI, the config
+and the report read only this registry.
 """
 
 from __future__ import annotations
@@ -29,7 +31,9 @@ __all__ = ["Family", "STRATA_BINS", "degenerate_names", "family_names", "family_
            "make_scenario", "register_family", "scenario_seed", "unregister_family"]
 
 #: the registry's modules, in the order ``family_names()`` lists them (adding a family: one line here)
-_MODULES = ("paper", "single", "lawnmower", "multi", "degenerate")
+_MODULES = ("paper", "single", "lawnmower", "multi", "degenerate", "leg")
 
 for _m in _MODULES:
-    register_family(importlib.import_module(f"{__name__}.{_m}").FAMILY)
+    _mod = importlib.import_module(f"{__name__}.{_m}")
+    for _fam in getattr(_mod, "FAMILIES", (_mod.FAMILY,)):  # a module may define several (leg: leg, leg-hard)
+        register_family(_fam)
