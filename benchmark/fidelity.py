@@ -30,14 +30,14 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from functools import lru_cache
 from typing import Any
 
 import numpy as np
 from scipy.spatial import cKDTree
 
-from methods.g2cbs import GAMMA_STRAIGHT, corner_spirals, deflection
-from methods.geometry import CubicBezier, Path
+from methods.g2cbs import GAMMA_STRAIGHT, deflection
+from methods.g2cbs.equations import corner_cut as g2cbs_corner_cut
+from methods.geometry import Path
 from scenarios import Scenario
 
 __all__ = ["FLOOR", "NEAR_TURNS", "FIDELITY_COLUMNS", "FidelityError", "RouteCriterion", "corner_cut",
@@ -57,17 +57,6 @@ class FidelityError(ValueError):
     """Bad input to the route-fidelity criterion (a corridor that is not a finite number >= 0, ...)."""
 
 
-@lru_cache(maxsize=4096)
-def _unit_cut(gamma: float) -> float:
-    # The corner at the origin, incoming leg along +x, smoothed at kappa_max = 1 with eq. (19)'s d: the exact
-    # distance from the corner point to the two spirals (each minimised over its continuous parameter).
-    d = 10.0  # any leg longer than the corner's d works: the spirals only depend on gamma and kappa
-    w1 = (-d, 0.0)
-    w3 = (d * math.cos(gamma), d * math.sin(gamma))
-    B, E = corner_spirals(w1, (0.0, 0.0), w3, 1.0)
-    return min(CubicBezier(B).min_distance((0.0, 0.0)), CubicBezier(E).min_distance((0.0, 0.0)))
-
-
 def corner_cut(gamma: float, kappa_max: float) -> float:
     """Exact distance (m) from a corner of deflection ``gamma`` (rad, in [0, pi]) to its G2CBS curve with the
     minimum d of eq. (19) at ``kappa_max`` (1/m): 0 for a straight corner (gamma < 1e-9 rad), +inf for a
@@ -80,9 +69,7 @@ def corner_cut(gamma: float, kappa_max: float) -> float:
         return 0.0
     if gamma > math.pi - 1e-9:
         return math.inf
-    # the unit corner is built at a deflection rounded to 1e-12 rad (a cache key); the cut's slope in gamma
-    # is below 1/kappa per rad for gamma < 179 degrees, so the rounding moves it by < 1e-12/kappa m
-    return _unit_cut(round(float(gamma), 12)) / float(kappa_max)
+    return g2cbs_corner_cut(float(gamma), float(kappa_max))  # the equations' exact |B3 - W2|
 
 
 def corridor_width(scenario: Scenario, corridor: float | None = None) -> float:
