@@ -26,10 +26,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from methods.geometry import Bezier, Path
-
 from benchmark.guidance import GuidanceError, GuidanceParams, HeadingGains
 from benchmark.vehicle import VehicleParams
+from methods.geometry import Bezier, Path
 
 __all__ = ["PathTrack", "FlightState", "Pending", "History", "fly"]
 

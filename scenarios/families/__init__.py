@@ -1,4 +1,5 @@
-"""Scenario families behind one registry: ``paper``, ``single``, ``lawnmower``, ``multi``, ``degenerate``.
+"""Scenario families behind one registry: ``paper``, ``single``, ``lawnmower``, ``multi``, ``degenerate``,
+``encounter``, ``encounter-survey``.
 
     from scenarios.families import get_family, family_names, make_scenario, generate
     make_scenario("single", seed=7, index=123)     # rebuilt alone, the same as generate("single", 200, 7)[123]
@@ -29,7 +30,7 @@ __all__ = ["Family", "STRATA_BINS", "degenerate_names", "family_names", "family_
            "make_scenario", "register_family", "scenario_seed", "unregister_family"]
 
 #: the registry's modules, in the order ``family_names()`` lists them (adding a family: one line here)
-_MODULES = ("paper", "single", "lawnmower", "multi", "degenerate")
+_MODULES = ("paper", "single", "lawnmower", "multi", "degenerate", "encounter", "encounter_survey")
 
 for _m in _MODULES:
     register_family(importlib.import_module(f"{__name__}.{_m}").FAMILY)
