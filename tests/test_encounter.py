@@ -276,6 +276,15 @@ def test_route_without_any_path_is_reported_not_raised():
     assert row["status"] == "ok" and row["initial_source"] == "g2cbs-fallback" and row["success"]
 
 
+def test_declined_scenarios_are_skipped_not_failed():
+    two = corner().with_(obstacles=(Obstacle((300.0, 3.0), 8.0, 4.0), Obstacle((420.0, 150.0), 5.0, 4.0)))
+    row = run_encounter("g2cbs-paper", two)
+    assert row["status"] == "skipped" and "one obstacle" in row["message"] and row["sim_time"] == 0.0
+    rows = [row, run_encounter("g2cbs-paper", corner(), {"sonar_range": 60.0})]
+    summary = success_by_range(rows)
+    assert summary == [{**summary[0], "n": 1, "skipped": 1}] and summary[0]["successes"] == int(rows[1]["success"])
+
+
 # -- replanning geometry ---------------------------------------------------------------------------------------
 
 def test_switch_route_rules():

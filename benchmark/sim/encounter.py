@@ -14,11 +14,13 @@ vehicle (issue 16). ``docs/encounter.md`` states the model and every fallback; i
    that assumed latency, the switch at s* + U max(latency, measured plan time)), to the route's end, with
    every obstacle detected so far (estimates inflated by the true margins), as a new Scenario built by
    ``benchmark.sim.replan``. The vehicle switches to the new path when it reaches the switch point.
-4. Declared fallback: a plan that is not ``ok`` (``infeasible``, ``failed``, ``error``, a start pose off the
-   current path by more than ``START_TOL``, or no room left before the path's end) leaves the vehicle on
+4. Declared fallback: a plan that is not ``ok`` (``infeasible``, ``failed``, ``error``, ``skipped`` when the
+   method's ``skip`` declines the replanning scenario, a start pose off the current path by more than
+   ``START_TOL``, or no room left before the path's end) leaves the vehicle on
    its current path ("holds its course"); it tries again at the next event, or ``retry_period`` s later
    while the event persists, at most ``max_plans`` plans per encounter. Events during a pending switch
    wait for the switch (the planner is busy).
+   A scenario the method declines as a whole (``Method.skip``) gives a row with status ``skipped``.
 5. The flight (``benchmark.sim.flight``: the tracking module's vehicle, LOS guidance and RK4, resumable) never
    runs past the time limit time_limit_factor L0 / U + time_limit_extra (L0 the initial path's length).
 
@@ -342,11 +344,15 @@ class _Encounter:
                        meta={"encounter_of": sc.name, "t": t})
         rec.scenario = new
         t0 = time.perf_counter()
-        try:
-            res = self.base.method.plan(new)
-            status, message, path = res.status, res.message, res.path
-        except Exception as exc:  # noqa: BLE001 - a method that raises is a failed plan, not a dead run
-            status, message, path = "error", f"{type(exc).__name__}: {exc}", None
+        declined = self.base.method.skip(new)
+        if declined is not None:
+            status, message, path = "skipped", declined, None
+        else:
+            try:
+                res = self.base.method.plan(new)
+                status, message, path = res.status, res.message, res.path
+            except Exception as exc:  # noqa: BLE001 - a method that raises is a failed plan, not a dead run
+                status, message, path = "error", f"{type(exc).__name__}: {exc}", None
         rec.wall_time = time.perf_counter() - t0
         if p.latency_mode == "measured":
             rec.latency = max(p.latency, rec.wall_time)
@@ -386,6 +392,9 @@ def simulate_encounter(method: str | Method, scenario: Scenario, params: Mapping
         _check_base(base, scenario, p)
     if base.track is None:
         return EncounterResult(encounter_row(base, p, None, [], None), None, [], None, base)
+    declined = base.method.skip(scenario)
+    if declined is not None:  # the method does not take this scenario: a skipped row, nothing flown
+        return EncounterResult(encounter_row(base, p, None, [], None, skipped=declined), None, [], None, base)
     blind = base.blind
     if blind is None:  # one encounter: fly with the sonar on from the start
         hist = History(paths=[base.track])

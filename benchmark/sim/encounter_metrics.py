@@ -37,8 +37,8 @@ ROW_DOC: dict[str, str] = {
     "initial": "what was asked for before detection: 'method' or 'g2cbs'",
     "initial_source": "what was flown: 'method', 'g2cbs', 'g2cbs-fallback' (method failed), 'none'",
     "initial_length": "length of the path flown before any detection (m)",
-    "status": "'ok' (the encounter was flown) or 'no-route' (no initial path)",
-    "message": "why not, for 'no-route'; else the first failed plan's message or ''",
+    "status": "'ok' (flown), 'no-route' (no initial path) or 'skipped' (the method declines the scenario)",
+    "message": "why not, for 'no-route' and 'skipped'; else the first failed plan's message or ''",
     "detected": "an obstacle was seen (bool)",
     "n_detected": "obstacles seen",
     "detect_time": "time of the first detection (s; NaN if none)",
@@ -46,7 +46,8 @@ ROW_DOC: dict[str, str] = {
     "n_plans": "planning attempts",
     "n_replans": "path switches made (successful plans the vehicle switched to)",
     "n_plan_failed": "attempts that were not ok (the vehicle held its course)",
-    "first_plan_status": "status of the first attempt ('ok', 'infeasible', 'failed', 'error', 'no-room'; '')",
+    "first_plan_status": "status of the first attempt ('ok', 'infeasible', 'failed', 'error', 'skipped', "
+                         "'no-room'; '' if none)",
     "plan_time_total": "measured wall time of all plans (s)",
     "plan_time_max": "longest measured plan (s; NaN if none)",
     "latency_used": "largest latency used by an attempt (s; NaN if none)",
@@ -128,8 +129,9 @@ def _plan_columns(plans, tracker) -> dict[str, Any]:
     }
 
 
-def encounter_row(base, params, hist, plans, tracker) -> dict[str, Any]:
-    """The flat row of an encounter (``ROW_DOC``) from its base, parameters, history, plans and tracker."""
+def encounter_row(base, params, hist, plans, tracker, skipped: str | None = None) -> dict[str, Any]:
+    """The flat row of an encounter (``ROW_DOC``) from its base, parameters, history, plans and tracker;
+    ``skipped``: the reason the method declined the scenario (status ``skipped``, nothing flown)."""
     sc, s = base.scenario, params.sonar
     row: dict[str, Any] = {
         "method": base.method.label, "scenario": sc.name, "family": str(sc.meta.get("family", "")),
@@ -142,7 +144,8 @@ def encounter_row(base, params, hist, plans, tracker) -> dict[str, Any]:
     }
     row.update(_plan_columns(plans, tracker))
     if hist is None:
-        row.update(status="no-route", message=base.initial_message, finished=False, mission_time=math.nan,
+        row.update(status="no-route" if skipped is None else "skipped",
+                   message=base.initial_message if skipped is None else skipped, finished=False, mission_time=math.nan,
                    sim_time=0.0, success=False, success_safety=False, collision=False,
                    min_clearance_safety=math.nan, min_clearance_obstacle=math.nan, flown_distance=math.nan,
                    extra_distance=math.nan, max_cte=math.nan, rms_cte=math.nan, rudder_saturation=math.nan)
@@ -192,15 +195,23 @@ def sweep_ranges(methods: Iterable, scenarios: Sequence, ranges: Sequence[float]
 
 
 def success_by_range(rows: Iterable[dict[str, Any]], column: str = "success") -> list[dict[str, Any]]:
-    """Per method and sonar range: n, successes, share and the 95 % Wilson interval of ``column``."""
+    """Per method and sonar range: n, successes, share and the 95 % Wilson interval of ``column``, over the
+    rows not ``skipped`` (those are counted in ``skipped``)."""
     groups: dict[tuple[str, float], list[bool]] = {}
+    skipped: dict[tuple[str, float], int] = {}
     for r in rows:
-        groups.setdefault((r["method"], float(r["sonar_range"])), []).append(bool(r[column]))
+        key = (r["method"], float(r["sonar_range"]))
+        if r.get("status") == "skipped":
+            skipped[key] = skipped.get(key, 0) + 1
+            groups.setdefault(key, [])
+        else:
+            groups.setdefault(key, []).append(bool(r[column]))
     out = []
     for (m, D), vals in sorted(groups.items()):
         k, n = sum(vals), len(vals)
         lo, hi = wilson_interval(k, n)
-        out.append({"method": m, "sonar_range": D, "n": n, "successes": k, "share": k / n, "low": lo, "high": hi})
+        out.append({"method": m, "sonar_range": D, "n": n, "successes": k, "share": k / n if n else math.nan,
+                    "low": lo, "high": hi, "skipped": skipped.get((m, D), 0)})
     return out
 
 
@@ -214,7 +225,7 @@ def required_range(summary: Iterable[dict[str, Any]], level: float = 0.95) -> di
     for m, pts in by.items():
         req = math.inf
         for D, share in sorted(pts, reverse=True):
-            if share + 1e-12 < level:
+            if not share + 1e-12 >= level:  # a NaN share (every row skipped) does not reach it either
                 break
             req = D
         out[m] = req
