@@ -22,10 +22,26 @@ from pathlib import Path as FsPath
 import numpy as np
 import pandas as pd
 
+from methods import Capabilities, Method, PlanResult
+from methods.g2cbs import smooth
 from scenarios.families import generate
 
 from .encounter_cases import scaled_paper_cases
 from .encounter_metrics import required_range, success_by_range, sweep_ranges
+
+
+class HoldCourse(Method):
+    """The baseline that never replans: it flies the G2CBS-smoothed route whatever the sonar sees (its
+    successes are the scenarios whose route misses every physical circle). Not registered: study only."""
+
+    name = "hold-course"
+    capabilities = Capabilities(multiple_obstacles=True, continuity="G2")
+
+    def _plan(self, scenario):
+        if not scenario.obstacles:
+            return PlanResult("ok", smooth(scenario.waypoints, scenario.kappa_max), "the G2CBS-smoothed route")
+        return PlanResult("infeasible", message="baseline: never replans, holds its course")
+
 
 METHODS = ("g2cbs", "g2cbs-paper", "casadi-bspline", "convex-bspline", "dubins-fillet", "dubins")
 G2 = ("g2cbs", "casadi-bspline", "convex-bspline")
@@ -145,7 +161,7 @@ def main(argv=None) -> None:
     def progress(done, total):
         print(f"  {done}/{total} (method, scenario) pairs, {time.time() - t0:.0f} s", flush=True)
 
-    rows = sweep_ranges(args.methods, fam + paper, args.ranges, progress=progress)
+    rows = sweep_ranges([*args.methods, HoldCourse()], fam + paper, args.ranges, progress=progress)
     longest = max(args.ranges)
     ff_off = sweep_ranges([m for m in args.methods if m in (*G2, *G1)], fam, [longest], {"feedforward": False},
                           progress=progress)
@@ -170,7 +186,10 @@ def main(argv=None) -> None:
         f"which a method succeeds in ≥ 95 % of the scenarios, there and at every longer D.", "",
         f"## `encounter` family ({args.n} scenarios, one obstacle of radius 3-30 m, margin 4 m)", "",
         *range_table(enc, args.ranges), "",
-        "Cells: successes / scenarios (95 % Wilson interval). First plan ok, by range:", "",
+        "Cells: successes / scenarios (95 % Wilson interval). `hold-course` is the baseline that never replans "
+        "(it flies the G2CBS-smoothed route): its successes are the scenarios whose route misses the physical "
+        "circle (the route always crosses the safety circle, not always the obstacle). First plan ok, by range:",
+        "",
         *first_plan_table(enc, args.ranges), "",
         "## The paper's five cases scaled to the vehicle", "",
         "Every length × f (f = 9.49, 19 for Case V) so that κmax is the family's. The obstacle is close to the "
