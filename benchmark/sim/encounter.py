@@ -42,7 +42,7 @@ from benchmark.tracking import TrackConfig
 from methods import Method, get_method
 from methods.g2cbs import SmoothingError, smooth
 from methods.geometry import Path
-from scenarios import Scenario
+from scenarios import Scenario, ScenarioError
 
 from .flight import FlightState, History, PathTrack, Pending, fly
 from .replan import START_TOL, start_error, straight_ahead, switch_route
@@ -333,15 +333,20 @@ class _Encounter:
         h = float(cur.path.heading_at(s_start)[0])
         rec.start = (float(P[0]), float(P[1]), h)
         remaining = [(i, sc.waypoints[i]) for i, s in zip(info.route_index, info.route_s, strict=True)
-                     if s > s_start]
+                     if s > s_start and math.hypot(*(sc.waypoints[i] - P)) > 1e-9 * max(1.0, cur.length)]
         if not remaining:
             remaining = [(len(sc.waypoints) - 1, sc.waypoints[-1])]
         route = switch_route(P, h, remaining, sc.kappa_max, p.lead_in_min / sc.kappa_max, p.lead_in_factor,
                              straight_ahead(cur.path, s_start))
         rec.lead_in, rec.skipped = route.lead_in, route.skipped
         obstacles = [self.tracker.known_obstacle(j) for j in known]
-        new = Scenario(route.waypoints, obstacles, sc.kappa_max, name=f"{sc.name}@{t:.2f}s", speed=sc.speed,
-                       meta={"encounter_of": sc.name, "t": t})
+        try:
+            new = Scenario(route.waypoints, obstacles, sc.kappa_max, name=f"{sc.name}@{t:.2f}s", speed=sc.speed,
+                           meta={"encounter_of": sc.name, "t": t})
+        except ScenarioError as exc:  # e.g. a lead-in landing on a waypoint: no plan, the course is held
+            rec.status, rec.message = "failed", f"the replanning scenario is invalid: {exc}"
+            self.last_fail = t
+            return None
         rec.scenario = new
         t0 = time.perf_counter()
         declined = self.base.method.skip(new)
