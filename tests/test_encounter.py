@@ -15,7 +15,6 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from benchmark.guidance import GuidanceParams, SampledPaths
 from benchmark.sim.encounter import EncounterError, EncounterParams, prepare, run_encounter, simulate_encounter
 from benchmark.sim.encounter_metrics import (
     ROW_DOC,
@@ -25,10 +24,11 @@ from benchmark.sim.encounter_metrics import (
     wilson_interval,
 )
 from benchmark.sim.flight import PathTrack
+from benchmark.sim.guidance import GuidanceParams, SampledPaths
 from benchmark.sim.replan import START_TOL, switch_route
 from benchmark.sim.sonar import ObstacleTracker, SonarError, SonarParams, disc_in_sector, sector_distance
-from benchmark.tracking import TrackConfig, simulate
-from benchmark.vehicle import REMUS100
+from benchmark.sim.tracking import TrackConfig, simulate
+from benchmark.sim.vehicle import REMUS100
 from methods import get_method
 from methods.geometry import Path
 from scenarios import Obstacle, Scenario, ScenarioError
@@ -341,6 +341,32 @@ def test_survey_family_lanes_and_obstacles():
         for i, a in enumerate(sc.obstacles):
             for b in sc.obstacles[i + 1:]:
                 assert np.hypot(*(a.center - b.center)) >= a.safety_radius + b.safety_radius + 1 / sc.kappa_max
+
+
+def test_scaled_paper_cases_are_the_tracking_reports_scaling():
+    from benchmark.report.tracking import scaled_scenario
+    from benchmark.sim.encounter_cases import scaled_paper_cases
+    from scenarios import case_names, load_case
+
+    cases = scaled_paper_cases()
+    assert [c.meta["family"] for c in cases] == ["paper"] * len(case_names())
+    for sc, name in zip(cases, case_names(), strict=True):
+        assert sc.kappa_max == pytest.approx(KAPPA)
+        ref = scaled_scenario(load_case(name), sc.meta["scaled_by"])
+        assert np.array_equal(sc.waypoints, ref.waypoints) and sc.obstacles == ref.obstacles
+        assert sc.kappa_max == ref.kappa_max and sc.name == ref.name
+
+
+def test_the_encounter_never_imports_the_report_or_the_harness():
+    import subprocess
+    import sys
+
+    code = ("import sys; import benchmark.sim.encounter, benchmark.sim.encounter_metrics, "
+            "benchmark.sim.encounter_cases, benchmark.sim.encounter_study, benchmark.sim.encounter_plot; "
+            "print(sorted(m for m in sys.modules if m.startswith(('benchmark.report', 'benchmark.harness', "
+            "'benchmark.metrics', 'matplotlib'))))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"
 
 
 # -- statistics ------------------------------------------------------------------------------------------------

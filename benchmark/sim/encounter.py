@@ -38,7 +38,6 @@ from typing import Any
 
 import numpy as np
 
-from benchmark.tracking import TrackConfig
 from methods import Method, get_method
 from methods.g2cbs import SmoothingError, smooth
 from methods.geometry import Path
@@ -47,6 +46,7 @@ from scenarios import Scenario, ScenarioError
 from .flight import FlightState, History, PathTrack, Pending, fly
 from .replan import START_TOL, start_error, straight_ahead, switch_route
 from .sonar import ObstacleTracker, SonarError, SonarParams
+from .tracking import TrackConfig
 
 __all__ = ["EncounterError", "EncounterParams", "PlanRecord", "EncounterResult", "Base", "prepare",
            "simulate_encounter", "run_encounter"]

@@ -1,6 +1,6 @@
 """The encounter's flight kernel: one vehicle, plain Python floats, resumable, able to switch paths.
 
-It runs the algorithm of the tracking module's scalar engine (``benchmark.tracking_scalar.run_one``)
+It runs the algorithm of the tracking module's scalar engine (``benchmark.sim.scalar_engine``)
 operation for operation (windowed nearest-sample search on the densely sampled path, refinement on the two
 segments, LOS course, PD autopilot with curvature feed-forward, rudder saturation and zero-order hold,
 classical RK4 of the Nomoto plant, end-plane finish test, time limit), so a flight that never switches
@@ -15,7 +15,7 @@ paths gives the tracking module's track (tested). What it adds:
 * a resumable state (``FlightState``), so a flight can start from a snapshot of another (the range sweep
   starts every detection range from the shared obstacle-blind flight), and snapshots at ping samples.
 
-Units and frames as in ``benchmark.tracking``: metres, seconds, rad (CCW from +x), 1/m.
+Units and frames as in ``benchmark.sim.tracking``: metres, seconds, rad (CCW from +x), 1/m.
 """
 
 from __future__ import annotations
@@ -26,9 +26,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from benchmark.guidance import GuidanceError, GuidanceParams, HeadingGains
-from benchmark.vehicle import VehicleParams
 from methods.geometry import Bezier, Path
+
+from .guidance import GuidanceError, GuidanceParams, HeadingGains
+from .vehicle import VehicleParams
 
 __all__ = ["PathTrack", "FlightState", "Pending", "History", "fly"]
 

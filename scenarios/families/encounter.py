@@ -1,7 +1,7 @@
 """Family ``encounter``: scenarios the modelled vehicle can fly, for the sonar encounter (issue 16).
 
 Everything scales with the vehicle's tightest steady turn R_min = U / (K delta_max) (m; the REMUS-100-class
-parameter set of ``benchmark.vehicle`` by default, 15.2 m): the curvature bound is
+parameter set of ``benchmark.sim.vehicle`` by default, 15.2 m): the curvature bound is
 kappa_max = 1 / (kappa_factor R_min) (default factor 1.25: 80 % of the vehicle's steady-turn curvature, so
 a path that uses its curvature budget leaves rudder for the autopilot), every leg is at least 8 R_min long,
 the speed is the vehicle's U.
@@ -34,7 +34,7 @@ from ._registry import Family
 __all__ = ["DEFAULTS", "FAMILY", "vehicle_scale", "point_segment_distance", "place_on_leg"]
 
 DEFAULTS = {
-    "vehicle": "remus100",          # parameter set of benchmark.vehicle (R_min and U come from it)
+    "vehicle": "remus100",          # parameter set of benchmark.sim.vehicle (R_min and U come from it)
     "kappa_factor": 1.25,           # kappa_max = 1 / (kappa_factor R_min)
     "n_waypoints": (2, 5),          # inclusive
     "leg_factor": (8.0, 16.0),      # leg lengths in R_min
@@ -49,7 +49,7 @@ DEFAULTS = {
 
 def vehicle_scale(p: dict[str, Any]) -> tuple[float, float, float, str]:
     """(R_min (m), kappa_max (1/m), speed (m/s), vehicle name) from the family parameters."""
-    from benchmark.vehicle import VehicleError, get_vehicle
+    from benchmark.sim.vehicle import VehicleError, get_vehicle
 
     try:
         v = get_vehicle(p["vehicle"])
