@@ -17,8 +17,8 @@ from .geometry import Path
 
 __all__ = ["Capabilities", "Method", "Param", "PlanResult", "ParameterError", "STATUSES", "CONTINUITY_CLASSES"]
 
-Status = Literal["ok", "infeasible", "failed", "error"]
-STATUSES: tuple[str, ...] = ("ok", "infeasible", "failed", "error")
+Status = Literal["ok", "infeasible", "failed", "timeout", "error"]
+STATUSES: tuple[str, ...] = ("ok", "infeasible", "failed", "timeout", "error")
 
 
 #: geometric continuity classes, weakest first: G0 position, G1 + heading, G2 + curvature
@@ -81,8 +81,9 @@ class PlanResult:
     """What every method returns.
 
     status: "ok" (path found), "infeasible" (the method's construction proves or finds no path, with the
-    reason in ``message``), "failed" (the method gave up: solver failure, time limit, unsupported input),
-    "error" (set by the harness when a method raised).
+    reason in ``message``), "failed" (the method gave up: solver failure, iteration limit, unsupported
+    input), "timeout" (a method's own hang guard, a wall-time limit, stopped it: the one clock-dependent
+    outcome), "error" (set by the harness when a method raised).
     path: the planned ``Path`` for "ok", else None (a failed method may attach a partial path in info).
     info: method-specific facts (intermediate waypoints, solver iterations, ...), never graded.
     """

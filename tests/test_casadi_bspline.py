@@ -109,16 +109,17 @@ def test_several_obstacles(method):
     assert r.info["n_obstacles"] == 3
 
 
-def test_tiny_time_limit_fails_quickly_not_hangs():
+def test_tiny_hang_guard_times_out_quickly_not_hangs():
     m = get_method("casadi-bspline", max_wall_time=1e-4, refine_rounds=0)
     sc = Scenario([[0.0, 0.0], [100.0, 0.0]], [Obstacle([50.0, 0.0], 5.0, 1.0)], 0.5)
     m.setup()
     t0 = time.perf_counter()
     r = m.plan(sc)
     assert time.perf_counter() - t0 < 5.0  # returns, well inside a generous bound: no hang
-    assert r.status == "failed"
+    # the wall-time limit is only a hang guard: its outcome is its own status, never "failed"
+    assert r.status == "timeout"
     assert r.info["ipopt_status"] == "Maximum_WallTime_Exceeded"
-    assert "Maximum_WallTime_Exceeded" in r.message
+    assert "hang guard" in r.message and "Maximum_WallTime_Exceeded" in r.message
     assert r.info["iterations"] >= 0 and r.info["solver_time"] > 0
 
 

@@ -20,6 +20,11 @@ Construction (``docs/g2cbs-corrected.md`` has the derivation and every departure
 * Several obstacles: processed along the route; those on one leg whose detours would overlap form one
   enclosing detour; an obstacle that crosses two legs, or that the smoothed route corner hits, is handled
   by cutting the route corner (the waypoint is replaced by points on its two legs) and planning again.
+* Locality (``locality="local"``, the default): the detour leaves the route as late and rejoins it as soon
+  as it can, as the paper's local detour does. A *held* waypoint (``methods.holding``: interior, farther
+  than R + 3/kappa_max from every safety circle's centre) is never merged with W0/W3 nor cut: it keeps its
+  own G2CBS corner, so a survey's lane ends stay on the path. ``locality="free"`` lets the detour merge with
+  or cut any interior waypoint (the behaviour before; shorter paths that may skip a lane end).
 
 Modules: ``route`` (one planning pass: checks, crossings, groups' candidates, corner cuts), ``groups``
 (grouping, windows, sides, candidates, assembly), ``detour`` (the closed-form placement of one detour),
@@ -35,6 +40,7 @@ import numpy as np
 from scenarios import Scenario
 
 from ..base import Capabilities, Method, Param, PlanResult
+from ..holding import held_waypoints
 from .chains import chain_table, save_scalar
 from .errors import AvoidanceInfeasible
 from .route import Avoidance, plan_route
@@ -47,9 +53,11 @@ __all__ = ["Avoidance", "AvoidanceInfeasible", "G2CBSCorrected", "avoidance_wayp
 _SIDES = ("paper", "left", "right")
 _POLICIES = ("min", "max-fit")
 _C2 = ("exact", "paper")
+_LOCALITY = ("local", "free")
 
 
-def plan_avoidance(scenario: Scenario, side: str = "paper", d_policy: str = "min", c2: str = "exact") -> Avoidance:
+def plan_avoidance(scenario: Scenario, side: str = "paper", d_policy: str = "min", c2: str = "exact",
+                   locality: str = "local") -> Avoidance:
     """The certified construction for ``scenario``; raises ``AvoidanceInfeasible`` with the reason."""
     if side not in _SIDES:
         raise ValueError(f"side must be one of {_SIDES}, got {side!r}")
@@ -57,8 +65,12 @@ def plan_avoidance(scenario: Scenario, side: str = "paper", d_policy: str = "min
         raise ValueError(f"d_policy must be one of {_POLICIES}, got {d_policy!r}")
     if c2 not in _C2:
         raise ValueError(f"c2 must be one of {_C2}, got {c2!r}")
+    if locality not in _LOCALITY:
+        raise ValueError(f"locality must be one of {_LOCALITY}, got {locality!r}")
     W = np.array(scenario.waypoints, dtype=float)
-    return plan_route(W, scenario.obstacles, float(scenario.kappa_max), side, d_policy, c2)
+    kappa = float(scenario.kappa_max)
+    held = held_waypoints(W, scenario.obstacles, kappa).tolist() if locality == "local" else [False] * len(W)
+    return plan_route(W, scenario.obstacles, kappa, side, d_policy, c2, held=held)
 
 
 def avoidance_waypoints(scenario: Scenario, **params) -> tuple[np.ndarray, dict]:
@@ -68,12 +80,13 @@ def avoidance_waypoints(scenario: Scenario, **params) -> tuple[np.ndarray, dict]
     theta2, intermediate waypoints, d values; the certified clearance lower bound).
 
     ``params``: ``side`` ("paper" | "left" | "right"), ``d_policy`` ("min" | "max-fit"), ``c2`` ("exact" |
-    "paper"). Raises ``AvoidanceInfeasible`` (a ``SmoothingError``, hence ``ValueError``) with the reason when
-    the construction cannot fit.
+    "paper"), ``locality`` ("local" | "free"). Raises ``AvoidanceInfeasible`` (a ``SmoothingError``, hence
+    ``ValueError``) with the reason when the construction cannot fit.
     """
-    unknown = set(params) - {"side", "d_policy", "c2"}
+    unknown = set(params) - {"side", "d_policy", "c2", "locality"}
     if unknown:
-        raise ValueError(f"avoidance_waypoints has no parameter(s) {sorted(unknown)}; allowed: side, d_policy, c2")
+        raise ValueError(f"avoidance_waypoints has no parameter(s) {sorted(unknown)}; allowed: side, d_policy, c2, "
+                         "locality")
     av = plan_avoidance(scenario, **params)
     return av.waypoints.copy(), av.info
 
@@ -91,6 +104,9 @@ class G2CBSCorrected(Method):
                           choices=_POLICIES),
         "c2": Param("exact", "constant c2 of eq. (16): 'exact' (c1+1)(c1+4) or the printed 'paper' 7.2364",
                     choices=_C2),
+        "locality": Param("local", "'local' = the detour never merges with or cuts a held waypoint (interior, "
+                          "farther than R + 3/kappa_max from every safety circle's centre: methods.holding); "
+                          "'free' = it may merge with or cut any interior waypoint", choices=_LOCALITY),
     }
 
     def setup(self) -> None:

@@ -37,8 +37,8 @@ class Frames:
 class Route:
     """What every step of one planning pass reads: the route's waypoints (N, 2) (m) and as a list of floats,
     its leg frames, the safety circles (cx, cy, R) (m), the deflection (rad) and eq. (19)'s d (m) at every
-    waypoint (0 at the ends), the chain table, kappa_max (1/m) and the method's settings (side, d policy,
-    c2)."""
+    waypoint (0 at the ends), the chain table, kappa_max (1/m), the method's settings (side, d policy,
+    c2) and per waypoint whether it is held (never merged with a detour's W0/W3, never cut)."""
 
     W: np.ndarray
     Wl: list
@@ -51,6 +51,7 @@ class Route:
     side_mode: str
     d_policy: str
     c2: str
+    held: tuple[bool, ...] = ()
 
 
 class Group:
@@ -177,8 +178,10 @@ def _designs(g: Group, s: int, route: Route) -> CandidateList:
     # circles wholly on the far side of the leg need no detour from this side
     near = [r for r in rows if r[1] + r[2] > 0.0] or rows
     j = g.leg
-    left = _merge(route, j, j - 1, s, f) if j > 0 and g.xlo == route.d[j] else None
-    right = _merge(route, j + 1, j + 2, s, f) if j + 2 < len(route.W) and g.xhi == f.L - route.d[j + 1] else None
+    held = route.held
+    left = _merge(route, j, j - 1, s, f) if j > 0 and g.xlo == route.d[j] and not held[j] else None
+    right = _merge(route, j + 1, j + 2, s, f) if j + 2 < len(route.W) and g.xhi == f.L - route.d[j + 1] \
+        and not held[j + 1] else None
     return design_candidates(route.tab, route.kappa, route.c2, near, g.xlo, g.xhi, f.L, left, right)
 
 

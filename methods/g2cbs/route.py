@@ -73,9 +73,11 @@ class _Absorb(Exception):
         self.group, self.obstacle = group, obstacle
 
 
-def _route(W: np.ndarray, obstacles, kappa: float, side_mode: str, d_policy: str, c2: str) -> Route:
+def _route(W: np.ndarray, obstacles, kappa: float, side_mode: str, d_policy: str, c2: str,
+           held: list[bool]) -> Route:
     """The route's context, after its own checks: its corners smooth (no U-turn, every leg holds them) and
-    its first and last waypoints lie outside every safety circle (``AvoidanceInfeasible`` otherwise)."""
+    its first and last waypoints lie outside every safety circle (``AvoidanceInfeasible`` otherwise).
+    ``held[i]``: waypoint i keeps its own corner (no merge, no cut; ``methods.holding``)."""
     Wl = W.tolist()
     try:
         frames, d = min_distances(Wl, kappa, constants(c2)[3])  # kappa: the scenario's, validated
@@ -94,7 +96,7 @@ def _route(W: np.ndarray, obstacles, kappa: float, side_mode: str, d_policy: str
                 raise AvoidanceInfeasible(f"route {'start' if end == 0 else 'end'} waypoint lies inside the "
                                           f"safety circle of obstacle {k}")
     return Route(W, Wl, Frames(W), circles, [0.0, *[f[0] for f in frames], 0.0], d, chain_table(c2), kappa,
-                 side_mode, d_policy, c2)
+                 side_mode, d_policy, c2, tuple(held))
 
 
 def _crossings(route: Route) -> tuple[dict[int, list[int]], list[tuple[int, int]]]:
@@ -123,10 +125,11 @@ def _crossings(route: Route) -> tuple[dict[int, list[int]], list[tuple[int, int]
 
 
 def plan_route(W: np.ndarray, obstacles, kappa: float, side_mode: str, d_policy: str, c2: str,
-               depth: int = 0) -> Avoidance:
+               depth: int = 0, held: list[bool] | None = None) -> Avoidance:
     """The certified construction for the route W (N, 2) (m) and ``obstacles``; raises
-    ``AvoidanceInfeasible`` with the reason. ``depth``: how many corner cuts led here."""
-    route = _route(W, obstacles, kappa, side_mode, d_policy, c2)
+    ``AvoidanceInfeasible`` with the reason. ``depth``: how many corner cuts led here; ``held[i]``: waypoint i
+    may be neither merged with a detour's W0/W3 nor cut (default: none held)."""
+    route = _route(W, obstacles, kappa, side_mode, d_policy, c2, [False] * len(W) if held is None else held)
     per_leg, corner_conflicts = _crossings(route)
     if corner_conflicts:
         return _cut_corner_and_replan(route, obstacles, depth, corner_conflicts, "the safety circle crosses two legs")
@@ -150,6 +153,10 @@ def plan_route(W: np.ndarray, obstacles, kappa: float, side_mode: str, d_policy:
             if e.waypoint is None or e.waypoint in (0, len(W) - 1):
                 raise AvoidanceInfeasible(f"obstacle {e.obstacle} is hit by the smoothed route near its end "
                                           f"(clearance {e.margin:.3g} m) and no detour applies") from None
+            if route.held[e.waypoint]:
+                raise AvoidanceInfeasible(f"obstacle {e.obstacle} is hit by the smoothed corner of held waypoint "
+                                          f"{e.waypoint} (clearance {e.margin:.3g} m), which the local detour "
+                                          "may not cut") from None
             return _cut_corner_and_replan(route, obstacles, depth, [(e.waypoint, e.obstacle)],
                                           "the smoothed route corner enters the safety circle")
         except _Absorb as e:
@@ -175,8 +182,10 @@ def _unfit(route: Route, obstacles, depth: int, g: Group) -> Avoidance:
         reason += f" within its part of the leg ({g.xlo:.4g} m to {g.xhi:.4g} m along it)"
     if g.last_fail:
         reason += f"; {g.last_fail}"
-    ends = sorted((i for i in (g.leg, g.leg + 1) if 0 < i < n - 1), key=lambda i: gaps[i])
+    ends = sorted((i for i in (g.leg, g.leg + 1) if 0 < i < n - 1 and not route.held[i]), key=lambda i: gaps[i])
     if not ends:
+        if any(route.held[i] for i in (g.leg, g.leg + 1)):
+            reason += "; the leg's interior waypoints are held (the local detour keeps their corners)"
         raise AvoidanceInfeasible(reason) from None
     return _cut_corner_and_replan(route, obstacles, depth, [(ends[0], g.members[0])], reason)
 
@@ -276,6 +285,9 @@ def _cut_corner_and_replan(route: Route, obstacles, depth: int, conflicts: list[
     from it, for a few s, and plan again on the new route (depth-limited); the shortest certified result."""
     W, kappa = route.W, route.kappa
     i, k = conflicts[0]
+    if route.held[i]:
+        raise AvoidanceInfeasible(f"{why} (obstacle {k}, route waypoint {i}); the waypoint is held (farther than "
+                                  "R + 3/kappa_max from every safety circle): the local detour may not cut it")
     if depth >= MAX_DEPTH:
         raise AvoidanceInfeasible(f"{why} (obstacle {k}, route waypoint {i}); no cut of that corner gives a "
                                   f"certified detour at kappa_max = {kappa:g} 1/m")
@@ -297,8 +309,9 @@ def _cut_corner_and_replan(route: Route, obstacles, depth: int, conflicts: list[
         if s <= 1e-9:
             continue
         W2 = np.concatenate([W[:i], [W[i] - s * u_in, W[i] + s * u_out], W[i + 1:]])
+        held2 = [*route.held[:i], False, False, *route.held[i + 1:]]  # the cut's two points are not held
         try:
-            av = plan_route(W2, obstacles, kappa, route.side_mode, route.d_policy, route.c2, depth + 1)
+            av = plan_route(W2, obstacles, kappa, route.side_mode, route.d_policy, route.c2, depth + 1, held2)
         except AvoidanceInfeasible as e:
             last = e
             continue

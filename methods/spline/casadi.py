@@ -25,6 +25,15 @@ NLP (in a frame with origin at the entry and unit length = the initial guess's l
   moved out of the safety circles, away from the centres, then to the left, then to the right); never
   zeros. IPOPT starts from it with ``warm_start_init_point``.
 
+Deterministic outcomes: IPOPT stops on its iteration count (``max_iter``) and tolerances, never on the clock,
+and the plan tries a fixed list of initial guesses, so the same scenario gives the same status and path
+whatever the machine's load or the job order. ``max_wall_time`` (default 60 s) is only a hang guard: a solve
+or a plan past it returns status ``timeout`` (never ``failed``).
+
+Windows follow the route (``locality="local"``, the default): no window contains a held waypoint
+(``methods.spline.window``, ``methods.holding``), so a survey's lane ends and far route corners keep their
+G2CBS corners; ``locality="free"`` gives the windows of before (they may swallow any waypoint).
+
 IPOPT's success never makes a result ok: the spline's exact Bézier decomposition is checked for its exact
 maximum curvature and exact distance to every obstacle; on a violation the curvature bound κb is tightened
 by the measured overshoot (a large overshoot switches to doubled collocation) and radii inflated by the
@@ -191,7 +200,9 @@ class CasadiBSpline(Method):
                                   low=0.0, high=1e3),
         "v_min": Param(0.3, "speed lower bound |r'(u)|, in units of the initial guess's length (u in [0, 1])",
                        low=1e-3, high=0.9),
-        "max_wall_time": Param(2.0, "IPOPT wall-time limit per solve (s)", low=1e-4, high=600.0),
+        "max_wall_time": Param(60.0, "hang guard (s): IPOPT's wall-time limit per solve, and the plan's; past it "
+                               "the plan returns 'timeout' (results never depend on it below)", low=1e-4,
+                               high=3600.0),
         "max_iter": Param(1000, "IPOPT iteration limit per solve", low=1, high=100_000),
         "refine_rounds": Param(4, "re-solves after a failed dense verification", low=0, high=20),
         "densify_above": Param(0.02, "a relative curvature overshoot above this switches to doubled collocation",
@@ -204,6 +215,9 @@ class CasadiBSpline(Method):
                                     "collocation spacing (m)", low=0.0, high=10.0),
         "lead_factor": Param(3.0, "window lead before/after the obstacles, in turning radii 1/κmax (+ R)",
                              low=0.0, high=50.0),
+        "locality": Param("local", "'local' = no window contains a held waypoint (methods.holding; the "
+                          "reference is g2cbs with the same locality); 'free' = windows may swallow any waypoint",
+                          choices=("local", "free")),
         "initial_guess": Param("g2cbs", "initial guess: 'g2cbs' = fit to the corrected G2CBS path, falling back "
                                "to the detour guess; 'offset' = the detour guess only (common.detour_points)",
                                choices=("g2cbs", "offset")),
@@ -212,7 +226,8 @@ class CasadiBSpline(Method):
     def __init__(self, **params: Any):
         super().__init__(**params)
         self._nlps: dict[tuple, SplineNLP] = {}
-        self._reference = ReferencePath() if self.params["initial_guess"] == "g2cbs" else None
+        self._reference = ReferencePath(locality=self.params["locality"]) \
+            if self.params["initial_guess"] == "g2cbs" else None
 
     # -- NLP cache -------------------------------------------------------------------------------------
     @property
@@ -269,7 +284,7 @@ class CasadiBSpline(Method):
         prm = self.params
         reference = self._reference(scenario) if self._reference is not None else None
         try:
-            wins = choose_windows(scenario, reference, prm["lead_factor"])
+            wins = choose_windows(scenario, reference, prm["lead_factor"], hold=prm["locality"] == "local")
         except WindowError as exc:
             return PlanResult("infeasible", message=str(exc))
         if not wins:
@@ -280,7 +295,7 @@ class CasadiBSpline(Method):
                                 "guess": [], "rounds": [], "control_points": [],
                                 "spline_max_curvature": 0.0, "spline_clearance": math.inf}
         info["window"] = info["windows"][0]
-        deadline = t_start + 3.0 * prm["max_wall_time"]
+        guard = t_start + prm["max_wall_time"]  # hang guard only: every other stop is an iteration count
         splines = []
         for k, win in enumerate(wins):
             last = "no attempt"
@@ -290,8 +305,10 @@ class CasadiBSpline(Method):
                     splines.append(res)
                     break
                 last = res
-                if time.perf_counter() > deadline:
-                    break
+                if info["ipopt_status"] == "Maximum_WallTime_Exceeded" or time.perf_counter() > guard:
+                    info["plan_time"] = time.perf_counter() - t_start
+                    return PlanResult("timeout", message=f"hang guard: past max_wall_time = {prm['max_wall_time']} "
+                                      f"s ({last})", info=info)
             if len(splines) <= k:
                 info["plan_time"] = time.perf_counter() - t_start
                 where = f" (window {k + 1} of {len(wins)})" if len(wins) > 1 else ""

@@ -22,7 +22,9 @@ class DirectClarabel:
     Clarabel solver be built on the first solve and updated in place (``update(A=, b=)``, presolve off) for
     every later one: no re-allocation, no new symbolic factorisation. The problem solved is exactly the one
     ``problem.solve(solver=CLARABEL)`` solves (same data, same solver; Clarabel keeps the first data's
-    equilibration scaling, which changes the iterates, not the problem)."""
+    equilibration scaling, which changes the iterates, not the problem). Because of that scaling an updated
+    solve depends on the solver's first data: ``reset`` (called by ``convex-bspline`` at the start of every
+    plan) makes the next solve build a new solver, so results do not depend on earlier plans."""
 
     def __init__(self, problem, z):
         """``problem``: the parametrised (DPP) CVXPY problem; ``z``: its variable whose columns ``z_cols``
@@ -66,6 +68,11 @@ class DirectClarabel:
         settings.iterative_refinement_enable = False
         self.settings, self._clarabel, self.solver = settings, clarabel, None
         self.status_map = dict(CLARABEL.STATUS_MAP)
+
+    def reset(self) -> None:
+        """Forget the persistent solver: the next ``solve`` builds a new one from its data, exactly as the first
+        solve did (its equilibration from those data, not from earlier ones)."""
+        self.solver = None
 
     def solve(self, values: dict) -> tuple[np.ndarray | None, str]:
         """(primal x or None, Clarabel's status) for the parameter ``values`` ({Parameter: array})."""

@@ -47,12 +47,12 @@ def verify_exact(path: Path, obstacles, kappa_max: float) -> tuple[bool, float, 
 
 
 class ReferencePath:
-    """The corrected G2CBS path (method ``g2cbs`` with constant ``c2``) of a scenario, or None when that
-    method has no path for it or is not available: the optimisers' initial guess (``casadi-bspline``) and
-    guide (``convex-bspline``). The method instance is built on first use."""
+    """The corrected G2CBS path (method ``g2cbs`` with constant ``c2`` and ``locality``) of a scenario, or None
+    when that method has no path for it or is not available: the optimisers' initial guess
+    (``casadi-bspline``) and guide (``convex-bspline``). The method instance is built on first use."""
 
-    def __init__(self, c2: str = "exact"):
-        self.c2 = c2
+    def __init__(self, c2: str = "exact", locality: str = "local"):
+        self.c2, self.locality = c2, locality
         self._method = None
 
     def __call__(self, scenario: Scenario) -> Path | None:
@@ -60,7 +60,7 @@ class ReferencePath:
 
         try:
             if self._method is None:
-                self._method = get_method("g2cbs", c2=self.c2)
+                self._method = get_method("g2cbs", c2=self.c2, locality=self.locality)
             res = self._method.plan(scenario)
         except (ImportError, KeyError, ParameterError):  # g2cbs not available (or without a c2 parameter)
             return None

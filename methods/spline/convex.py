@@ -119,7 +119,7 @@ from .certificate import certified, refined, span_parameters, verify_path
 from .common import ReferencePath, detour_points, no_obstacle_result, verify_exact
 from .guide import Guide, guide_from_path, mirror
 from .program import ProgramCache
-from .window import Window, WindowError, assemble, choose_window
+from .window import Window, WindowError, assemble_windows, choose_window, choose_windows
 
 __all__ = ["ConvexBSpline", "Schedule", "WindowSolution", "detour_reference", "shape_for", "solve_window",
            "spline_length_estimate", "spline_path"]
@@ -313,6 +313,10 @@ class ConvexBSpline(Method):
                         "max_curvature() and min_distance() of the whole path; 'certificate' = only the "
                         "program's certificate inequalities", choices=("bound", "exact", "certificate")),
         "c2": Param("exact", "G2CBS constant c2 for prefix/suffix/reference", choices=("exact", "paper")),
+        "locality": Param("local", "'local' = one window per pass of the route through a safety circle, none "
+                          "containing a held waypoint (methods.holding; the reference is g2cbs with the same "
+                          "locality); 'free' = the one window of before, which may swallow any waypoint",
+                          choices=("local", "free")),
         "backend": Param("direct", "re-solve path: 'direct' = CVXPY's compiled parameter-to-data map into one "
                          "persistent Clarabel solver updated in place; 'cvxpy' = problem.solve(solver=CLARABEL) "
                          "(the same program and solver)", choices=("direct", "cvxpy")),
@@ -320,7 +324,7 @@ class ConvexBSpline(Method):
 
     def __init__(self, **params: Any):
         super().__init__(**params)
-        self._reference = ReferencePath(self.params["c2"])
+        self._reference = ReferencePath(self.params["c2"], self.params["locality"])
 
     def setup(self) -> None:
         p = self.params
@@ -340,31 +344,90 @@ class ConvexBSpline(Method):
         ref = self._reference(scenario)
         t_ref = time.perf_counter() - t0
         try:
-            window = choose_window(scenario, ref, lead_factor=p["lead_factor"], c2=p["c2"])
+            if p["locality"] == "local":
+                windows = choose_windows(scenario, ref, lead_factor=p["lead_factor"], c2=p["c2"], hold=True)
+            else:
+                one = choose_window(scenario, ref, lead_factor=p["lead_factor"], c2=p["c2"])
+                windows = [] if one is None else [one]
         except WindowError as e:
             return PlanResult("infeasible", message=f"no avoidance window: {e}")
-        if window is None:  # nothing to avoid: the G2CBS-smoothed route
+        if not windows:  # nothing to avoid: the G2CBS-smoothed route
             return no_obstacle_result(scenario, p["c2"])
+        # a fresh solve state per plan: the programs' compiled maps are kept, every Clarabel solver is rebuilt
+        # on its first solve of this plan, so the result does not depend on the plans before it
+        self._solver.reset()
+        ref_guide = Guide(ref) if ref is not None else None
+        sols, infos = [], []
+        for k, window in enumerate(windows):
+            sol, info = self._solve_one(scenario, window, ref_guide)
+            sols.append(sol)
+            infos.append(info)
+            if sol.status != "ok":
+                where = f"window {k + 1} of {len(windows)}: " if len(windows) > 1 else ""
+                return PlanResult(sol.status, None, where + info.pop("message"), self._info(infos, windows, t_ref))
+        info = self._info(infos, windows, t_ref)
+        try:
+            full = assemble_windows(scenario, windows, [s_.path for s_ in sols], p["c2"])
+        except SmoothingError as e:
+            return PlanResult("infeasible", None, f"the route outside the windows cannot be smoothed: {e}", info)
+        info["ctrl"] = sols[0].ctrl
+        info["ctrls"] = [s_.ctrl for s_ in sols]
+        # the program's half-plane normals as candidates for the clearance proof of the spline's pieces
+        hints: dict[int, list[np.ndarray]] = {}
+        for window, inf in zip(windows, infos, strict=True):
+            normals = inf.pop("_normals", None)
+            if normals is None:
+                continue
+            for o, wob in enumerate(window.obstacles):
+                for k, ob in enumerate(scenario.obstacles):
+                    if ob is wob or ob == wob:
+                        hints.setdefault(k, []).append(normals[o])
+        return self._checked(full, scenario, info, hints={k: np.concatenate(v) for k, v in hints.items()} or None)
+
+    @staticmethod
+    def _info(infos: list[dict], windows: list[Window], t_ref: float) -> dict[str, Any]:
+        """The result's info: the first window's facts at the top level (as for one window), every window's
+        in ``per_window``, and the solve times of all."""
+        first = {k: v for k, v in infos[0].items() if not k.startswith("_") and k != "message"}
+        return dict(first, reference_time=t_ref, window=(windows[0].entry_s, windows[0].exit_s),
+                    windows=[(w.entry_s, w.exit_s) for w in windows],
+                    solve_times=[t for inf in infos for t in inf.get("solve_times", [])],
+                    per_window=[{k: v for k, v in inf.items() if not k.startswith("_")} for inf in infos])
+
+    def _guides(self, scenario: Scenario, window: Window, ref: Guide | None) -> list[tuple[str, Guide, Any]]:
+        """The guides that orient the window's constraints (the ``guides`` parameter): the G2CBS reference when
+        it passes near entry and exit, the detour guide (always when there is no reference), the chord guide
+        (not when the chord is degenerate or the G2CBS stretch is about as short)."""
+        p = self.params
         # the reference only orients the constraints: it must pass near entry and exit, not exactly
         tol = 1e-3 * max(window.chord, 1.0)
-        guides = []
+        guides: list[tuple[str, Guide, Any]] = []
         if ref is not None:
-            g = Guide(ref)
-            s0, d0 = g.project(window.entry)
-            s1, d1 = g.project(window.exit, s_min=s0)
+            s0, d0 = ref.project(window.entry)
+            s1, d1 = ref.project(window.exit, s_min=s0)
             if max(d0, d1) <= tol:
-                guides.append(("g2cbs", g, (s0, s1)))
+                guides.append(("g2cbs", ref, (s0, s1)))
         wanted = {"all": ("detour", "chord")}.get(p["guides"], tuple(p["guides"].split("+")[1:]))
         if not guides and "detour" not in wanted:
             wanted = ("detour",) + wanted
         for kind in wanted:
             base = "chord" if kind == "chord" else "route"
-            g = Guide.from_points(detour_points(scenario, window, base))
+            pts = detour_points(scenario, window, base)
+            if len(pts) < 2:  # entry = exit (a route back to where it left): no chord to push out
+                continue
+            g = Guide.from_points(pts)
             if kind == "chord" and guides and guides[0][0] == "g2cbs":
                 s0, s1 = guides[0][2]
                 if s1 - s0 <= p["chord_if_longer"] * g.length:
                     continue  # the G2CBS stretch is about as short as the chord detour: one solve is enough
             guides.append((kind, g, None))
+        return guides
+
+    def _solve_one(self, scenario: Scenario, window: Window, ref: Guide | None) -> tuple[WindowSolution, dict]:
+        """The certified spline of one window: every guide's retry schedule, the shortest ok spline kept; and
+        its info (with ``message`` when none is ok, ``_normals`` the chosen program's half-plane normals)."""
+        p = self.params
+        guides = self._guides(scenario, window, ref)
         schedule = Schedule(p["n_ctrl"], p["alpha"], p["refine"], p["ctrl_density"], p["n_ctrl_max"])
         sols = []
         for kind, g, stretch in guides:
@@ -374,28 +437,21 @@ class ConvexBSpline(Method):
             sol = solve_window(window, scenario.kappa_max, g, self._solver, schedule, stretch=stretch)
             sol.info["reference"] = kind
             sols.append(sol)
-        oks = [s for s in sols if s.status == "ok"]
-        failed = [s for s in sols if s.status == "failed"]
-        sol = min(oks, key=lambda s: s.info["length_estimate"]) if oks else (failed or sols)[-1]
+        if not sols:
+            return WindowSolution("failed", message="no guide reaches from the window's entry to its exit"), \
+                {"message": "no guide reaches from the window's entry to its exit"}
+        oks = [s_ for s_ in sols if s_.status == "ok"]
+        failed = [s_ for s_ in sols if s_.status == "failed"]
+        sol = min(oks, key=lambda s_: s_.info["length_estimate"]) if oks else (failed or sols)[-1]
         normals = sol.info.get("normals")
         for s_ in sols:  # arrays kept out of the result's info
             s_.info.pop("normals", None)
-        info = dict(sol.info, reference_time=t_ref, window=(window.entry_s, window.exit_s),
-                    solve_times=[t for s in sols for t in s.info.get("solve_times", [])],
-                    guides={s.info["reference"]: (s.status, s.info.get("length_estimate")) for s in sols},
-                    failures=[f"{s.info['reference']} guide: {s.message}" for s in failed])
+        info = dict(sol.info, solve_times=[t for s_ in sols for t in s_.info.get("solve_times", [])],
+                    guides={s_.info["reference"]: (s_.status, s_.info.get("length_estimate")) for s_ in sols},
+                    failures=[f"{s_.info['reference']} guide: {s_.message}" for s_ in failed], _normals=normals)
         if sol.status != "ok":
-            return PlanResult(sol.status, None, "; ".join(f"{s.info['reference']} guide: {s.message}"
-                                                          for s in sols), info)
-        try:
-            full = assemble(scenario, window, sol.path, p["c2"])
-        except SmoothingError as e:
-            return PlanResult("infeasible", None, f"prefix/suffix cannot be smoothed: {e}", info)
-        info["ctrl"] = sol.ctrl
-        # the program's half-plane normals as candidates for the clearance proof of the spline's pieces
-        hints = {k: normals[o] for o, wob in enumerate(window.obstacles)
-                 for k, ob in enumerate(scenario.obstacles) if ob is wob or ob == wob} if normals is not None else None
-        return self._checked(full, scenario, info, hints=hints)
+            info["message"] = "; ".join(f"{s_.info['reference']} guide: {s_.message}" for s_ in sols)
+        return sol, info
 
     def _checked(self, path: Path, scenario: Scenario, info: dict, message: str = "",
                  hints: dict[int, np.ndarray] | None = None) -> PlanResult:

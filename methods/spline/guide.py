@@ -45,6 +45,8 @@ class Guide:
         P = np.asarray(points, dtype=float)
         keep = np.concatenate([[True], np.hypot(*np.diff(P, axis=0).T) > 1e-12])
         P = P[keep]
+        if len(P) < 2:
+            raise ValueError(f"a guide needs at least two distinct points (m), got {len(P)}")
         seg = unit(np.diff(P, axis=0))
         g.pts, g.tan = P, np.vstack([seg, seg[-1:]])
         g.s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(P, axis=0).T))])

@@ -94,6 +94,11 @@ class ConvexProgram:
         self._direct: DirectClarabel | None = None
         self.a_value: np.ndarray | None = None
 
+    def reset(self) -> None:
+        """Drop the persistent Clarabel solver (``clarabel_direct.DirectClarabel.reset``)."""
+        if self._direct is not None:
+            self._direct.reset()
+
     def compile(self) -> None:
         """Canonicalise the parametrised problem now (otherwise the first solve does it) and prepare the
         direct Clarabel path (``clarabel_direct.DirectClarabel``)."""
@@ -127,8 +132,8 @@ class ConvexProgram:
         cp = self._cp
         for par, val in values.items():
             par.value = val
-        try:
-            self.problem.solve(solver=cp.CLARABEL)
+        try:  # no warm start: CVXPY would otherwise update its cached Clarabel solver (history-dependent)
+            self.problem.solve(solver=cp.CLARABEL, warm_start=False)
         except cp.error.SolverError as e:
             return None, f"solver error: {e}", time.perf_counter() - t0
         dt = time.perf_counter() - t0
@@ -158,6 +163,14 @@ class ProgramCache:
                  backend: str = "direct"):
         self.degree, self.weights, self.tighten, self.ends, self.backend = degree, weights, tighten, ends, backend
         self.programs: dict[tuple[int, int], ConvexProgram] = {}
+
+    def reset(self) -> None:
+        """A fresh solve state: every program's Clarabel solver is rebuilt on its next solve (the compiled
+        parameter-to-data maps are kept). ``convex-bspline`` calls it at the start of every plan, so a plan's
+        result does not depend on the plans before it (Clarabel keeps the equilibration of the data it was
+        built with across in-place updates)."""
+        for prog in self.programs.values():
+            prog.reset()
 
     def program(self, n_ctrl: int, n_obs: int) -> ConvexProgram:
         key = (n_ctrl, n_obs)

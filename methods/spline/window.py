@@ -26,6 +26,14 @@ Choice of the window (documented interpretation, kept simple):
   likewise. Waypoints strictly inside the window are dropped.
 * ``Window.obstacles`` are the touching obstacles plus every obstacle whose safety circle comes within
   ``lead`` of the windowed part of the route (the spline may swing towards them).
+* Held waypoints (``choose_windows(..., hold=True)``, the default, and the spline methods' ``locality="local"``):
+  a window never contains a held waypoint (``methods.holding``: interior, farther than R + 3/kappa_max from
+  every safety circle's centre, not a U-turn), nor its corner zone: each pass of the route through a safety
+  circle (``obstacle_passes``: a route that comes back past a circle, e.g. a survey's next lane, passes it
+  again) gets its own span, clamped to start at least d after the last held waypoint before it and to end at
+  least d before the next one (d of eq. 19); spans that overlap are merged. The spline thus never swallows
+  a survey's lane end or a far route corner: it leaves the route as late and rejoins it as soon as the lead
+  and the held corners allow. An obstacle pass inside a held corner's zone raises ``WindowError``.
 
 Units: metres, radians (CCW from +x), curvature 1/m.
 """
@@ -42,11 +50,12 @@ from scenarios import Obstacle, Scenario
 from ..g2cbs import GAMMA_STRAIGHT, C2Choice, corner_d, deflection, smooth
 from ..geometry import Line, Path
 from ..geometry.polyline import project_to_polyline
+from ..holding import held_waypoints
 from .common import ray_controls
 
 __all__ = ["Window", "WindowError", "assemble", "assemble_windows", "between", "choose_window", "choose_windows",
            "end_condition_controls", "route_stations", "point_at_station", "project_to_route",
-           "obstacle_interval", "path_polyline", "DEFAULT_LEAD_FACTOR"]
+           "obstacle_interval", "obstacle_passes", "path_polyline", "DEFAULT_LEAD_FACTOR"]
 
 #: lead before/after the obstacles, in turning radii 1/kappa_max (plus the safety radius)
 DEFAULT_LEAD_FACTOR = 3.0
@@ -149,6 +158,34 @@ def obstacle_interval(waypoints, center, radius: float) -> tuple[float, float] |
         if t1 < t2:
             lo, hi = min(lo, cum[j] + t1), max(hi, cum[j] + t2)
     return None if lo > hi else (lo, hi)
+
+
+def obstacle_passes(waypoints, center, radius: float) -> list[tuple[float, float]]:
+    """Station intervals [s_in, s_out] (m) of each pass of the route polyline through the circle, in route
+    order: the maximal runs where the polyline is inside it (touching counts as outside; a run through a
+    waypoint inside the circle is one pass). [] when the polyline stays outside."""
+    W = np.asarray(waypoints, dtype=float)
+    cum = route_stations(W)
+    c = np.asarray(center, dtype=float)
+    A = W[:-1]
+    L = np.diff(cum)
+    u = (W[1:] - A) / L[:, None]
+    rel = c[None, :] - A
+    along = np.einsum("ij,ij->i", rel, u)
+    disc = radius * radius - (np.einsum("ij,ij->i", rel, rel) - along * along)
+    passes: list[list[float]] = []
+    for j in np.nonzero(disc > 0.0)[0]:
+        h = math.sqrt(disc[j])
+        t1, t2 = max(along[j] - h, 0.0), min(along[j] + h, L[j])
+        if not t1 < t2:
+            continue
+        lo = float(cum[j]) if t1 == 0.0 else float(cum[j] + t1)
+        hi = float(cum[j + 1]) if t2 == L[j] else float(cum[j] + t2)
+        if passes and lo <= passes[-1][1]:
+            passes[-1][1] = max(passes[-1][1], hi)
+        else:
+            passes.append([lo, hi])
+    return [(a, b) for a, b in passes]
 
 
 def _corner_ds(W: np.ndarray, kappa_max: float, c2: C2Choice | float) -> np.ndarray:
@@ -258,8 +295,11 @@ def _raw_span(scenario: Scenario, group, reference: Path | None, lead_factor: fl
     return s_e, s_x
 
 
-def _adjust(W: np.ndarray, cum: np.ndarray, d: np.ndarray, s_e: float, s_x: float) -> tuple[float, float]:
-    """Move entry/exit off the remaining corners' G2CBS zones (see the module docstring)."""
+def _adjust(W: np.ndarray, cum: np.ndarray, d: np.ndarray, s_e: float, s_x: float,
+            held: np.ndarray | None = None) -> tuple[float, float]:
+    """Move entry/exit off the remaining corners' G2CBS zones (see the module docstring); a held waypoint
+    (``held``) is never dropped: ``WindowError`` when that would be needed (its leg cannot hold its corner
+    and the window's end)."""
     total = float(cum[-1])
     # entry: at least d_j after the waypoint W_j that starts its leg, else move to d_j before W_j
     s_e = max(s_e, 0.0)
@@ -269,6 +309,8 @@ def _adjust(W: np.ndarray, cum: np.ndarray, d: np.ndarray, s_e: float, s_x: floa
             break
         if not math.isfinite(d[j]):
             raise WindowError(f"waypoint {j} is a U-turn next to the avoidance window: no G2CBS corner fits")
+        if held is not None and held[j]:
+            raise WindowError(f"the window's entry falls within the corner zone of held waypoint {j}")
         s_e = max(cum[j] - d[j], 0.0)
     s_x = min(s_x, total)
     while True:
@@ -277,6 +319,8 @@ def _adjust(W: np.ndarray, cum: np.ndarray, d: np.ndarray, s_e: float, s_x: floa
             break
         if not math.isfinite(d[j + 1]):
             raise WindowError(f"waypoint {j + 1} is a U-turn next to the avoidance window: no G2CBS corner fits")
+        if held is not None and held[j + 1]:
+            raise WindowError(f"the window's exit falls within the corner zone of held waypoint {j + 1}")
         s_x = min(cum[j + 1] + d[j + 1], total)
     return s_e, s_x
 
@@ -311,6 +355,93 @@ def _make_window(scenario: Scenario, group, s_e: float, s_x: float, lead_factor:
                   inner=inner_pts)
 
 
+def _passes(scenario: Scenario, c2) -> list[tuple[Obstacle, float, float]]:
+    """Each pass of the route through the safety circle of a touching obstacle (``obstacle_passes``), as
+    (obstacle, s_in, s_out); an obstacle met only by the smoothed route's corner cut gives one pass, the
+    closest station +- its safety radius."""
+    W = scenario.waypoints
+    smoothed = None
+    out = []
+    for ob in scenario.obstacles:
+        R = ob.safety_radius
+        ps = obstacle_passes(W, ob.center, R)
+        if not ps:
+            if smoothed is None:
+                smoothed = _smoothed_route(W, scenario.kappa_max, c2) or False
+            if smoothed and smoothed.min_distance(ob.center) < R:
+                s_c = float(project_to_route(W, ob.center)[0][0])
+                ps = [(s_c - R, s_c + R)]
+        out += [(ob, lo, hi) for lo, hi in ps]
+    return out
+
+
+def _pass_span(scenario: Scenario, ob: Obstacle, s_lo: float, s_hi: float, reference: Path | None,
+               lead_factor: float) -> tuple[float, float]:
+    """Stations of the span of one pass [s_lo, s_hi] (before the held clamp and the corner adjustment): the
+    pass of the circle inflated to 2 R + lead_factor / kappa_max that holds it, and the stretch where the
+    reference leaves the route around it."""
+    s_e, s_x = s_lo, s_hi
+    big = 2.0 * ob.safety_radius + lead_factor / scenario.kappa_max
+    for lo, hi in obstacle_passes(scenario.waypoints, ob.center, big):
+        if lo <= s_hi and hi >= s_lo:
+            s_e, s_x = min(s_e, lo), max(s_x, hi)
+    if reference is not None:
+        r_lo, r_hi = _reference_span(scenario, reference, s_lo, s_hi)
+        s_e, s_x = min(s_e, r_lo), max(s_x, r_hi)
+    return s_e, s_x
+
+
+def _held_clamp(cum: np.ndarray, d: np.ndarray, held_idx: np.ndarray, s_lo: float, s_hi: float, s_e: float,
+                s_x: float, what: str) -> tuple[float, float]:
+    """The span [s_e, s_x] clamped to leave every held waypoint k its corner zone [cum_k - d_k, cum_k + d_k]:
+    at least d after the last held waypoint before the pass [s_lo, s_hi], at least d before the next.
+    ``WindowError`` when the pass itself reaches into such a zone."""
+    st = cum[held_idx]
+    i = int(np.searchsorted(st, s_lo, side="right"))  # held waypoints [0, i) lie at or before s_lo
+    j = int(np.searchsorted(st, s_hi, side="left"))  # held waypoints [j, end) lie at or after s_hi
+    if j != i:  # a held waypoint on the pass (only for a pass of the smoothed corner cut, or a point pass)
+        k = int(held_idx[min(i, j)])
+        raise WindowError(f"{what} spans held waypoint {k}: the window may not replace it")
+    eps = 1e-9 * max(1.0, float(cum[-1]))  # round-off room, so that _adjust sees the corner zone left free
+    lo = float(cum[held_idx[i - 1]] + d[held_idx[i - 1]]) + eps if i > 0 else 0.0
+    hi = float(cum[held_idx[j]] - d[held_idx[j]]) - eps if j < len(held_idx) else float(cum[-1])
+    if lo > s_lo or hi < s_hi:
+        k = int(held_idx[i - 1]) if lo > s_lo else int(held_idx[j])
+        raise WindowError(f"{what} reaches into the G2CBS corner zone of held waypoint {k} (d = {d[k]:.4g} m): "
+                          "no window fits between the held corners")
+    return max(s_e, lo), min(s_x, hi)
+
+
+def _held_spans(scenario: Scenario, reference: Path | None, lead_factor: float, c2) -> list[list]:
+    """The merged spans [s_e, s_x, passes] of ``choose_windows(..., hold=True)``, in route order."""
+    W = np.asarray(scenario.waypoints, dtype=float)
+    passes = _passes(scenario, c2)
+    if not passes:
+        return []
+    cum = route_stations(W)
+    d = _corner_ds(W, scenario.kappa_max, c2)
+    held = held_waypoints(W, scenario.obstacles, scenario.kappa_max)
+    held_idx = np.nonzero(held)[0]
+    spans = []
+    for t in passes:
+        ob, s_lo, s_hi = t
+        what = f"the pass of the route through the safety circle of {ob!r} (stations {s_lo:.4g} m to {s_hi:.4g} m)"
+        s_e, s_x = _held_clamp(cum, d, held_idx, s_lo, s_hi, *_pass_span(scenario, ob, s_lo, s_hi, reference,
+                                                                          lead_factor), what)
+        s_e, s_x = _adjust(W, cum, d, s_e, s_x, held)
+        spans.append([s_e, s_x, [t]])
+    spans.sort(key=lambda sp: sp[0])
+    merged = [spans[0]]
+    for sp in spans[1:]:
+        cur = merged[-1]
+        if sp[0] <= cur[1]:
+            cur[1] = max(cur[1], sp[1])
+            cur[2] = cur[2] + sp[2]
+        else:
+            merged.append(sp)
+    return merged
+
+
 def _validate_lead(lead_factor) -> None:
     if not (isinstance(lead_factor, (int, float)) and math.isfinite(lead_factor) and lead_factor >= 0):
         raise WindowError(f"lead_factor must be a finite number >= 0 (turning radii), got {lead_factor!r}")
@@ -333,13 +464,20 @@ def choose_window(scenario: Scenario, reference: Path | None = None,
 
 
 def choose_windows(scenario: Scenario, reference: Path | None = None,
-                   lead_factor: float = DEFAULT_LEAD_FACTOR, c2: C2Choice | float = "exact") -> list[Window]:
-    """Disjoint windows, in route order, one per cluster of touching obstacles: each obstacle gets the span
-    ``choose_window`` would give it alone (lead, reference, corner zones); spans that overlap or meet are
-    merged. Far-apart obstacles (on different legs of a long route) thus get short windows each, instead of
-    one window spanning everything between them. [] when no obstacle touches the route."""
+                   lead_factor: float = DEFAULT_LEAD_FACTOR, c2: C2Choice | float = "exact",
+                   hold: bool = True) -> list[Window]:
+    """Disjoint windows, in route order, one per cluster of touching obstacles. ``hold=True`` (the
+    default): one span per pass of the route through a safety circle, clamped off the held waypoints'
+    corner zones (module docstring; ``WindowError`` when a pass reaches into one); ``hold=False``: each
+    obstacle gets the span ``choose_window`` would give it alone (lead, reference, corner zones), which may
+    contain any waypoint. Spans that overlap or meet are merged. Far-apart obstacles (on different legs of a
+    long route) thus get short windows each, instead of one window spanning everything between them. []
+    when no obstacle touches the route."""
     _validate_lead(lead_factor)
     _check_ends(scenario)
+    if hold:
+        return [_make_window(scenario, grp, s_e, s_x, lead_factor)
+                for s_e, s_x, grp in _held_spans(scenario, reference, lead_factor, c2)]
     touching = _touching(scenario, c2)
     if not touching:
         return []
