@@ -13,6 +13,7 @@ from typing import Any, ClassVar, Literal
 
 from scenarios import Scenario, ScenarioError
 
+from .frame import frame_origin, to_local
 from .geometry import Path
 
 __all__ = ["Capabilities", "Method", "Param", "PlanResult", "ParameterError", "STATUSES", "CONTINUITY_CLASSES"]
@@ -149,12 +150,25 @@ class Method:
 
     def plan(self, scenario: Scenario) -> PlanResult:
         """Plan a path for ``scenario``. Raises ``ScenarioError`` for an invalid scenario; otherwise
-        returns a ``PlanResult`` (never raises for a scenario it cannot solve)."""
+        returns a ``PlanResult`` (never raises for a scenario it cannot solve).
+
+        A route far from the origin is planned in a local frame near it (``methods.frame``): ``_plan`` sees
+        the translated scenario, the returned path is moved back to the world frame, and ``info`` gets
+        ``frame_origin`` (m): the other coordinates in ``info`` are then in the local frame (world = local +
+        frame_origin). Routes near the origin (every generated family) are planned as given."""
         if not isinstance(scenario, Scenario):
             raise ScenarioError(f"plan() takes a Scenario, got {type(scenario).__name__}")
         scenario.validate()
         self._ensure_setup()
-        return self._plan(scenario)
+        origin = frame_origin(scenario)
+        if origin is None:
+            return self._plan(scenario)
+        result = self._plan(to_local(scenario, origin))
+        if isinstance(result, PlanResult):
+            if result.path is not None:
+                result.path = result.path.translated(origin)
+            result.info["frame_origin"] = origin.tolist()
+        return result
 
     def _plan(self, scenario: Scenario) -> PlanResult:  # pragma: no cover - abstract
         raise NotImplementedError

@@ -18,6 +18,7 @@ from .corners import (
     path_from_corners,
     smooth,
     smooth_corners,
+    spiral_pieces,
 )
 from .equations import (
     C1,
@@ -39,5 +40,5 @@ __all__ = [
     "C1", "C2_EXACT", "C2_PAPER", "GAMMA_STRAIGHT", "UTURN_MARGIN", "C2Choice", "Corner", "LegTooShortError",
     "SmoothingError", "UTurnError", "constants", "corner_cut", "corner_d", "corner_distances", "corner_pieces",
     "corner_spirals", "deflection", "gamma_max", "path_from_corners", "peak_curvature", "smooth",
-    "smooth_corners",
+    "smooth_corners", "spiral_pieces",
 ]

@@ -38,7 +38,7 @@ from .equations import (
 from .errors import LegTooShortError, SmoothingError, UTurnError
 
 __all__ = ["Corner", "check_polyline", "corner_distances", "corner_pieces", "corner_spirals", "first_short_leg",
-           "path_from_corners", "smooth", "smooth_corners", "uturn_message"]
+           "path_from_corners", "smooth", "smooth_corners", "spiral_pieces", "uturn_message"]
 
 
 def check_polyline(waypoints) -> np.ndarray:
@@ -83,17 +83,9 @@ def _to_world(local: np.ndarray, origin, phi: float) -> np.ndarray:
                             origin[1] + s * local[:, 0] + c * local[:, 1]])
 
 
-def corner_spirals(w1, w2, w3, kappa_max: float, c2: C2Choice | float = "exact",
-                   d: float | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Control points of the two spirals smoothing corner ``w2`` of the polyline w1-w2-w3 (eqs. 1-20).
-
-    Returns ``(B, E)``, two (4, 2) arrays (world frame, m): B0..B3 (the first spiral, from the incoming leg
-    to the joint) and E0..E3 (the second, traversed from E3 at the joint back to E0 on the outgoing leg).
-    ``d`` (m) overrides eq. (19); a d below eq. (19)'s value is allowed (e.g. for unit shapes) and gives a
-    peak curvature above kappa_max, ``peak_curvature(gamma, d)``. Raises ``SmoothingError`` for a straight
-    corner (gamma < ``GAMMA_STRAIGHT``, nothing to smooth), a U-turn, or bad input (non-finite points,
-    kappa_max <= 0, d not > 0).
-    """
+def _corner_local(w1, w2, w3, kappa_max: float, c2, d) -> tuple[np.ndarray, np.ndarray, tuple, float, float]:
+    """The checks of ``corner_spirals`` and the spirals' control points in the corner's frames: (B, E) (4, 2)
+    local to w2 along u1 and u2, the corner point and the legs' directions phi1, phi2 (rad)."""
     kappa_max = check_kappa(kappa_max)
     for p, what in ((w1, "w1"), (w2, "w2"), (w3, "w3")):
         _check_point(p, what)
@@ -108,8 +100,40 @@ def corner_spirals(w1, w2, w3, kappa_max: float, c2: C2Choice | float = "exact",
     if d is None:
         d = corner_d(gamma, kappa_max, c2)
     B, E = np.array(spiral_points(gamma, 1.0 if cross >= 0.0 else -1.0, float(d), c1, c3)).reshape(2, 4, 2)
-    o = (float(w2[0]), float(w2[1]))
+    return B, E, (float(w2[0]), float(w2[1])), phi1, phi2
+
+
+def corner_spirals(w1, w2, w3, kappa_max: float, c2: C2Choice | float = "exact",
+                   d: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Control points of the two spirals smoothing corner ``w2`` of the polyline w1-w2-w3 (eqs. 1-20).
+
+    Returns ``(B, E)``, two (4, 2) arrays (world frame, m): B0..B3 (the first spiral, from the incoming leg
+    to the joint) and E0..E3 (the second, traversed from E3 at the joint back to E0 on the outgoing leg).
+
+    World coordinates are rounded to the float spacing at the corner (1.2e-10 m at 1e6 m, 1.2e-7 m at 1e9
+    m); a ``Bezier`` rebuilt from them inherits that rounding relative to the spiral's size, so a small
+    spiral far out peaks above kappa_max (measured at 1e6 m, kappa_max 1 1/m: 7e-5 relative for a
+    0.3-degree corner, tests/test_scale.py; sharper corners, larger spirals, less). For geometry
+    (curvature, planning) use ``spiral_pieces``: the same spirals built in the corner's own frames, exact to
+    round-off of their size whatever the position. These arrays are for drawing and inspection.
+    ``d`` (m) overrides eq. (19); a d below eq. (19)'s value is allowed (e.g. for unit shapes) and gives a
+    peak curvature above kappa_max, ``peak_curvature(gamma, d)``. Raises ``SmoothingError`` for a straight
+    corner (gamma < ``GAMMA_STRAIGHT``, nothing to smooth), a U-turn, or bad input (non-finite points,
+    kappa_max <= 0, d not > 0).
+    """
+    B, E, o, phi1, phi2 = _corner_local(w1, w2, w3, kappa_max, c2, d)
     return _to_world(B, o, phi1), _to_world(E, o, phi2)
+
+
+def spiral_pieces(w1, w2, w3, kappa_max: float, c2: C2Choice | float = "exact",
+                  d: float | None = None) -> tuple[CubicBezier, CubicBezier]:
+    """The two spirals of ``corner_spirals`` as path pieces built in the corner's frames (control points
+    local to w2 along each leg, ``equations.spiral_points``), in travel order (B0->B3, then E3->E0): their
+    curvature is computed from the local points, so a corner far from the origin peaks at kappa_max to the
+    round-off of the spiral's size (``corner_spirals`` explains why world control points do not). Same
+    arguments and errors as ``corner_spirals``."""
+    B, E, o, phi1, phi2 = _corner_local(w1, w2, w3, kappa_max, c2, d)
+    return unchecked.bezier(B.copy(), np.array(o), phi1), unchecked.bezier(E[::-1].copy(), np.array(o), phi2)
 
 
 class Corner:

@@ -34,6 +34,13 @@ class Arc(Piece):
         self.sweep = sweep
         self._sign = 1.0 if sweep > 0 else -1.0
 
+    def translated(self, offset) -> Arc:
+        """The same arc moved by ``offset`` (m): centre moved, radius, start angle and sweep kept."""
+        ox, oy = (float(v) for v in as_point(offset, "translation offset"))
+        piece = Arc.__new__(Arc)
+        piece._assign(self._cx + ox, self._cy + oy, self.radius, self.start_angle, self.sweep)
+        return piece
+
     @property
     def center(self) -> np.ndarray:
         """Centre (2,) (m) (built on first use for arcs from the trusted builder)."""

@@ -14,7 +14,7 @@ from functools import cached_property, lru_cache
 import numpy as np
 from numpy.polynomial import polynomial as npoly
 
-from .piece import GeometryError, Piece
+from .piece import GeometryError, Piece, as_point
 
 __all__ = ["Bezier", "CubicBezier"]
 
@@ -110,6 +110,14 @@ class Bezier(Piece):
         self._cs = (math.cos(angle), math.sin(angle))
         self._rel = local
         self.degree = local.shape[0] - 1
+
+    def translated(self, offset) -> Bezier:
+        """The same curve moved by ``offset`` (m): only the frame's origin moves; the local control points
+        (and so the curvature, computed in the local frame) are kept bit for bit."""
+        o = self.origin + as_point(offset, "translation offset")
+        piece = type(self).__new__(type(self))
+        piece._assign(self._rel, o, self.angle)
+        return piece
 
     # Power-basis coefficients (rows a_0..a_n, local frame) of B and of its first three derivatives,
     # computed on first use (a planner builds many pieces it never evaluates); evaluation is by Horner's

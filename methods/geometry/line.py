@@ -50,6 +50,14 @@ class Line(Piece):
         self._length = length
         self._heading = math.atan2(uy, ux)
 
+    def translated(self, offset) -> Line:
+        """The same segment moved by ``offset`` (m): end points moved, direction and length kept."""
+        ox, oy = (float(v) for v in as_point(offset, "translation offset"))
+        x0, y0, x1, y1, ux, uy = self._f
+        piece = Line.__new__(Line)
+        piece._assign(x0 + ox, y0 + oy, x1 + ox, y1 + oy, ux, uy, self._length)
+        return piece
+
     def _arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         # the (2,) arrays p0, p1, u, built on first use: planners build many pieces, few are sampled
         if self._arr is None:

@@ -17,6 +17,8 @@ from .piece import GeometryError, Piece, wrap_angle
 __all__ = ["Path", "Joint"]
 
 _PIECE_TYPES = frozenset({Line, Arc, Bezier, CubicBezier})
+#: ``Path.min_distance`` visits the pieces in the order of their lower bounds above this many pieces
+SORTED_ABOVE = 32
 
 
 @dataclass(frozen=True)
@@ -63,6 +65,10 @@ class Path:
         """Straight lines through the points (m); repeated consecutive points are an error."""
         pts = np.asarray(points, dtype=float)
         return cls(Line(pts[i], pts[i + 1]) for i in range(len(pts) - 1))
+
+    def translated(self, offset) -> Path:
+        """The same path moved by ``offset`` (dx, dy) (m), piece by piece (``Piece.translated``)."""
+        return Path(p.translated(offset) for p in self.pieces)
 
     def __repr__(self) -> str:
         return f"Path({len(self.pieces)} pieces, length={self.length:.6g} m)"
@@ -182,14 +188,62 @@ class Path:
         return best
 
     def min_distance(self, point) -> float:
-        """Exact minimum distance (m) from ``point`` to the continuous path."""
+        """Exact minimum distance (m) from ``point`` to the continuous path.
+
+        The least of the pieces' exact distances; a piece whose cheap lower bound already reaches the best
+        distance found is skipped (it cannot be nearer). Above ``SORTED_ABOVE`` pieces they are visited in
+        the order of their lower bounds (``_lower_bounds``), so a long path costs a few exact distances."""
         p = np.asarray(point, dtype=float)
         best = math.inf
+        if len(self.pieces) > SORTED_ABOVE:
+            lb = self._lower_bounds(p)
+            for i in np.argsort(lb, kind="stable"):
+                if lb[i] >= best:
+                    break
+                best = min(best, self.pieces[i].min_distance(p))
+            return best
         for piece in self.pieces:
             if isinstance(piece, Bezier) and piece.distance_lower_bound(p) >= best:
                 continue
             best = min(best, piece.min_distance(p))
         return best
+
+    @cached_property
+    def _bound_data(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per piece: a kind code (0 segment, 1 disc or circle, 2 none), and its numbers: a segment's ends
+        (ax, ay, bx, by); for an arc its circle (cx, cy, r), for a Bézier the disc (cx, cy, r) holding its
+        control points."""
+        n = len(self.pieces)
+        kind, segs, discs = np.full(n, 2), np.zeros((n, 4)), np.zeros((n, 3))
+        for i, piece in enumerate(self.pieces):
+            if isinstance(piece, Line):
+                kind[i] = 0
+                segs[i] = (*piece.start, *piece.end)
+            elif isinstance(piece, Arc):
+                kind[i] = 1
+                discs[i] = (*piece.center, -piece.radius)  # negative: a circle, |d - r|
+            elif isinstance(piece, Bezier):
+                kind[i] = 1
+                c, r = piece._bound
+                discs[i] = (c[0], c[1], r)
+        return kind, segs, discs
+
+    def _lower_bounds(self, p: np.ndarray) -> np.ndarray:
+        """A lower bound (m) on the distance from ``p`` to each piece: the distance to a line's segment, to an
+        arc's full circle, to the disc holding a Bézier's control points (-inf for other pieces), lowered by
+        1e-9 relative so that round-off never makes it exceed the piece's exact distance."""
+        kind, segs, discs = self._bound_data
+        lb = np.full(len(kind), -np.inf)
+        A, B = segs[:, :2], segs[:, 2:]
+        AB = B - A
+        L2 = np.einsum("ij,ij->i", AB, AB)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            t = np.clip(np.einsum("ij,ij->i", p - A, AB) / np.where(L2 > 0, L2, 1.0), 0.0, 1.0)
+        d_seg = np.hypot(*(A + t[:, None] * AB - p).T)
+        dc = np.hypot(discs[:, 0] - p[0], discs[:, 1] - p[1])
+        d_disc = np.where(discs[:, 2] < 0, np.abs(dc + discs[:, 2]), dc - discs[:, 2])
+        lb = np.where(kind == 0, d_seg, np.where(kind == 1, d_disc, lb))
+        return lb - 1e-9 * (np.abs(lb) + 1.0)
 
     def obstacle_distances(self, obstacles) -> np.ndarray:
         """Exact minimum distance (m) from the continuous path to each obstacle's centre (objects with a

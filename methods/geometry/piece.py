@@ -12,7 +12,7 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
-__all__ = ["GeometryError", "Piece", "TWO_PI", "as_point", "frozen", "wrap_angle"]
+__all__ = ["GeometryError", "Piece", "Shifted", "TWO_PI", "as_point", "frozen", "wrap_angle"]
 
 TWO_PI = 2.0 * math.pi
 
@@ -120,3 +120,43 @@ class Piece(ABC):
     def end_curvature(self) -> float:
         return float(self.curvature_at(np.array([self.length]))[0])
 
+    def translated(self, offset) -> Piece:
+        """The same piece moved by ``offset`` (dx, dy) (m). Lines, arcs and Béziers return their own type
+        (only their position floats move); this default wraps any other piece (``Shifted``)."""
+        return Shifted(self, offset)
+
+
+class Shifted(Piece):
+    """Another piece moved by a fixed offset (m): everything delegated to it, positions shifted (the
+    default ``Piece.translated`` of piece types that do not implement their own)."""
+
+    def __init__(self, piece: Piece, offset):
+        o = as_point(offset, "translation offset")
+        if isinstance(piece, Shifted):
+            piece, o = piece.piece, piece.offset + o
+        self.piece, self.offset = piece, o
+
+    @property
+    def length(self) -> float:
+        return self.piece.length
+
+    def point_at(self, s) -> np.ndarray:
+        return self.piece.point_at(s) + self.offset
+
+    def heading_at(self, s) -> np.ndarray:
+        return self.piece.heading_at(s)
+
+    def curvature_at(self, s) -> np.ndarray:
+        return self.piece.curvature_at(s)
+
+    def max_abs_curvature(self) -> float:
+        return self.piece.max_abs_curvature()
+
+    def max_abs_curvature_rate(self) -> float:
+        return self.piece.max_abs_curvature_rate()
+
+    def project(self, p) -> tuple[float, float]:
+        return self.piece.project(np.asarray(p, dtype=float) - self.offset)
+
+    def project_window(self, p, s_lo: float, s_hi: float) -> tuple[float, float]:
+        return self.piece.project_window(np.asarray(p, dtype=float) - self.offset, s_lo, s_hi)

@@ -62,7 +62,7 @@ from .common import CLEARANCE_TOL, KAPPA_RTOL, ReferencePath, detour_points, no_
 from .window import (
     Window,
     WindowError,
-    assemble_windows,
+    assemble_windows_peak,
     choose_windows,
     path_polyline,
     project_to_route,
@@ -386,17 +386,16 @@ class CasadiBSpline(Method):
     def _finish(self, scenario: Scenario, wins: list[Window], splines: list[Path], info: dict,
                 t_start: float) -> PlanResult:
         """Assemble and verify the parts the spline checks did not cover: the smoothed route outside the
-        windows (exact curvature, clearance to every obstacle) and each spline's clearance to the obstacles
-        outside its window."""
+        windows (its corners' exact peak curvature by the closed form of errata E5, its exact clearance to
+        every obstacle) and each spline's clearance to the obstacles outside its window."""
         prm = self.params
         kappa = scenario.kappa_max
         try:
-            full = assemble_windows(scenario, wins, splines)
+            full, k_other = assemble_windows_peak(scenario, wins, splines)
         except SmoothingError as exc:
             return PlanResult("failed", message=f"route outside the windows cannot be smoothed: {exc}", info=info)
         ids = {id(p) for sp in splines for p in sp.pieces}
         others = [p for p in full.pieces if id(p) not in ids]
-        k_other = max((p.max_abs_curvature() for p in others), default=0.0)
         kfull = max(k_other, info["spline_max_curvature"])
         clr = [info["spline_clearance"]]
         if others:

@@ -139,8 +139,8 @@ def bezier_curvature_bound(piece: Bezier) -> float:
     return float(bezier_curvature_bounds(piece.P[None])[0])
 
 
-def verify_path(path: Path, obstacles, kappa_max: float,
-                normals: dict[int, np.ndarray] | None = None) -> tuple[bool, float, float]:
+def verify_path(path: Path, obstacles, kappa_max: float, normals: dict[int, np.ndarray] | None = None,
+                known_kappa: dict[int, float] | None = None) -> tuple[bool, float, float]:
     """Rigorous check of the exact path, piece by piece: curvature <= kappa_max (1 + ``KAPPA_RTOL``) and
     clearance >= -``CLEARANCE_TOL`` (m). A Bézier piece passes on ``bezier_curvature_bounds`` when that bound
     holds, otherwise on its exact maximum (``max_abs_curvature``); lines and arcs on their exact curvature.
@@ -149,9 +149,11 @@ def verify_path(path: Path, obstacles, kappa_max: float,
     (candidates, e.g. the convex program's half-plane normals; any unit vector is a valid candidate, the
     check is what proves it) and the direction from c to the nearest control point; the half-plane excludes
     the disc and holds the curve's convex hull; (2) the disc holding its control points is outside the
-    circle; (3) its exact distance (``min_distance``). Lines and arcs on their exact distance. Returns (ok,
-    an upper bound on the max curvature, a lower bound on the clearance); both are exact values where the
-    exact computation was needed."""
+    circle; (3) its exact distance (``min_distance``). Lines and arcs on their exact distance.
+    ``known_kappa``: id(piece) -> its maximum |curvature| (1/m) known in closed form by the caller (the
+    G2CBS spirals of the smoothed route, errata E5), used instead of the bound or the numerical maximum.
+    Returns (ok, an upper bound on the max curvature, a lower bound on the clearance); both are exact values
+    where the exact computation was needed."""
     k_lim = kappa_max * (1 + KAPPA_RTOL)
     kmax, clear = 0.0, math.inf
     groups: dict[int, list] = {}
@@ -165,6 +167,10 @@ def verify_path(path: Path, obstacles, kappa_max: float,
     for pieces in groups.values():
         P = np.stack([pc.P for pc in pieces])
         kb = bezier_curvature_bounds(P)
+        if known_kappa:
+            for i, pc in enumerate(pieces):
+                if id(pc) in known_kappa:
+                    kb[i] = known_kappa[id(pc)]
         for i in np.nonzero(kb > k_lim)[0]:
             kb[i] = pieces[i].max_abs_curvature()
         kmax = max(kmax, float(np.max(kb)))

@@ -119,7 +119,7 @@ from .certificate import certified, refined, span_parameters, verify_path
 from .common import ReferencePath, detour_points, no_obstacle_result, verify_exact
 from .guide import Guide, guide_from_path, mirror
 from .program import ProgramCache
-from .window import Window, WindowError, assemble_windows, choose_window, choose_windows
+from .window import Window, WindowError, assemble_windows_peak, choose_window, choose_windows
 
 __all__ = ["ConvexBSpline", "Schedule", "WindowSolution", "detour_reference", "shape_for", "solve_window",
            "spline_length_estimate", "spline_path"]
@@ -366,10 +366,14 @@ class ConvexBSpline(Method):
                 where = f"window {k + 1} of {len(windows)}: " if len(windows) > 1 else ""
                 return PlanResult(sol.status, None, where + info.pop("message"), self._info(infos, windows, t_ref))
         info = self._info(infos, windows, t_ref)
+        splines = [s_.path for s_ in sols]
         try:
-            full = assemble_windows(scenario, windows, [s_.path for s_ in sols], p["c2"])
+            full, k_route = assemble_windows_peak(scenario, windows, splines, p["c2"])
         except SmoothingError as e:
             return PlanResult("infeasible", None, f"the route outside the windows cannot be smoothed: {e}", info)
+        ids = {id(pc) for sp in splines for pc in sp.pieces}
+        # the smoothed route's spirals: their exact peak by the closed form (errata E5), not maximised again
+        known = {id(pc): k_route for pc in full.pieces if id(pc) not in ids}
         info["ctrl"] = sols[0].ctrl
         info["ctrls"] = [s_.ctrl for s_ in sols]
         # the program's half-plane normals as candidates for the clearance proof of the spline's pieces
@@ -382,7 +386,8 @@ class ConvexBSpline(Method):
                 for k, ob in enumerate(scenario.obstacles):
                     if ob is wob or ob == wob:
                         hints.setdefault(k, []).append(normals[o])
-        return self._checked(full, scenario, info, hints={k: np.concatenate(v) for k, v in hints.items()} or None)
+        return self._checked(full, scenario, info, hints={k: np.concatenate(v) for k, v in hints.items()} or None,
+                             known=known)
 
     @staticmethod
     def _info(infos: list[dict], windows: list[Window], t_ref: float) -> dict[str, Any]:
@@ -454,13 +459,14 @@ class ConvexBSpline(Method):
         return sol, info
 
     def _checked(self, path: Path, scenario: Scenario, info: dict, message: str = "",
-                 hints: dict[int, np.ndarray] | None = None) -> PlanResult:
+                 hints: dict[int, np.ndarray] | None = None, known: dict[int, float] | None = None) -> PlanResult:
         """``path`` as an ok result once verified (``verify``), else "failed" with the numbers (``hints``:
-        candidate half-plane normals per obstacle index for ``verify_path``)."""
+        candidate half-plane normals per obstacle index, ``known``: closed-form curvature maxima per piece id,
+        for ``verify_path``)."""
         mode = self.params["verify"]
         if mode != "certificate":
             if mode == "bound":
-                ok, kmax, clear = verify_path(path, scenario.obstacles, scenario.kappa_max, hints)
+                ok, kmax, clear = verify_path(path, scenario.obstacles, scenario.kappa_max, hints, known)
             else:
                 ok, kmax, clear = verify_exact(path, scenario.obstacles, scenario.kappa_max)
             info.update(verified_max_curvature=kmax, verified_clearance=clear, verify=mode)

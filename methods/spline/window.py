@@ -41,21 +41,31 @@ Units: metres, radians (CCW from +x), curvature 1/m.
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from scenarios import Obstacle, Scenario
 
-from ..g2cbs import GAMMA_STRAIGHT, C2Choice, corner_d, deflection, smooth
+from ..g2cbs import (
+    GAMMA_STRAIGHT,
+    C2Choice,
+    corner_d,
+    deflection,
+    path_from_corners,
+    peak_curvature,
+    smooth,
+    smooth_corners,
+)
 from ..geometry import Line, Path
 from ..geometry.polyline import project_to_polyline
 from ..holding import held_waypoints
 from .common import ray_controls
 
-__all__ = ["Window", "WindowError", "assemble", "assemble_windows", "between", "choose_window", "choose_windows",
-           "end_condition_controls", "route_stations", "point_at_station", "project_to_route",
-           "obstacle_interval", "obstacle_passes", "path_polyline", "DEFAULT_LEAD_FACTOR"]
+__all__ = ["Window", "WindowError", "assemble", "assemble_windows", "assemble_windows_peak", "between",
+           "choose_window", "choose_windows", "end_condition_controls", "route_stations", "point_at_station",
+           "project_to_route", "obstacle_interval", "obstacle_passes", "path_polyline", "DEFAULT_LEAD_FACTOR"]
 
 #: lead before/after the obstacles, in turning radii 1/kappa_max (plus the safety radius)
 DEFAULT_LEAD_FACTOR = 3.0
@@ -224,9 +234,17 @@ def _touching(scenario: Scenario, c2) -> list[tuple[Obstacle, float, float]]:
     return out
 
 
+#: path_polyline's results per path (a plan asks for its reference's polyline several times)
+_POLYLINES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
 def path_polyline(path: Path, per_piece: int = 16) -> np.ndarray:
     """A cheap polyline through a path (m): each line's end points, ``per_piece`` + 1 points uniform in the
-    parameter of every other piece (Bézier t, or arc length for arcs). Needs no arc-length inversion."""
+    parameter of every other piece (Bézier t, or arc length for arcs). Needs no arc-length inversion.
+    Kept per path (read-only; the path's pieces never change)."""
+    cached = _POLYLINES.get(path)
+    if cached is not None and cached[0] == per_piece:
+        return cached[1]
     from ..geometry import Bezier
 
     pts = [np.asarray(path.pieces[0].start, dtype=float)[None]]
@@ -239,32 +257,38 @@ def path_polyline(path: Path, per_piece: int = 16) -> np.ndarray:
             pts.append(piece.point_at(np.linspace(0.0, piece.length, per_piece + 1)[1:]))
     out = np.vstack(pts)
     keep = np.concatenate([[True], np.hypot(*np.diff(out, axis=0).T) > 0.0])
-    return out[keep]
+    out = out[keep]
+    out.flags.writeable = False
+    _POLYLINES[path] = (per_piece, out)
+    return out
 
 
-def _reference_span(scenario: Scenario, reference: Path, s_lo: float, s_hi: float) -> tuple[float, float]:
-    """Route stations where ``reference`` leaves the route before the obstacles and rejoins it after: the
-    runs of reference points off the route polyline (> 1e-6 m scaled) whose stations overlap [s_lo, s_hi]
-    (points from ``path_polyline``; a run is bounded by its last on-route neighbours)."""
+def _reference_stations(scenario: Scenario, reference: Path) -> tuple[np.ndarray, np.ndarray]:
+    """The route stations (m) of the reference's polyline points (``path_polyline``) and whether each is off
+    the route (farther than 1e-6 m, scaled by the coordinates)."""
     W = scenario.waypoints
     pts = path_polyline(reference)
     st, dist = project_to_route(W, pts)
     tol = 1e-6 * max(1.0, float(np.max(np.abs(W))))
-    off = dist > tol
-    lo, hi = s_lo, s_hi
-    i = 0
+    return st, dist > tol
+
+
+def _reference_span(scenario: Scenario, reference: Path, s_lo: float, s_hi: float,
+                    stations: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[float, float]:
+    """Route stations where ``reference`` leaves the route before the obstacles and rejoins it after: the
+    runs of reference points off the route polyline (> 1e-6 m scaled) whose stations overlap [s_lo, s_hi]
+    (points from ``path_polyline``; a run is bounded by its last on-route neighbours). ``stations``: the
+    ``_reference_stations`` of the reference when already computed."""
+    st, off = _reference_stations(scenario, reference) if stations is None else stations
     n = len(off)
-    while i < n:
-        if not off[i]:
-            i += 1
-            continue
-        j = i
-        while j + 1 < n and off[j + 1]:
-            j += 1
-        a, b = float(st[max(i - 1, 0)]), float(st[min(j + 1, n - 1)])
-        if min(a, b) <= s_hi and max(a, b) >= s_lo:
-            lo, hi = min(lo, a, b), max(hi, a, b)
-        i = j + 1
+    edge = np.diff(np.concatenate([[False], off, [False]]).astype(np.int8))
+    first, last = np.nonzero(edge == 1)[0], np.nonzero(edge == -1)[0] - 1  # each run of off points
+    a, b = st[np.maximum(first - 1, 0)], st[np.minimum(last + 1, n - 1)]
+    hit = (np.minimum(a, b) <= s_hi) & (np.maximum(a, b) >= s_lo)
+    lo, hi = s_lo, s_hi
+    if np.any(hit):
+        lo = min(lo, float(np.min(a[hit])), float(np.min(b[hit])))
+        hi = max(hi, float(np.max(a[hit])), float(np.max(b[hit])))
     return lo, hi
 
 
@@ -376,17 +400,17 @@ def _passes(scenario: Scenario, c2) -> list[tuple[Obstacle, float, float]]:
 
 
 def _pass_span(scenario: Scenario, ob: Obstacle, s_lo: float, s_hi: float, reference: Path | None,
-               lead_factor: float) -> tuple[float, float]:
+               lead_factor: float, stations=None) -> tuple[float, float]:
     """Stations of the span of one pass [s_lo, s_hi] (before the held clamp and the corner adjustment): the
     pass of the circle inflated to 2 R + lead_factor / kappa_max that holds it, and the stretch where the
-    reference leaves the route around it."""
+    reference leaves the route around it (``stations``: the reference's ``_reference_stations``)."""
     s_e, s_x = s_lo, s_hi
     big = 2.0 * ob.safety_radius + lead_factor / scenario.kappa_max
     for lo, hi in obstacle_passes(scenario.waypoints, ob.center, big):
         if lo <= s_hi and hi >= s_lo:
             s_e, s_x = min(s_e, lo), max(s_x, hi)
     if reference is not None:
-        r_lo, r_hi = _reference_span(scenario, reference, s_lo, s_hi)
+        r_lo, r_hi = _reference_span(scenario, reference, s_lo, s_hi, stations)
         s_e, s_x = min(s_e, r_lo), max(s_x, r_hi)
     return s_e, s_x
 
@@ -422,12 +446,13 @@ def _held_spans(scenario: Scenario, reference: Path | None, lead_factor: float, 
     d = _corner_ds(W, scenario.kappa_max, c2)
     held = held_waypoints(W, scenario.obstacles, scenario.kappa_max)
     held_idx = np.nonzero(held)[0]
+    stations = _reference_stations(scenario, reference) if reference is not None else None
     spans = []
     for t in passes:
         ob, s_lo, s_hi = t
         what = f"the pass of the route through the safety circle of {ob!r} (stations {s_lo:.4g} m to {s_hi:.4g} m)"
-        s_e, s_x = _held_clamp(cum, d, held_idx, s_lo, s_hi, *_pass_span(scenario, ob, s_lo, s_hi, reference,
-                                                                          lead_factor), what)
+        span = _pass_span(scenario, ob, s_lo, s_hi, reference, lead_factor, stations)
+        s_e, s_x = _held_clamp(cum, d, held_idx, s_lo, s_hi, *span, what)
         s_e, s_x = _adjust(W, cum, d, s_e, s_x, held)
         spans.append([s_e, s_x, [t]])
     spans.sort(key=lambda sp: sp[0])
@@ -534,12 +559,19 @@ def end_condition_controls(window: Window, n_ctrl: int, degree: int = 3,
 
 
 # -- assembly --------------------------------------------------------------------------------------------
-def _smooth_part(points: np.ndarray, kappa_max: float, c2) -> list:
+def _smooth_part(points: np.ndarray, kappa_max: float, c2, peaks: list | None = None) -> list:
+    """The pieces of the G2CBS-smoothed polyline ``points`` (those of ``smooth``); with ``peaks``, each
+    corner's peak curvature (1/m, ``equations.peak_curvature``: the exact maximum of its spirals, errata E5)
+    is appended to it."""
     if len(points) < 2:
         return []
     if len(points) == 2:
         return [Line(points[0], points[1])] if math.hypot(*(points[1] - points[0])) > 0 else []
-    return list(smooth(points, kappa_max, c2).pieces)
+    W = np.asarray(points, dtype=float)
+    corners = smooth_corners(W, kappa_max, c2)
+    if peaks is not None:
+        peaks += [peak_curvature(float(c.gamma), float(c.d), c2) for c in corners]
+    return list(path_from_corners(W, corners).pieces)
 
 
 def assemble(scenario: Scenario, window: Window, spline_path: Path, c2: C2Choice | float = "exact") -> Path:
@@ -567,12 +599,21 @@ def assemble_windows(scenario: Scenario, windows: list[Window], spline_paths: li
                      c2: C2Choice | float = "exact") -> Path:
     """One ``Path`` from disjoint windows in route order (``choose_windows``) and their splines: the
     G2CBS-smoothed route before the first window, between consecutive windows, and after the last."""
+    return assemble_windows_peak(scenario, windows, spline_paths, c2)[0]
+
+
+def assemble_windows_peak(scenario: Scenario, windows: list[Window], spline_paths: list[Path],
+                          c2: C2Choice | float = "exact") -> tuple[Path, float]:
+    """``assemble_windows`` and the largest peak curvature (1/m) of the smoothed route's corners outside the
+    windows (their exact maxima by the closed form of errata E5, ``equations.peak_curvature``; 0 without a
+    corner): what a verification needs of those parts instead of maximising every spiral numerically."""
     if len(windows) != len(spline_paths) or not windows:
         raise ValueError("assemble_windows needs one spline per window, and at least one window")
-    pieces = _smooth_part(windows[0].prefix, scenario.kappa_max, c2)
+    kappa, peaks = scenario.kappa_max, []
+    pieces = _smooth_part(windows[0].prefix, kappa, c2, peaks)
     for k, (w, sp) in enumerate(zip(windows, spline_paths, strict=True)):
         pieces += list(sp.pieces)
         if k + 1 < len(windows):
-            pieces += _smooth_part(between(scenario, w.exit_s, windows[k + 1].entry_s), scenario.kappa_max, c2)
-    pieces += _smooth_part(windows[-1].suffix, scenario.kappa_max, c2)
-    return Path(pieces)
+            pieces += _smooth_part(between(scenario, w.exit_s, windows[k + 1].entry_s), kappa, c2, peaks)
+    pieces += _smooth_part(windows[-1].suffix, kappa, c2, peaks)
+    return Path(pieces), max(peaks, default=0.0)
