@@ -26,8 +26,9 @@ NLP (in a frame with origin at the entry and unit length = the initial guess's l
   zeros. IPOPT starts from it with ``warm_start_init_point``.
 
 Deterministic outcomes: IPOPT stops on its iteration count (``max_iter``) and tolerances, never on the clock,
-and the plan tries a fixed list of initial guesses, so the same scenario gives the same status and path
-whatever the machine's load or the job order. ``max_wall_time`` (default 60 s) is only a hang guard: a solve
+and the plan tries a fixed list of initial guesses until one verifies or the plan's ``iter_budget`` of IPOPT
+iterations is spent, so the same scenario gives the same status and path whatever the machine's load or the
+job order. ``max_wall_time`` (default 60 s) is only a hang guard: a solve
 or a plan past it returns status ``timeout`` (never ``failed``).
 
 Windows follow the route (``locality="local"``, the default): no window contains a held waypoint
@@ -204,6 +205,8 @@ class CasadiBSpline(Method):
                                "the plan returns 'timeout' (results never depend on it below)", low=1e-4,
                                high=3600.0),
         "max_iter": Param(1000, "IPOPT iteration limit per solve", low=1, high=100_000),
+        "iter_budget": Param(2000, "IPOPT iterations per plan (all guesses and rounds): once spent, no further "
+                             "guess is tried (a deterministic bound on a plan's work)", low=1, high=1_000_000),
         "refine_rounds": Param(4, "re-solves after a failed dense verification", low=0, high=20),
         "densify_above": Param(0.02, "a relative curvature overshoot above this switches to doubled collocation",
                                low=0.0, high=10.0),
@@ -305,7 +308,10 @@ class CasadiBSpline(Method):
                     splines.append(res)
                     break
                 last = res
-                if info["ipopt_status"] == "Maximum_WallTime_Exceeded" or time.perf_counter() > guard:
+                if info["iterations"] >= prm["iter_budget"]:
+                    last += f"; the plan's iteration budget ({prm['iter_budget']}) is spent"
+                    break
+                if info.get("ipopt_status") == "Maximum_WallTime_Exceeded" or time.perf_counter() > guard:
                     info["plan_time"] = time.perf_counter() - t_start
                     return PlanResult("timeout", message=f"hang guard: past max_wall_time = {prm['max_wall_time']} "
                                       f"s ({last})", info=info)
