@@ -32,13 +32,17 @@ def frame_origin(scenario: Scenario) -> np.ndarray | None:
     """The origin O (2,) (m) of the frame ``scenario`` is planned in, or None when it is the world frame
     (O = (0, 0)); module docstring."""
     W = scenario.waypoints
-    lo, hi = W.min(axis=0), W.max(axis=0)
-    extent = float(max(hi[0] - lo[0], hi[1] - lo[1], 1.0))
+    if len(W) <= 64:  # plain floats: every plan asks (the same numbers as the array form below)
+        xs, ys = W[:, 0].tolist(), W[:, 1].tolist()
+        xlo, xhi, ylo, yhi = min(xs), max(xs), min(ys), max(ys)
+    else:
+        (xlo, ylo), (xhi, yhi) = W.min(axis=0).tolist(), W.max(axis=0).tolist()
+    extent = max(xhi - xlo, yhi - ylo, 1.0)
     grid = 2.0 ** math.ceil(math.log2(4.0 * extent))
-    o = np.round(0.5 * (lo + hi) / grid) * grid
-    if o[0] == 0.0 and o[1] == 0.0:
+    ox, oy = round(0.5 * (xlo + xhi) / grid) * grid, round(0.5 * (ylo + yhi) / grid) * grid
+    if ox == 0.0 and oy == 0.0:
         return None
-    return o
+    return np.array([float(ox), float(oy)])
 
 
 def to_local(scenario: Scenario, origin: np.ndarray) -> Scenario:

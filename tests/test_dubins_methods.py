@@ -315,7 +315,10 @@ def test_generated_scenarios_ok_with_valid_geometry_or_a_reason(family, n):
             assert res.status in ("ok", "infeasible"), (sc.name, name, res.message)
             if res.status == "ok":
                 check_ok_geometry(res, sc, step=0.02)
-                assert np.array_equal(res.info["waypoints"][[0, -1]], sc.waypoints[[0, -1]])
+                # info's coordinates are in the method's local frame far from the origin (methods.frame):
+                # the translation is exact, so the world waypoints come back bit for bit
+                origin = np.asarray(res.info.get("frame_origin", [0.0, 0.0]))
+                assert np.array_equal(res.info["waypoints"][[0, -1]] + origin, sc.waypoints[[0, -1]])
             else:
                 assert res.message and res.path is None
     assert counts.get("ok", 0) > 0

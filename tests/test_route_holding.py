@@ -16,7 +16,8 @@ from hypothesis import strategies as st
 from benchmark.fidelity import fidelity_metrics, route_criterion
 from methods import get_method
 from methods.g2cbs import corner_d, deflection
-from methods.holding import NEAR_TURNS, held_waypoints, near_obstacles
+from methods.geometry import Path
+from methods.holding import NEAR_TURNS, held_excess, held_tolerances, held_waypoints, near_obstacles
 from methods.spline.window import WindowError, choose_windows, obstacle_passes, route_stations
 from scenarios import Obstacle, Scenario, make_scenario
 
@@ -111,13 +112,35 @@ def test_g2cbs_and_its_followers_pass_every_held_waypoint(family, index):
         if r.status != "ok":
             continue
         if name == "g2cbs":
-            for g in r.info["groups"]:
-                if g["W0_merged"]:
-                    assert not held[g["leg"]]
-                if g["W3_merged"]:
-                    assert not held[g["leg"] + 1]
-            assert all(not held[c["waypoint"]] for c in r.info.get("corner_cuts", []))
+            replaced = [g["leg"] for g in r.info["groups"] if g["W0_merged"] and held[g["leg"]]]
+            replaced += [g["leg"] + 1 for g in r.info["groups"] if g["W3_merged"] and held[g["leg"] + 1]]
+            replaced += [c["waypoint"] for c in r.info.get("corner_cuts", []) if held[c["waypoint"]]]
+            # a held waypoint is replaced only by the fallback, which must still pass it within tolerance
+            assert not replaced or r.info.get("held_fallback"), (sc.name, replaced)
         assert fidelity_metrics(r.path, sc)["route_following"], (name, sc.name)
+
+
+def test_g2cbs_falls_back_to_a_merge_only_within_the_tolerance():
+    """single-00160: the circle comes within 6.36 m of held waypoint 1, too close for a detour that keeps
+    its corner; the merge with it passes the waypoint within its tolerance, so it is taken (and said)."""
+    sc = make_scenario("single", SEED, 160)
+    r = get_method("g2cbs").plan(sc)
+    assert r.status == "ok" and r.info.get("held_fallback")
+    tol = dict(held_tolerances(sc.waypoints, sc.obstacles, sc.kappa_max))
+    assert 1 in tol and r.path.min_distance(sc.waypoints[1]) <= tol[1]
+    assert held_excess(r.path, sc.waypoints, sc.obstacles, sc.kappa_max) <= 0.0
+    # the benchmark's criterion agrees (its default corridor is the same largest safety radius)
+    assert fidelity_metrics(r.path, sc)["route_following"]
+    assert get_method("g2cbs", locality="free").plan(sc).status == "ok"  # the fallback is the free search
+
+
+def test_held_tolerances_closed_form():
+    W = [[0.0, 0.0], [100.0, 0.0], [100.0, 100.0]]
+    (i, tol), = held_tolerances(W, [Obstacle([50.0, 30.0], 4.0, 1.0)], 0.5)
+    cut = 0.5089 * math.tan(math.pi / 4) ** 2 / 0.5  # errata 6: about 0.5089 tan^2(gamma/2) / kappa
+    assert i == 1 and tol == pytest.approx(cut + 5.0 + 1e-6, rel=1e-3)
+    assert held_tolerances(W, [], 0.5)[0][1] == pytest.approx(cut + 2.0 + 1e-6, rel=1e-3)  # w = 1/kappa
+    assert held_excess(Path.from_polyline(W), W, [], 0.5) == pytest.approx(-(cut + 2.0 + 1e-6), rel=1e-3)
 
 
 # -- the spline optimisers on the scenarios whose windows swallowed lanes and corners before ----------------

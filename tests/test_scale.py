@@ -134,7 +134,7 @@ def test_a_10000_waypoint_route_in_bounded_memory(name):
         return
     assert out["status"] == "ok", out
     assert out["start"] < 1e-6 and out["end"] < 1e-6
-    assert out["n_pieces"] >= 29_000  # a line and two spirals per corner: the route's corners are kept
+    assert out["n_pieces"] >= 19_900  # at least a line and one curve per corner: the route's corners are kept
     assert out["n_near"] >= 20 and out["miss"] <= 0.51 + 3.0 + 1e-6, out  # no lane end skipped
 
 

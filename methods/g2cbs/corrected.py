@@ -23,8 +23,10 @@ Construction (``docs/g2cbs-corrected.md`` has the derivation and every departure
 * Locality (``locality="local"``, the default): the detour leaves the route as late and rejoins it as soon
   as it can, as the paper's local detour does. A *held* waypoint (``methods.holding``: interior, farther
   than R + 3/kappa_max from every safety circle's centre) is never merged with W0/W3 nor cut: it keeps its
-  own G2CBS corner, so a survey's lane ends stay on the path. ``locality="free"`` lets the detour merge with
-  or cut any interior waypoint (the behaviour before; shorter paths that may skip a lane end).
+  own G2CBS corner, so a survey's lane ends stay on the path. When no such detour fits, the detour that may
+  merge with or cut a held waypoint is kept if it still passes every held waypoint within its tolerance
+  (``methods.holding.held_excess``; ``info["held_fallback"]``). ``locality="free"`` lets the detour merge
+  with or cut any interior waypoint (the behaviour before; shorter paths that may skip a lane end).
 
 Modules: ``route`` (one planning pass: checks, crossings, groups' candidates, corner cuts), ``groups``
 (grouping, windows, sides, candidates, assembly), ``detour`` (the closed-form placement of one detour),
@@ -40,7 +42,7 @@ import numpy as np
 from scenarios import Scenario
 
 from ..base import Capabilities, Method, Param, PlanResult
-from ..holding import held_waypoints
+from ..holding import held_excess, held_flags
 from .chains import chain_table, save_scalar
 from .errors import AvoidanceInfeasible
 from .route import Avoidance, plan_route
@@ -69,8 +71,25 @@ def plan_avoidance(scenario: Scenario, side: str = "paper", d_policy: str = "min
         raise ValueError(f"locality must be one of {_LOCALITY}, got {locality!r}")
     W = np.array(scenario.waypoints, dtype=float)
     kappa = float(scenario.kappa_max)
-    held = held_waypoints(W, scenario.obstacles, kappa).tolist() if locality == "local" else [False] * len(W)
-    return plan_route(W, scenario.obstacles, kappa, side, d_policy, c2, held=held)
+    if locality == "free":
+        return plan_route(W, scenario.obstacles, kappa, side, d_policy, c2)
+    try:
+        return plan_route(W, scenario.obstacles, kappa, side, d_policy, c2, hold=True)
+    except AvoidanceInfeasible as local_fail:
+        if not any(held_flags(W, scenario.obstacles, kappa)):
+            raise
+        # fallback: a detour that may merge with or cut a held waypoint, kept when it still passes every
+        # held waypoint within its tolerance (methods.holding.held_excess)
+        try:
+            av = plan_route(W, scenario.obstacles, kappa, side, d_policy, c2)
+        except AvoidanceInfeasible:
+            raise local_fail from None
+        excess = held_excess(av.path(), W, scenario.obstacles, kappa)
+        if excess > 0.0:
+            raise AvoidanceInfeasible(f"{local_fail.reason}; a detour replacing a held waypoint exists but "
+                                      f"misses it by {excess:.3g} m beyond its tolerance") from None
+        av.info["held_fallback"] = True
+        return av
 
 
 def avoidance_waypoints(scenario: Scenario, **params) -> tuple[np.ndarray, dict]:

@@ -15,6 +15,7 @@ import numpy as np
 
 from ..geometry import Path
 from ..geometry.polyline import first_crossing
+from ..holding import held_flags
 from .bounds import segment_distance
 from .certify import CLEAR_TOL, Smoothed, certify, check_curvature, d_at_vertices, max_fit
 from .chains import chain_table
@@ -74,10 +75,11 @@ class _Absorb(Exception):
 
 
 def _route(W: np.ndarray, obstacles, kappa: float, side_mode: str, d_policy: str, c2: str,
-           held: list[bool]) -> Route:
+           held: list[bool] | None, hold: bool) -> Route:
     """The route's context, after its own checks: its corners smooth (no U-turn, every leg holds them) and
     its first and last waypoints lie outside every safety circle (``AvoidanceInfeasible`` otherwise).
-    ``held[i]``: waypoint i keeps its own corner (no merge, no cut; ``methods.holding``)."""
+    ``held[i]``: waypoint i keeps its own corner (no merge, no cut); None: ``methods.holding``'s held
+    waypoints when ``hold``, else none."""
     Wl = W.tolist()
     try:
         frames, d = min_distances(Wl, kappa, constants(c2)[3])  # kappa: the scenario's, validated
@@ -95,8 +97,10 @@ def _route(W: np.ndarray, obstacles, kappa: float, side_mode: str, d_policy: str
             if math.hypot(Wl[end][0] - cx, Wl[end][1] - cy) < R:
                 raise AvoidanceInfeasible(f"route {'start' if end == 0 else 'end'} waypoint lies inside the "
                                           f"safety circle of obstacle {k}")
-    return Route(W, Wl, Frames(W), circles, [0.0, *[f[0] for f in frames], 0.0], d, chain_table(c2), kappa,
-                 side_mode, d_policy, c2, tuple(held))
+    gam = [0.0, *[f[0] for f in frames], 0.0]
+    if held is None:
+        held = held_flags(Wl, circles, kappa, gam[1:-1]) if hold else [False] * n
+    return Route(W, Wl, Frames(W), circles, gam, d, chain_table(c2), kappa, side_mode, d_policy, c2, tuple(held))
 
 
 def _crossings(route: Route) -> tuple[dict[int, list[int]], list[tuple[int, int]]]:
@@ -125,11 +129,12 @@ def _crossings(route: Route) -> tuple[dict[int, list[int]], list[tuple[int, int]
 
 
 def plan_route(W: np.ndarray, obstacles, kappa: float, side_mode: str, d_policy: str, c2: str,
-               depth: int = 0, held: list[bool] | None = None) -> Avoidance:
+               depth: int = 0, held: list[bool] | None = None, hold: bool = False) -> Avoidance:
     """The certified construction for the route W (N, 2) (m) and ``obstacles``; raises
     ``AvoidanceInfeasible`` with the reason. ``depth``: how many corner cuts led here; ``held[i]``: waypoint i
-    may be neither merged with a detour's W0/W3 nor cut (default: none held)."""
-    route = _route(W, obstacles, kappa, side_mode, d_policy, c2, [False] * len(W) if held is None else held)
+    may be neither merged with a detour's W0/W3 nor cut; when None, the route's held waypoints
+    (``methods.holding``) if ``hold``, else none."""
+    route = _route(W, obstacles, kappa, side_mode, d_policy, c2, held, hold)
     per_leg, corner_conflicts = _crossings(route)
     if corner_conflicts:
         return _cut_corner_and_replan(route, obstacles, depth, corner_conflicts, "the safety circle crosses two legs")

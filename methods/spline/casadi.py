@@ -59,7 +59,15 @@ from scenarios import Scenario
 from ..base import Capabilities, Method, Param, PlanResult
 from ..g2cbs import SmoothingError
 from ..geometry import Path, basis_matrix, bspline_to_path, clamped_knots
-from .common import CLEARANCE_TOL, KAPPA_RTOL, ReferencePath, detour_points, no_obstacle_result, ray_controls
+from .common import (
+    CLEARANCE_TOL,
+    KAPPA_RTOL,
+    ReferencePath,
+    detour_points,
+    held_fallback,
+    no_obstacle_result,
+    ray_controls,
+)
 from .window import (
     Window,
     WindowError,
@@ -286,12 +294,26 @@ class CasadiBSpline(Method):
         t_start = time.perf_counter()
         prm = self.params
         reference = self._reference(scenario) if self._reference is not None else None
+        local = prm["locality"] == "local"
         try:
-            wins = choose_windows(scenario, reference, prm["lead_factor"], hold=prm["locality"] == "local")
+            wins = choose_windows(scenario, reference, prm["lead_factor"], hold=local)
         except WindowError as exc:
-            return PlanResult("infeasible", message=str(exc))
-        if not wins:
-            return no_obstacle_result(scenario)
+            res = PlanResult("infeasible", message=str(exc))
+            wins = None
+        else:
+            if not wins:
+                return no_obstacle_result(scenario)
+            res = self._plan_windows(scenario, wins, reference, t_start)
+        if local and res.status in ("infeasible", "failed"):
+            return held_fallback(scenario, res, wins, lambda: choose_windows(scenario, reference, prm["lead_factor"],
+                                                                              hold=False),
+                                 lambda w: self._plan_windows(scenario, w, reference, t_start))
+        return res
+
+    def _plan_windows(self, scenario: Scenario, wins: list[Window], reference: Path | None,
+                      t_start: float) -> PlanResult:
+        """The splines of the windows ``wins``, assembled and verified (or why not)."""
+        prm = self.params
         info: dict[str, Any] = {"windows": [(w.entry.tolist(), w.exit.tolist()) for w in wins],
                                 "n_obstacles": sum(len(w.obstacles) for w in wins), "attempts": [],
                                 "iterations": 0, "solver_time": 0.0, "reference": reference is not None,

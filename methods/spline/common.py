@@ -8,6 +8,7 @@ Units: metres, radians (CCW from +x), curvature 1/m.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -17,12 +18,13 @@ from scenarios import Scenario
 from ..base import ParameterError, PlanResult
 from ..g2cbs import SmoothingError, smooth
 from ..geometry import Path
+from ..holding import held_excess
 
 if TYPE_CHECKING:
     from .window import Window
 
-__all__ = ["CLEARANCE_TOL", "KAPPA_RTOL", "ReferencePath", "detour_points", "no_obstacle_result", "ray_controls",
-           "unit", "verify_exact"]
+__all__ = ["CLEARANCE_TOL", "KAPPA_RTOL", "ReferencePath", "detour_points", "held_fallback", "no_obstacle_result",
+           "ray_controls", "unit", "verify_exact"]
 
 #: an optimiser returns ok only for a path whose exact maximum curvature is at most kappa_max (1 + KAPPA_RTOL)
 #: and whose exact clearance to every safety circle is at least -CLEARANCE_TOL (m): the benchmark's own
@@ -83,6 +85,34 @@ def no_obstacle_result(scenario: Scenario, c2: str = "exact") -> PlanResult:
         return PlanResult("failed", None, f"the smoothed route fails the check: max curvature {kmax:.12g} 1/m "
                           f"(kappa_max {scenario.kappa_max}), clearance {clear:.3g} m", info)
     return PlanResult("ok", path, "no obstacle touches the route: the G2CBS-smoothed route", info)
+
+
+def held_fallback(scenario: Scenario, local: PlanResult, local_windows: list | None,
+                  free_windows: Callable[[], list], plan: Callable[[list], PlanResult]) -> PlanResult:
+    """The fallback of both optimisers when the windows that keep the held waypoints (``locality="local"``)
+    give no path: the windows that may contain them (``free_windows()``; skipped when they are the same
+    spans, or none), planned by ``plan``, kept when the path passes every held waypoint within its tolerance
+    (``methods.holding.held_excess``; ``info["held_fallback"]``); otherwise the local result, its message
+    saying what the fallback gave."""
+    from .window import WindowError
+
+    try:
+        wins = free_windows()
+    except WindowError:
+        return local
+    spans = [(w.entry_s, w.exit_s) for w in wins]
+    if not wins or (local_windows is not None and spans == [(w.entry_s, w.exit_s) for w in local_windows]):
+        return local
+    alt = plan(wins)
+    if alt.status != "ok":
+        return local
+    excess = held_excess(alt.path, scenario.waypoints, scenario.obstacles, scenario.kappa_max)
+    if excess > 0.0:
+        return PlanResult(local.status, None, f"{local.message}; windows containing held waypoints give a path "
+                          f"missing one by {excess:.3g} m beyond its tolerance", local.info)
+    alt.info["held_fallback"] = True
+    alt.info["local_message"] = local.message
+    return alt
 
 
 def ray_controls(entry, t_entry, exit_, t_exit, a) -> tuple[list, list]:

@@ -116,7 +116,7 @@ from ..g2cbs import SmoothingError
 from ..geometry import Path, basis_matrix, clamped_knots, unchecked
 from ..geometry.bspline import bezier_control_points
 from .certificate import certified, refined, span_parameters, verify_path
-from .common import ReferencePath, detour_points, no_obstacle_result, verify_exact
+from .common import ReferencePath, detour_points, held_fallback, no_obstacle_result, verify_exact
 from .guide import Guide, guide_from_path, mirror
 from .program import ProgramCache
 from .window import Window, WindowError, assemble_windows_peak, choose_window, choose_windows
@@ -343,20 +343,34 @@ class ConvexBSpline(Method):
         t0 = time.perf_counter()
         ref = self._reference(scenario)
         t_ref = time.perf_counter() - t0
+        ref_guide = Guide(ref) if ref is not None else None
+
+        def free_windows() -> list[Window]:
+            one = choose_window(scenario, ref, lead_factor=p["lead_factor"], c2=p["c2"])
+            return [] if one is None else [one]
+
+        local = p["locality"] == "local"
         try:
-            if p["locality"] == "local":
-                windows = choose_windows(scenario, ref, lead_factor=p["lead_factor"], c2=p["c2"], hold=True)
-            else:
-                one = choose_window(scenario, ref, lead_factor=p["lead_factor"], c2=p["c2"])
-                windows = [] if one is None else [one]
+            windows = choose_windows(scenario, ref, lead_factor=p["lead_factor"], c2=p["c2"], hold=True) if local \
+                else free_windows()
         except WindowError as e:
-            return PlanResult("infeasible", message=f"no avoidance window: {e}")
-        if not windows:  # nothing to avoid: the G2CBS-smoothed route
-            return no_obstacle_result(scenario, p["c2"])
+            res, windows = PlanResult("infeasible", message=f"no avoidance window: {e}"), None
+        else:
+            if not windows:  # nothing to avoid: the G2CBS-smoothed route
+                return no_obstacle_result(scenario, p["c2"])
+            res = self._plan_windows(scenario, windows, ref_guide, t_ref)
+        if local and res.status in ("infeasible", "failed"):
+            return held_fallback(scenario, res, windows, free_windows,
+                                 lambda w: self._plan_windows(scenario, w, ref_guide, t_ref))
+        return res
+
+    def _plan_windows(self, scenario: Scenario, windows: list[Window], ref_guide: Guide | None,
+                      t_ref: float) -> PlanResult:
+        """The certified splines of the windows, assembled and verified (or why not)."""
+        p = self.params
         # a fresh solve state per plan: the programs' compiled maps are kept, every Clarabel solver is rebuilt
         # on its first solve of this plan, so the result does not depend on the plans before it
         self._solver.reset()
-        ref_guide = Guide(ref) if ref is not None else None
         sols, infos = [], []
         for k, window in enumerate(windows):
             sol, info = self._solve_one(scenario, window, ref_guide)

@@ -247,11 +247,12 @@ def _adjust(W: np.ndarray, cum: np.ndarray, d: np.ndarray, s_e: float, s_x: floa
     (``held``) is never dropped: ``WindowError`` when that would be needed (its leg cannot hold its corner
     and the window's end). A U-turn next to the window (no G2CBS corner fits it) raises ``WindowError``."""
     total = float(cum[-1])
+    slack = 0.0 if held is None else 1e-12 * max(1.0, total)  # the round-off of a clamp at a zone's end
     # entry: at least d_j after the waypoint W_j that starts its leg, else move to d_j before W_j
     s_e = max(s_e, 0.0)
     while True:
         _, j = point_at_station(W, s_e, "after")
-        if s_e - cum[j] >= d[j] or j == 0:
+        if s_e - cum[j] >= d[j] - slack or j == 0:
             break
         if not math.isfinite(d[j]):
             raise WindowError(f"waypoint {j} is a U-turn next to the avoidance window: no G2CBS corner fits")
@@ -261,7 +262,7 @@ def _adjust(W: np.ndarray, cum: np.ndarray, d: np.ndarray, s_e: float, s_x: floa
     s_x = min(s_x, total)
     while True:
         _, j = point_at_station(W, s_x, "before")
-        if cum[j + 1] - s_x >= d[j + 1] or j == len(W) - 2:
+        if cum[j + 1] - s_x >= d[j + 1] - slack or j == len(W) - 2:
             break
         if not math.isfinite(d[j + 1]):
             raise WindowError(f"waypoint {j + 1} is a U-turn next to the avoidance window: no G2CBS corner fits")
@@ -348,9 +349,10 @@ def _held_clamp(cum: np.ndarray, d: np.ndarray, held_idx: np.ndarray, s_lo: floa
     if j != i:  # a held waypoint on the pass (only for a pass of the smoothed corner cut, or a point pass)
         k = int(held_idx[min(i, j)])
         raise WindowError(f"{what} spans held waypoint {k}: the window may not replace it")
-    eps = 1e-9 * max(1.0, float(cum[-1]))  # round-off room, so that _adjust sees the corner zone left free
-    lo = float(cum[held_idx[i - 1]] + d[held_idx[i - 1]]) + eps if i > 0 else 0.0
-    hi = float(cum[held_idx[j]] - d[held_idx[j]]) - eps if j < len(held_idx) else float(cum[-1])
+    # exactly at the corner zone's end (no sliver of line between the spline and the corner's spiral;
+    # _adjust allows the round-off of this subtraction)
+    lo = float(cum[held_idx[i - 1]] + d[held_idx[i - 1]]) if i > 0 else 0.0
+    hi = float(cum[held_idx[j]] - d[held_idx[j]]) if j < len(held_idx) else float(cum[-1])
     if lo > s_lo or hi < s_hi:
         k = int(held_idx[i - 1]) if lo > s_lo else int(held_idx[j])
         raise WindowError(f"{what} reaches into the G2CBS corner zone of held waypoint {k} (d = {d[k]:.4g} m): "
