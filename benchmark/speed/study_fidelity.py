@@ -1,5 +1,5 @@
 """Route fidelity of every method on the default run's scenarios: replan each job of the default config in one
-process (the jobs of ``/benchmark/configs/default.toml``: paper, degenerate, 500 single, 100 lawnmower, 50
+process (the jobs of ``benchmark/configs/default.toml``: paper, degenerate, 500 single, 100 lawnmower, 50
 multi at seed 20261212) and record, per path, its status, length, the harness's metrics (``path_metrics``:
 curvature, clearance, folds, ends, joints) and the route-fidelity columns (``benchmark.fidelity``); a path is
 *valid* when ok, within the deciding groups' checks, G1 (position gap <= 1e-6 m, heading jump <= 1e-6 rad)

@@ -213,8 +213,9 @@ class CasadiBSpline(Method):
                                "the plan returns 'timeout' (results never depend on it below)", low=1e-4,
                                high=3600.0),
         "max_iter": Param(1000, "IPOPT iteration limit per solve", low=1, high=100_000),
-        "iter_budget": Param(2000, "IPOPT iterations per plan (all guesses and rounds): once spent, no further "
-                             "guess is tried (a deterministic bound on a plan's work)", low=1, high=1_000_000),
+        "iter_budget": Param(1500, "IPOPT iterations per window set (all guesses and rounds): once spent, no "
+                             "further solve is started (a deterministic bound on a plan's work: at most "
+                             "iter_budget + max_iter iterations)", low=1, high=1_000_000),
         "refine_rounds": Param(4, "re-solves after a failed dense verification", low=0, high=20),
         "densify_above": Param(0.02, "a relative curvature overshoot above this switches to doubled collocation",
                                low=0.0, high=10.0),
@@ -331,7 +332,8 @@ class CasadiBSpline(Method):
                     break
                 last = res
                 if info["iterations"] >= prm["iter_budget"]:
-                    last += f"; the plan's iteration budget ({prm['iter_budget']}) is spent"
+                    if "budget" not in last:
+                        last += f"; the plan's iteration budget ({prm['iter_budget']}) is spent"
                     break
                 if info.get("ipopt_status") == "Maximum_WallTime_Exceeded" or time.perf_counter() > guard:
                     info["plan_time"] = time.perf_counter() - t_start
@@ -367,6 +369,9 @@ class CasadiBSpline(Method):
         dense = False
         reason = ""
         for rnd in range(prm["refine_rounds"] + 1):
+            if info["iterations"] >= prm["iter_budget"]:
+                spent = f"the plan's iteration budget ({prm['iter_budget']}) is spent"
+                return f"{reason}; {spent}" if reason else spent
             p = np.concatenate([e_n, te, x_n, tx, [kb, kappa * L, prm["v_min"] ** 2, prm["curvature_weight"], 1.0],
                                 np.column_stack([centres, pad]).ravel()])
             sol = nlp.solve(z, p, lam_x, lam_g)
