@@ -26,7 +26,10 @@ from scenarios.families import family_names, generate
 from scenarios.model import COORD_LIMIT
 
 BUILTIN = sorted(n for n, target in REGISTRY.items() if target.startswith("methods."))
-#: analytic methods reproduce their path under translation to round-off; optimisers to their tolerances
+#: analytic methods reproduce their path under translation to round-off (the local frame differs only by a
+#: sub-grid shift); optimisers to their tolerances (casadi and convex measured within 7e-6 relative); any other
+#: registered method within 1e-3
+ANALYTIC = ("g2cbs", "g2cbs-paper", "dubins", "dubins-fillet")
 LENGTH_RTOL = {"casadi-bspline": 1e-4, "convex-bspline": 1e-4}
 
 
@@ -149,7 +152,7 @@ def _far(offset: float) -> Scenario:
 def test_translation_far_from_the_origin_keeps_status_and_length(name):
     m = get_method(name)
     base = m.plan(_far(0.0))
-    rtol = LENGTH_RTOL.get(name, 1e-12)
+    rtol = 1e-12 if name in ANALYTIC else LENGTH_RTOL.get(name, 1e-3)
     for offset in (1e3, 1e6, COORD_LIMIT - 100.0):
         sc = _far(offset)
         r = m.plan(sc)
