@@ -6,6 +6,7 @@
                  [--track/--no-track] [--time-limit S] [--import MODULE ...]
     uuvbench report RUN_DIR
     uuvbench case NAME --plot FILE [--method M ...]
+    uuvbench encounter NAME [--method M] [--range D] [--plot FILE] [--half-angle DEG] [--latency S] [--sigma M]
 
 Exit codes: 0 all fine, 2 some jobs ended in error or timeout, 1 the harness itself failed.
 """
@@ -46,6 +47,9 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("name")
     c.add_argument("--plot", required=True, help="output image file")
     c.add_argument("--method", nargs="+", dest="methods", help="methods to draw (default: casefig's default)")
+    from .cli_encounter import add_parser as add_encounter  # issue 16: one sonar encounter
+
+    add_encounter(sub)
     return p
 
 
@@ -152,13 +156,19 @@ def _case(args) -> int:
     return 0
 
 
+def _encounter(args) -> int:
+    from .cli_encounter import run_verb
+
+    return run_verb(args)
+
+
 def main(argv: list[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
     except SystemExit as e:  # argparse exits 2 on a usage error; 2 means "some jobs failed" here
         return 0 if e.code in (0, None) else 1
     try:
-        return {"list": _list, "run": _run, "report": _report, "case": _case}[args.verb](args)
+        return {"list": _list, "run": _run, "report": _report, "case": _case, "encounter": _encounter}[args.verb](args)
     except KeyboardInterrupt:
         print("uuvbench: interrupted; rerun with --resume to continue", file=sys.stderr)
         return 1

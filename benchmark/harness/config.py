@@ -30,7 +30,8 @@ DEFAULT_CONFIG: dict[str, Any] = tomllib.loads((FsPath(__file__).resolve().paren
                                                .read_text(encoding="utf-8"))
 
 _TOP = set(DEFAULT_CONFIG)
-_SUB = {k: set(v) for k, v in DEFAULT_CONFIG.items() if isinstance(v, dict) and k not in ("families", "metrics")}
+_SUB = {k: set(v) for k, v in DEFAULT_CONFIG.items()
+        if isinstance(v, dict) and k not in ("families", "metrics", "encounter")}
 
 
 def _imports(cfg: dict) -> None:
@@ -53,6 +54,18 @@ def _metrics(cfg: dict) -> None:
         cfg["metrics"] = metric_settings(**given)
     except ValueError as e:
         raise ConfigError(f"[metrics]: {e}") from None
+
+
+def _encounter(cfg: dict) -> None:
+    """The ``[encounter]`` section (issue 16), checked and completed by ``encounter_jobs.encounter_settings``."""
+    from .encounter_jobs import encounter_settings
+
+    if not isinstance(cfg["encounter"], dict):
+        raise ConfigError(f"[encounter] must be a table, got {cfg['encounter']!r}")
+    try:
+        cfg["encounter"] = encounter_settings(cfg["encounter"])
+    except ValueError as e:
+        raise ConfigError(f"[encounter]: {e}") from None
 
 
 def _families(cfg: dict) -> None:
@@ -101,6 +114,7 @@ def normalise(cfg: dict) -> dict:
     cfg = merge(DEFAULT_CONFIG, cfg)
     _imports(cfg)
     _metrics(cfg)
+    _encounter(cfg)
     for sec, keys in _SUB.items():
         bad = set(cfg[sec]) - keys
         if bad:

@@ -33,7 +33,9 @@ def job_id(method: str, params_json: str, family: str, seed: int, index: int, ov
 class Job:
     """One (method, scenario, replicate). ``params_json``: the method's full parameter dict as JSON;
     ``overrides_json``: the family's generator overrides; ``module``: imported by the worker first;
-    ``track``: run the tracking metrics; ``keep_path``: store a sampled path in the row."""
+    ``track``: run the tracking metrics; ``keep_path``: store a sampled path in the row; ``encounter``: the
+    encounter parameters as JSON for a job of an encounter family (``benchmark.harness.encounter_jobs``; "" for
+    a plan job)."""
 
     job_id: str
     method: str
@@ -47,6 +49,7 @@ class Job:
     module: str | None = None
     track: bool = False
     keep_path: bool = False
+    encounter: str = ""
 
 
 @dataclass(frozen=True)
@@ -102,7 +105,10 @@ def build_jobs(cfg: dict, specs: list[MethodSpec]) -> list[Job]:
     """Every job of the config: each method on each scenario of each family, ``replicates`` times.
 
     Whether a method attempts a scenario is its own declared scope (``Method.skip``), asked by the worker
-    per scenario: a declined job is a row with status ``skipped`` and the reason, never a failure."""
+    per scenario: a declined job is a row with status ``skipped`` and the reason, never a failure. A family of
+    kind ``encounter`` gives one job per detection range of ``[encounter]`` instead (``expand_encounter``)."""
+    from .encounter_jobs import expand_encounter
+
     jobs: list[Job] = []
     seed = int(cfg["seed"])
     track_first, track_all = int(cfg["tracking"]["first"]), set(cfg["tracking"]["all_of"])
@@ -111,6 +117,7 @@ def build_jobs(cfg: dict, specs: list[MethodSpec]) -> list[Job]:
     for family in cfg["families"]:
         overrides = _json(cfg["families"][family].get("params", {}))
         indices = _family_indices(cfg, family)
+        encounter = get_family(family).kind == "encounter"
         for spec in specs:
             pj = _json(spec.params)
             for i in indices:
@@ -118,6 +125,6 @@ def build_jobs(cfg: dict, specs: list[MethodSpec]) -> list[Job]:
                 keep = family in keep_all or i < keep_first
                 for r in range(int(cfg["replicates"])):
                     jid = job_id(spec.name, pj, family, seed, i, overrides, r)
-                    jobs.append(Job(jid, spec.name, spec.label, pj, family, seed, i, r, overrides, spec.module,
-                                    tracked, keep))
+                    job = Job(jid, spec.name, spec.label, pj, family, seed, i, r, overrides, spec.module, tracked, keep)
+                    jobs.extend(expand_encounter(job, cfg["encounter"]) if encounter else (job,))
     return jobs

@@ -69,7 +69,7 @@ def _fix_lists(df: pd.DataFrame) -> pd.DataFrame:
 
 
 #: config keys that change what a row contains; a resumed run must agree with the first on all of them
-_ROW_KEYS = ("seed", "replicates", "track", "timing", "metrics", "tracking", "paths", "time_limit")
+_ROW_KEYS = ("seed", "replicates", "track", "timing", "metrics", "tracking", "paths", "time_limit", "encounter")
 
 
 def _check_resumable(manifest_path, cfg) -> None:

@@ -108,9 +108,12 @@ def scenario_columns(sc: Scenario) -> dict[str, Any]:
 
 
 def _identity(job: Job, settings: WorkerSettings) -> dict[str, Any]:
+    from .encounter_jobs import encounter_identity
+
     return {"job_id": job.job_id, "method": job.method, "method_label": job.label,
             "method_params": job.params_json, "family": job.family, "index": job.index, "seed": job.seed,
-            "replicate": job.replicate, "overrides": job.overrides_json, "tracked": job.track}
+            "replicate": job.replicate, "overrides": job.overrides_json, "tracked": job.track,
+            **encounter_identity(job)}
 
 
 def _provenance(settings: WorkerSettings) -> dict[str, Any]:
@@ -233,6 +236,10 @@ def run_job(job: Job, settings: WorkerSettings) -> dict[str, Any]:
     inst, setup_time, err = _instance(job, settings, guard, dead)
     if inst is None:
         return error_row(job, "timeout" if "exceeded" in err else "error", err, settings, sc)
+    if job.encounter:  # issue 16: an encounter family's job flies the encounter instead of plan + metrics
+        from .encounter_jobs import encounter_job_row
+
+        return encounter_job_row(job, settings, sc, inst, setup_time)
 
     def failed(status: str, message: str) -> dict[str, Any]:
         r = error_row(job, status, message, settings, sc)

@@ -3,7 +3,9 @@
 Tables: ``benchmark.report.tables`` (``table_methods.csv``, ``table_paired.csv``, ``table_degenerate.csv``,
 ``table_strata.csv``); Markdown: ``benchmark.report.markdown``; figures (PNG: plan-time box plot (log),
 length-ratio and clearance distributions, every method's path on six representative scenarios, their
-curvature profiles): ``benchmark.report.figures``; the tracking section: ``benchmark.report.tracking``.
+curvature profiles): ``benchmark.report.figures``; the tracking section: ``benchmark.report.tracking``; the
+encounter section (rows of kind ``encounter``, issue 16; the plan tables leave them out):
+``benchmark.report.encounter``.
 Column names, units and validity: the metric registry (``benchmark.metrics.registry``).
 """
 
@@ -17,6 +19,7 @@ import pandas as pd
 
 from benchmark.plugins import import_modules
 
+from .encounter import encounter_section, split_rows
 from .markdown import summary_md
 from .tables import degenerate_table, load_runs, method_table, paired_table, strata_table
 
@@ -60,7 +63,7 @@ def _plugins(man: dict) -> None:
 def write_report(run_dir: str | FsPath, figures: bool = True) -> FsPath:
     """Write the tables, figures and ``summary.md`` of a run; returns the summary's path."""
     out = FsPath(run_dir)
-    df = load_runs(out)
+    df, enc = split_rows(load_runs(out))  # encounter rows (issue 16) have their own section
     try:
         man = json.loads((out / "manifest.json").read_text())
     except (OSError, ValueError):
@@ -76,5 +79,7 @@ def write_report(run_dir: str | FsPath, figures: bool = True) -> FsPath:
         figs = write_figures(df, out)
     track_note = _tracking_section(df, out)
     p = out / "summary.md"
-    p.write_text(summary_md(df, tables, man, figs, track_note, _strata_labels), encoding="utf-8")
+    text = summary_md(df, tables, man, figs, track_note, _strata_labels)
+    text += encounter_section(enc, out, man, figures)
+    p.write_text(text, encoding="utf-8")
     return p

@@ -19,8 +19,14 @@ import numpy as np
 
 from ..model import Scenario, ScenarioError
 
-__all__ = ["Family", "register_family", "unregister_family", "get_family", "family_names", "family_size",
-           "make_scenario", "generate", "scenario_seed"]
+__all__ = ["FAMILY_KINDS", "Family", "register_family", "unregister_family", "get_family", "family_names",
+           "family_size", "make_scenario", "generate", "scenario_seed"]
+
+
+#: what the harness does with a family's scenarios: ``plan`` (each method plans it once, the path is graded by
+#: ``benchmark.metrics``) or ``encounter`` (the sonar encounter of ``benchmark.sim.encounter``: the vehicle flies
+#: the route, detects the obstacles and replans on the move, one row per detection range; issue 16)
+FAMILY_KINDS = ("plan", "encounter")
 
 
 @dataclass(frozen=True)
@@ -32,6 +38,7 @@ class Family:
     parameter with its default; a run's ``params`` override them by name). Fixed families give ``fixed``
     (``fixed(index) -> Scenario``) and ``count`` (``count() -> int``, the number of scenarios) and take no
     parameters. ``default_n``: how many scenarios of a random family a run takes when its config gives no n.
+    ``kind``: one of ``FAMILY_KINDS`` (``plan`` unless the family is made for the encounter).
     """
 
     name: str
@@ -42,6 +49,7 @@ class Family:
     fixed: Callable[[int], Scenario] | None = None
     count: Callable[[], int] | None = None
     default_n: int = 20
+    kind: str = "plan"
 
     def __post_init__(self):
         if not (isinstance(self.name, str) and self.name and self.name == self.name.strip()):
@@ -50,6 +58,8 @@ class Family:
             raise ScenarioError(f"family {self.name!r}: family_id must be an integer >= 0, got {self.family_id!r}")
         if (self.draw is None) == (self.fixed is None):
             raise ScenarioError(f"family {self.name!r} needs exactly one of draw (random) or fixed (listed)")
+        if self.kind not in FAMILY_KINDS:
+            raise ScenarioError(f"family {self.name!r}: kind must be one of {list(FAMILY_KINDS)}, got {self.kind!r}")
         if self.fixed is not None and self.count is None:
             raise ScenarioError(f"fixed family {self.name!r} needs count()")
         object.__setattr__(self, "defaults", MappingProxyType(dict(self.defaults)))

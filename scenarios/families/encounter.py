@@ -147,4 +147,4 @@ def _draw(rng, p: dict, name: str, meta: dict) -> Scenario:
 
 
 FAMILY = Family("encounter", 16, "vehicle-flyable 2-5 waypoint route, one obstacle (radius 3-30 m) on a leg",
-                draw=_draw, defaults=DEFAULTS, default_n=20)
+                draw=_draw, defaults=DEFAULTS, default_n=20, kind="encounter")

@@ -73,4 +73,4 @@ def _draw(rng, p: dict, name: str, meta: dict) -> Scenario:
 
 
 FAMILY = Family("encounter-survey", 17, "vehicle-flyable lawnmower survey with 1-3 obstacles on its lanes",
-                draw=_draw, defaults=DEFAULTS, default_n=10)
+                draw=_draw, defaults=DEFAULTS, default_n=10, kind="encounter")
