@@ -21,10 +21,10 @@ from benchmark.cli import main
 from benchmark.harness.config import DEFAULT_CONFIG, ConfigError, normalise
 from benchmark.harness.encounter_jobs import RANGES, encounter_params, encounter_settings
 from benchmark.harness.jobs import build_jobs, job_id, resolve_methods
-from benchmark.report.encounter import required_table, split_rows, success_table
+from benchmark.report.encounter import required_table, split_rows, success_figure, success_table
 from benchmark.sim.encounter import run_encounter
 from benchmark.sim.encounter_cases import scaled_paper_cases
-from benchmark.sim.encounter_metrics import ROW_DOC
+from benchmark.sim.encounter_metrics import ROW_DOC, wilson_interval
 from methods import get_method
 from scenarios import ScenarioError
 from scenarios.families import FAMILY_KINDS, Family, family_names, generate, get_family, make_scenario
@@ -255,6 +255,30 @@ def test_success_table_intervals_and_skips():
     assert by.loc[60.0, "low"] == pytest.approx(4 / (4 + z2), abs=1e-12) and by.loc[60.0, "high"] == 1.0
     rq = required_table(st).iloc[0]
     assert rq["required"] == 60.0 and rq["at_successes"] == 4 and math.isinf(rq["safety_required"])
+
+
+def test_wilson_interval_holds_the_share_exactly_at_the_ends():
+    for n in range(1, 301):
+        assert wilson_interval(0, n)[0] == 0.0 and wilson_interval(n, n)[1] == 1.0
+        for k in range(0, n + 1, max(1, n // 7)):
+            lo, hi = wilson_interval(k, n)
+            assert lo <= k / n <= hi
+
+
+def test_success_figure_with_every_share_and_empty_groups(tmp_path):
+    """k = 0 and k = n for many n (the ends of Wilson's interval), and a method with no rows (all skipped)."""
+    rows = []
+    for n in range(1, 31):
+        for D, k in ((20.0, 0), (40.0, n)):
+            lo, hi = wilson_interval(k, n)
+            rows.append({"family": "f", "method": f"m{n:02d}", "sonar_range": D, "n": n, "skipped": 0,
+                         "successes": k, "share": k / n, "low": lo, "high": hi, "safety_successes": k,
+                         "safety_share": k / n, "safety_low": lo, "safety_high": hi})
+    rows.append({"family": "f", "method": "none", "sonar_range": 20.0, "n": 0, "skipped": 3, "successes": 0,
+                 "share": math.nan, "low": 0.0, "high": 1.0, "safety_successes": 0, "safety_share": math.nan,
+                 "safety_low": 0.0, "safety_high": 1.0})
+    assert success_figure(pd.DataFrame(rows), ["f"], tmp_path) == "encounter_success.png"
+    assert (tmp_path / "encounter_success.png").stat().st_size > 10_000
 
 
 # -- the CLI verb ------------------------------------------------------------------------------------------------

@@ -16,8 +16,8 @@ which the share is >= 95 % there and at every longer D (``required_range``).
   criteria, with the successes / n and the interval at that D (at the longest D when none reaches 95 %).
 * Figures: ``encounter_success.png`` (success against D with intervals, per family, both criteria) and
   ``encounter_case_<case>.png`` per paper case (rows with ``meta_case``): each method re-flown at one D (the
-  shortest D at which the most methods succeeded on that case) from the row's own parameters, drawn with
-  ``benchmark.sim.encounter_plot.plot_encounter``.
+  shortest D at which the most methods succeeded on that case; the longest when none did) from the row's own
+  parameters, drawn with ``benchmark.sim.encounter_plot.plot_encounter``.
 """
 
 from __future__ import annotations
@@ -165,15 +165,17 @@ def paired_table(enc: pd.DataFrame, continuity: Mapping[str, str]) -> pd.DataFra
     return pd.DataFrame(rows)
 
 
-def case_ranges(enc: pd.DataFrame) -> dict[str, float]:
-    """Per paper case (rows with ``meta_case``): the shortest D at which the most methods succeeded."""
+def case_ranges(enc: pd.DataFrame) -> dict[str, tuple[float, int]]:
+    """Per paper case (rows with ``meta_case``): (D, successes there) with D the shortest range at which the
+    most methods succeeded, or the longest range when none succeeded at any."""
     if "meta_case" not in enc:
         return {}
     out = {}
     d = enc[enc["meta_case"].notna()]
     for case, g in d.groupby("meta_case", sort=True):
         wins = g.assign(win=_passed(g, "success")).groupby("sonar_range")["win"].sum()
-        out[str(case)] = float(wins[wins == wins.max()].index.min())
+        best = int(wins.max())
+        out[str(case)] = (float(wins[wins == best].index.min() if best else wins.index.max()), best)
     return out
 
 
@@ -281,12 +283,13 @@ def success_figure(st: pd.DataFrame, families: list[str], out: FsPath) -> str | 
             pre = "" if column == "success" else "safety_"
             ax = axes[i][j]
             for k, label in enumerate(labels):
-                gm = g[g["method"] == label].sort_values("sonar_range")
+                gm = g[(g["method"] == label) & (g["n"] > 0)].sort_values("sonar_range")
                 if gm.empty:
                     continue
                 x = gm["sonar_range"].to_numpy() * (1.0 + 0.012 * (k - (len(labels) - 1) / 2))
                 y = gm[f"{pre}share"].to_numpy()
-                err = np.vstack([y - gm[f"{pre}low"].to_numpy(), gm[f"{pre}high"].to_numpy() - y])
+                # Wilson's bound at k = n or k = 0 may miss the share by an ulp: never a negative bar
+                err = np.clip(np.vstack([y - gm[f"{pre}low"].to_numpy(), gm[f"{pre}high"].to_numpy() - y]), 0, None)
                 ax.errorbar(x, y, yerr=err, color=colours[label], marker="o", ms=3, lw=1.1, capsize=2,
                             label=label)
             ax.axhline(LEVEL, color="0.4", ls=":", lw=0.8)
@@ -361,20 +364,26 @@ def case_figure(enc: pd.DataFrame, case: str, D: float, out: FsPath, cache: dict
 
 def _figures(enc: pd.DataFrame, st: pd.DataFrame, out: FsPath) -> list[str]:
     lines = []
-    name = success_figure(st, _families(enc), out)
+    try:
+        name = success_figure(st, _families(enc), out)
+    except Exception as e:  # noqa: BLE001 - a failing figure must not lose the report
+        name = None
+        lines += [f"The success-against-D figure failed: {type(e).__name__}: {e}", ""]
     if name:
         lines += ["Success against D with 95 % Wilson intervals (top: track clear of the obstacle; bottom: of the "
                   "safety circle; dotted: 95 %):", "", f"![{name}]({name})", ""]
     cache: dict = {}
-    for case, D in case_ranges(enc).items():
+    for case, (D, wins) in case_ranges(enc).items():
+        why = ("the shortest D at which the most methods succeeded on it" if wins else
+               "no method succeeded on it at any D: the longest D")
         try:
             fname, differ = case_figure(enc, case, D, out, cache)
         except Exception as e:  # noqa: BLE001 - a failing figure must not lose the report
             lines += [f"The figure of {case} failed: {type(e).__name__}: {e}", ""]
             continue
         note = "" if not differ else f" ({differ} panel(s) re-flown with another outcome than the run's row)"
-        lines += [f"{case} at D = {D:g} m (the shortest D at which the most methods succeeded on it): route, sonar "
-                  f"sector at detection, the path flown before it, the replanned path(s), the flown track{note}.",
+        lines += [f"{case} at D = {D:g} m ({why}): route, sonar sector at detection, the path flown before it, the "
+                  f"replanned path(s), the flown track{note}.",
                   "", f"![{fname}]({fname})", ""]
     return lines
 
@@ -385,8 +394,13 @@ def encounter_section(enc: pd.DataFrame, out: str | FsPath, man: Mapping | None 
     CSV tables and, with ``figures``, its PNG figures into ``out``."""
     if enc is None or enc.empty:
         return ""
-    out = FsPath(out)
-    man = man or {}
+    try:
+        return _section(enc, FsPath(out), man or {}, figures)
+    except Exception as e:  # noqa: BLE001 - a failing section must not lose the rest of the report
+        return f"## Encounter: required detection range\n\nThe encounter section failed: {type(e).__name__}: {e}\n"
+
+
+def _section(enc: pd.DataFrame, out: FsPath, man: Mapping, figures: bool) -> str:
     st = success_table(enc)
     rq = required_table(st)
     st.to_csv(out / "table_encounter_success.csv", index=False)

@@ -158,7 +158,7 @@ def encounter_row(base, params, hist, plans, tracker, skipped: str | None = None
 
 def wilson_interval(successes: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
     """The Wilson score interval (low, high) of a proportion successes/n at the normal quantile z (default
-    95 %); (0, 1) for n = 0."""
+    95 %); (0, 1) for n = 0; it always holds the share successes/n."""
     if n < 0 or successes < 0 or successes > n:
         raise ValueError(f"need 0 <= successes <= n, got {successes} of {n}")
     if n == 0:
@@ -168,7 +168,11 @@ def wilson_interval(successes: int, n: int, z: float = 1.959963984540054) -> tup
     den = 1.0 + z2 / n
     centre = (p + z2 / (2 * n)) / den
     half = z * math.sqrt(p * (1.0 - p) / n + z2 / (4 * n * n)) / den
-    return max(0.0, centre - half), min(1.0, centre + half)
+    # at k = 0 (k = n) the low (high) bound is exactly 0 (1): centre and half are equal there, but their
+    # rounded difference can miss 0 by an ulp and leave the share outside its own interval
+    lo = 0.0 if successes == 0 else max(0.0, centre - half)
+    hi = 1.0 if successes == n else min(1.0, centre + half)
+    return lo, hi
 
 
 def sweep_ranges(methods: Iterable, scenarios: Sequence, ranges: Sequence[float], params=None,
