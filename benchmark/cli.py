@@ -115,8 +115,9 @@ def _list(args=None) -> int:
     print("families:")
     for f in family_names():
         fam = get_family(f)
-        print(f"  {f}: {fam.doc}; " + (f"{fam.size} fixed scenarios" if not fam.random else "random; parameters "
-                                        + ", ".join(f"{k}={v}" for k, v in fam.defaults.items())))
+        kind = " [flown through the sonar encounter, one row per range]" if fam.kind == "encounter" else ""
+        print(f"  {f}{kind}: {fam.doc}; " + (f"{fam.size} fixed scenarios" if not fam.random else "random; parameters "
+                                               + ", ".join(f"{k}={v}" for k, v in fam.defaults.items())))
     print("metric groups (columns of every row; [decides validity: label]):")
     for g in registry.groups():
         verdict = f" [decides validity: {g.invalid_reason}]" if g.decides_validity else ""
