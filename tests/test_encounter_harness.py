@@ -163,7 +163,7 @@ def test_run_rows_columns_ids_and_values(tiny):
         assert r["encounter_collision"] == direct["collision"]
 
 
-def test_run_is_deterministic_twice(tmp_path):
+def test_run_is_deterministic_twice_and_resumes(tmp_path, capsys):
     cfg = (f'seed = {SEED}\nmethods = ["g2cbs", "dubins"]\njobs = 1\nbackend = "serial"\n[encounter]\n'
            'ranges = [15, 45]\n[families.encounter]\nn = 1\n[families.encounter-paper]\nn = 1\n')
     (tmp_path / "c.toml").write_text(cfg)
@@ -175,6 +175,10 @@ def test_run_is_deterministic_twice(tmp_path):
         frames.append(df[sorted(c for c in df.columns if c not in CLOCK)])
     assert len(frames[0]) == 2 * 2 * 2
     pd.testing.assert_frame_equal(frames[0], frames[1])
+    # the same ids again: a resumed run finds every encounter job done
+    assert main(["run", "--config", str(tmp_path / "c.toml"), "--out", str(tmp_path / "r0"), "--resume",
+                 "--no-progress"]) == 0
+    assert "0 of 8 jobs run" in capsys.readouterr().out
 
 
 def test_a_hanging_plan_is_a_timeout_row_and_a_raising_one_holds_course(tmp_path):

@@ -4,7 +4,8 @@ One method instance per (method, parameters) per worker process: ``setup()`` run
 is the row's ``setup_time`` (the same value on every row that worker produced for the method). Warm-up:
 ``timing.warmup`` untimed calls on the method's first job in the process; on later jobs only when the
 method's previous call took less than ``timing.budget`` (column ``n_warmup`` says what was done). Nothing a
-method reports is graded: the metrics come from ``benchmark.metrics`` on the returned ``Path``.
+method reports is graded: the metrics come from ``benchmark.metrics`` on the returned ``Path``. A job of an
+encounter family (``job.encounter`` set) flies the sonar encounter instead (``benchmark.harness.encounter_jobs``).
 """
 
 from __future__ import annotations
