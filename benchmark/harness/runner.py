@@ -12,7 +12,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import shutil
 import sys
 import time
 import warnings
@@ -23,9 +22,12 @@ import numpy as np
 import pandas as pd
 
 from . import manifest as mf
+from . import rundir
 from .config import ConfigError, normalise
 from .dispatch import DISPATCH, chunked, collect_orphans
 from .jobs import Job, MethodSpec, build_jobs, resolve_methods
+from .progress import Progress
+from .rundir import RunLock
 from .shards import ShardWriter, assemble, finished_ids
 from .timing import TimingSettings
 from .worker import WorkerSettings, error_row
@@ -84,16 +86,6 @@ def _check_resumable(manifest_path, cfg) -> None:
                           "mix; resume with the same config or write to a new --out directory")
 
 
-def _fresh(out: FsPath, resume: bool) -> None:
-    """Without ``resume``, remove an earlier run's rows and manifest from ``out``; create ``out``."""
-    if not resume:
-        for p in (out / "shards", out / "orphans"):
-            shutil.rmtree(p, ignore_errors=True)
-        for f in ("runs.parquet", "manifest.json"):
-            (out / f).unlink(missing_ok=True)
-    out.mkdir(parents=True, exist_ok=True)
-
-
 def _specs_and_jobs(cfg: dict) -> tuple[list[MethodSpec], list[Job]]:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -120,16 +112,11 @@ def _dispatch(cfg: dict, todo: list[Job], settings: WorkerSettings, writer: Shar
     """Run ``todo`` on the config's backend, writing rows as they come; returns whether it was interrupted."""
     n_workers = int(cfg["jobs"])
     chunk = int(cfg["chunk"]) or max(1, min(25, math.ceil(len(todo) / (n_workers * 8)) if todo else 1))
-    bar = None
-    if progress:
-        from tqdm import tqdm
-        bar = tqdm(total=len(todo), unit="job", desc="uuvbench run", file=sys.stderr, mininterval=0.5,
-                   disable=None)
+    bar = Progress(len(todo), "uuvbench run", enabled=progress)
 
     def on_rows(rows):
         writer.add(rows)
-        if bar is not None:
-            bar.update(len(rows))
+        bar.update(len(rows))
 
     try:
         if todo:
@@ -139,21 +126,28 @@ def _dispatch(cfg: dict, todo: list[Job], settings: WorkerSettings, writer: Shar
         return True
     finally:
         writer.close()
-        if bar is not None:
-            bar.close()
+        bar.close()
     return False
 
 
 def run(cfg: dict, out_dir: str | os.PathLike, resume: bool = False, retry: tuple[str, ...] = (),
-        progress: bool = True, argv: list[str] | None = None) -> RunSummary:
-    """Run ``cfg`` into ``out_dir``. Without ``resume`` an earlier run there is removed first; with it,
-    jobs that already have a row are skipped (``retry`` statuses are run again). Returns a summary whose
-    ``exit_code`` is 0 (all rows fine) or 2 (some rows error/timeout)."""
+        progress: bool = True, argv: list[str] | None = None, force: bool = False) -> RunSummary:
+    """Run ``cfg`` into ``out_dir``. A directory holding an earlier run needs ``resume`` (jobs that already
+    have a row are skipped; ``retry`` statuses are run again) or ``force`` (the earlier run and its report
+    are deleted first), else ``RunDirError``; a directory another live run is writing into is refused
+    (``benchmark.harness.rundir``). Returns a summary whose ``exit_code`` is 0 (all rows fine), 2 (some rows
+    error/timeout) or 1 (interrupted, rows missing)."""
     t_start = time.perf_counter()
     cfg = normalise(cfg)
     out = FsPath(out_dir)
+    with RunLock(out):
+        rundir.prepare(out, resume=resume, force=force)
+        return _run_in(cfg, out, resume, retry, progress, argv, t_start)
+
+
+def _run_in(cfg: dict, out: FsPath, resume: bool, retry: tuple[str, ...], progress: bool, argv, t_start: float
+            ) -> RunSummary:
     shard_dir, orphan_dir = out / "shards", out / "orphans"
-    _fresh(out, resume)
     specs, jobs = _specs_and_jobs(cfg)
     all_ids = {j.job_id for j in jobs}
     if resume:

@@ -4,7 +4,9 @@ Tables: ``benchmark.report.tables`` (``table_methods.csv``, ``table_paired.csv``
 ``table_strata.csv``); Markdown: ``benchmark.report.markdown``; figures (PNG: plan-time box plot (log),
 length-ratio and clearance distributions, every method's path on six representative scenarios, their
 curvature profiles): ``benchmark.report.figures``; the tracking section: ``benchmark.report.tracking``.
-Column names, units and validity: the metric registry (``benchmark.metrics.registry``).
+Column names, units and validity: the metric registry (``benchmark.metrics.registry``). HTML:
+``summary.html`` (``benchmark.report.html``) and the scenario pages (``benchmark.report.scenario_page``),
+written by ``benchmark.report.pages``.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from pathlib import Path as FsPath
 
 import pandas as pd
 
+from benchmark.harness.progress import stage
 from benchmark.plugins import import_modules
 
 from .markdown import summary_md
@@ -57,24 +60,35 @@ def _plugins(man: dict) -> None:
               "their families are left out of the figures", file=sys.stderr)
 
 
-def write_report(run_dir: str | FsPath, figures: bool = True) -> FsPath:
-    """Write the tables, figures and ``summary.md`` of a run; returns the summary's path."""
+def write_report(run_dir: str | FsPath, figures: bool = True, html: bool = True, progress: bool = False,
+                 replan: bool = True) -> FsPath:
+    """Write the tables, figures, ``summary.md`` and (``html``) ``summary.html`` with the scenario pages of
+    the report's sample (``benchmark.report.pages``; ``replan``: plan again a sample row whose path the run
+    did not keep); returns the path of ``summary.md``. ``progress`` prints each stage and its time."""
     out = FsPath(run_dir)
-    df = load_runs(out)
-    try:
-        man = json.loads((out / "manifest.json").read_text())
-    except (OSError, ValueError):
-        man = {}
-    _plugins(man)
-    tables = {"methods": method_table(df), "paired": paired_table(df), "degenerate": degenerate_table(df),
-              "strata": strata_table(df)}
-    for name, t in tables.items():
-        t.to_csv(out / f"table_{name}.csv", index=False)
+    with stage("reading the run", enabled=progress):
+        df = load_runs(out)
+        try:
+            man = json.loads((out / "manifest.json").read_text())
+        except (OSError, ValueError):
+            man = {}
+        _plugins(man)
+    with stage("tables", enabled=progress):
+        tables = {"methods": method_table(df), "paired": paired_table(df), "degenerate": degenerate_table(df),
+                  "strata": strata_table(df)}
+        for name, t in tables.items():
+            t.to_csv(out / f"table_{name}.csv", index=False)
     figs = []
     if figures:
         from .figures import write_figures
-        figs = write_figures(df, out)
-    track_note = _tracking_section(df, out)
+        with stage("figures", enabled=progress):
+            figs = write_figures(df, out)
+    with stage("tracking section", enabled=progress):
+        track_note = _tracking_section(df, out)
     p = out / "summary.md"
-    p.write_text(summary_md(df, tables, man, figs, track_note, _strata_labels), encoding="utf-8")
+    with stage("summary.md", enabled=progress):
+        p.write_text(summary_md(df, tables, man, figs, track_note, _strata_labels), encoding="utf-8")
+    if html:
+        from .pages import write_html
+        write_html(out, df, tables, man, figs, progress=progress, replan=replan)
     return p
