@@ -4,10 +4,14 @@
     uuvbench run [--config FILE] [--methods M ...] [--family F ...] [-n N] [--seed S] [-j J]
                  [--backend loky|dask|serial] [--scheduler ADDRESS] [--out DIR] [--resume] [--retry-failed]
                  [--track/--no-track] [--time-limit S] [--import MODULE ...]
-    uuvbench report RUN_DIR
+                 [--force]
+    uuvbench report RUN_DIR [--no-figures] [--no-html] [--no-replan]
+    uuvbench show RUN_DIR SCENARIO [--replicate R] [--no-replan]
+    uuvbench compare RUN_A RUN_B [--out DIR] [--valid-drop PTS] [--time-increase FRAC] [...]
     uuvbench case NAME --plot FILE [--method M ...]
 
-Exit codes: 0 all fine, 2 some jobs ended in error or timeout, 1 the harness itself failed.
+Exit codes: 0 all fine, 2 some jobs ended in error or timeout, 3 ``compare``'s gate failed, 1 the harness
+itself failed (or bad input).
 """
 
 from __future__ import annotations
@@ -32,16 +36,41 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--backend", choices=["loky", "dask", "serial"])
     r.add_argument("--scheduler", help="dask scheduler address (default: a local cluster)")
     r.add_argument("--out", default="results/run", help="run directory (default results/run)")
-    r.add_argument("--resume", action="store_true", help="skip jobs that already have a row in --out")
+    r.add_argument("--resume", action="store_true", help="continue the run in --out: skip jobs that have a row")
+    r.add_argument("--force", action="store_true", help="delete the run already in --out (and its report) first")
     r.add_argument("--retry-failed", action="store_true", help="with --resume: run error/timeout jobs again")
     r.add_argument("--track", action=argparse.BooleanOptionalAction, default=None,
                    help="tracking metrics on the tracking subset")
     r.add_argument("--time-limit", type=float, help="seconds per plan call")
     r.add_argument("--import", dest="imports", nargs="+", help="modules to import (test-only methods)")
     r.add_argument("--no-progress", action="store_true")
-    rep = sub.add_parser("report", help="summary.md, CSV tables and figures of a run")
+    rep = sub.add_parser("report", help="summary.md, summary.html, CSV tables, figures and scenario pages of a run")
     rep.add_argument("run_dir")
-    rep.add_argument("--no-figures", action="store_true")
+    rep.add_argument("--no-figures", action="store_true", help="no PNG figures")
+    rep.add_argument("--no-html", action="store_true", help="no summary.html and no scenario pages")
+    rep.add_argument("--no-replan", action="store_true",
+                     help="never plan again a sample row whose path the run did not keep (draw no path for it)")
+    rep.add_argument("--no-progress", action="store_true", help="do not print the stages")
+    sh = sub.add_parser("show", help="write the page of one scenario of a run (RUN_DIR/scenarios/NAME.html)")
+    sh.add_argument("run_dir")
+    sh.add_argument("scenario", help="scenario name (as in the run's `scenario` column) or family:index")
+    sh.add_argument("--replicate", type=int, help="replicate to show (default: the first)")
+    sh.add_argument("--no-replan", action="store_true",
+                    help="never plan again a row whose path the run did not keep (draw no path for it)")
+    cmp_ = sub.add_parser("compare", help="run B against the baseline run A: verdicts per method and family, "
+                                          "compare.md and compare.html; exit 3 when the gate fails")
+    cmp_.add_argument("run_a", help="the baseline run directory")
+    cmp_.add_argument("run_b", help="the candidate run directory")
+    cmp_.add_argument("--out", help="where to write compare.md and compare.html (default: RUN_B)")
+    cmp_.add_argument("--valid-drop", type=float, default=0.0,
+                      help="gate: percentage points the valid %% may fall beyond its interval (default 0)")
+    cmp_.add_argument("--time-increase", type=float, default=0.20,
+                      help="gate: fraction the paired plan time may rise beyond its interval (default 0.20)")
+    cmp_.add_argument("--length-tol", type=float, default=1e-3, help="m: a length change within it is 'same'")
+    cmp_.add_argument("--clearance-tol", type=float, default=1e-3, help="m: a clearance change within it is 'same'")
+    cmp_.add_argument("--time-tol", type=float, default=0.05, help="a plan-time ratio within 1 +- it is 'same'")
+    cmp_.add_argument("--resamples", type=int, default=2000, help="bootstrap resamples (default 2000)")
+    cmp_.add_argument("--seed", type=int, default=0, help="bootstrap seed (default 0)")
     c = sub.add_parser("case", help="draw a paper case with the methods' paths")
     c.add_argument("name")
     c.add_argument("--plot", required=True, help="output image file")
@@ -125,7 +154,8 @@ def _run(args) -> int:
 
     cfg = config_from_args(args)
     retry = ("error", "timeout") if args.retry_failed else ()
-    s = run(cfg, args.out, resume=args.resume, retry=retry, progress=not args.no_progress, argv=sys.argv)
+    s = run(cfg, args.out, resume=args.resume, retry=retry, progress=not args.no_progress, argv=sys.argv,
+            force=args.force)
     counts = ", ".join(f"{k}: {v}" for k, v in sorted(s.counts.items()))
     print(f"uuvbench: {s.n_run} of {s.n_jobs} jobs run in {s.wall_time:.1f} s -> {s.out_dir} ({counts})")
     if s.exit_code == 2:
@@ -136,9 +166,38 @@ def _run(args) -> int:
 def _report(args) -> int:
     from .report import write_report
 
-    path = write_report(args.run_dir, figures=not args.no_figures)
-    print(f"uuvbench: report written to {path}")
+    path = write_report(args.run_dir, figures=not args.no_figures, html=not args.no_html,
+                        progress=not args.no_progress, replan=not args.no_replan)
+    html = path.with_name("summary.html")
+    print(f"uuvbench: report written to {path}" + (f" and {html}" if not args.no_html and html.exists() else ""))
     return 0
+
+
+def _show(args) -> int:
+    from .report.pages import show
+
+    path = show(args.run_dir, args.scenario, replicate=args.replicate, replan=not args.no_replan)
+    print(f"uuvbench: {args.scenario} written to {path}")
+    return 0
+
+
+def _compare(args) -> int:
+    from .report.compare import Thresholds, write_compare
+
+    th = Thresholds(valid_drop=args.valid_drop, time_increase=args.time_increase, length_tol=args.length_tol,
+                    clearance_tol=args.clearance_tol, time_tol=args.time_tol, resamples=args.resamples,
+                    seed=args.seed)
+    res, files = write_compare(args.run_a, args.run_b, args.out, th)
+    t = res.table
+    for verdict_col, what in (("valid_verdict", "valid %"), ("length_verdict", "length"),
+                              ("time_verdict", "plan time")):
+        counts = t[verdict_col].value_counts()
+        print(f"uuvbench compare: {what}: " + ", ".join(f"{k} {counts.get(k, 0)}" for k in ("better", "same", "worse")))
+    for f in res.failures:
+        print(f"uuvbench compare: gate: {f}", file=sys.stderr)
+    print(f"uuvbench compare: {res.n_pairs} paired jobs; gate {'FAILED' if res.failures else 'passed'}; "
+          f"written {', '.join(map(str, files))}")
+    return 3 if res.failures else 0
 
 
 def _case(args) -> int:
@@ -158,7 +217,8 @@ def main(argv: list[str] | None = None) -> int:
     except SystemExit as e:  # argparse exits 2 on a usage error; 2 means "some jobs failed" here
         return 0 if e.code in (0, None) else 1
     try:
-        return {"list": _list, "run": _run, "report": _report, "case": _case}[args.verb](args)
+        return {"list": _list, "run": _run, "report": _report, "show": _show, "compare": _compare,
+                "case": _case}[args.verb](args)
     except KeyboardInterrupt:
         print("uuvbench: interrupted; rerun with --resume to continue", file=sys.stderr)
         return 1

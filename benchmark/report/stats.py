@@ -63,7 +63,9 @@ def wilson(k: int, n: int, alpha: float = 0.05) -> Interval:
     denom = 1.0 + z * z / n
     centre = (p + z * z / (2 * n)) / denom
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
-    return Interval(p, max(0.0, centre - half), min(1.0, centre + half), n)
+    low = 0.0 if k == 0 else max(0.0, min(p, centre - half))  # exact ends at 0 and n (no rounding past p)
+    high = 1.0 if k == n else min(1.0, max(p, centre + half))
+    return Interval(p, low, high, n)
 
 
 def paired_share_diff(a: Sequence[bool], b: Sequence[bool], alpha: float = 0.05) -> Interval:
