@@ -195,7 +195,7 @@ def figures(df: pd.DataFrame, link: Linker) -> list[dict]:
         g = d[d["method_label"] == m]
         gv = g[g["_valid"]]
         if len(gv):
-            scatter.append({"type": "scattergl", "mode": "markers", "name": m,
+            scatter.append({"type": "scatter", "mode": "markers", "name": m,
                             "x": [clean(t * 1e3, 4) for t in gv["plan_time"]],
                             "y": [clean(max(e, 1e-6), 4) for e in gv["_excess"]],
                             "marker": {"color": palette.colour(m), "size": 5, "opacity": 0.7},
