@@ -63,9 +63,12 @@ def test_an_empty_or_foreign_directory_is_not_a_run(tmp_path):
     assert (tmp_path / "x.txt").exists()
     f = tmp_path / "file"
     f.write_text("")
+    cfg = {"methods": [hm.POLYLINE], "imports": ["helpers_methods"], "backend": "serial",
+           "families": {"single": {"n": 1}}}
     with pytest.raises(RunDirError, match="is a file"):
-        run({"methods": [hm.POLYLINE], "imports": ["helpers_methods"], "backend": "serial",
-             "families": {"single": {"n": 1}}}, f, progress=False)
+        run(cfg, f, progress=False)
+    with pytest.raises(RunDirError, match="cannot write there"):
+        run(cfg, "/proc/uuvbench-test/x", progress=False)
 
 
 def test_a_live_lock_refuses_and_a_stale_one_is_taken_over(tmp_path, capsys):
@@ -85,24 +88,31 @@ def test_a_live_lock_refuses_and_a_stale_one_is_taken_over(tmp_path, capsys):
 
 
 def test_two_runs_into_one_directory_at_once(tmp_path):
-    out = tmp_path / "r"
-    args = ["run", "--import", "helpers_methods", "--family", "single", "-n", "40", "--backend", "serial",
-            "--no-progress", "--methods", hm.SLOW, "--out", str(out)]
-    env = dict(os.environ, PYTHONPATH=TESTS + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    """The first run waits (plugins_wait) until the second has been refused, then completes."""
+    out, release = tmp_path / "r", tmp_path / "release"
+    args = ["run", "--import", "plugins_wait", "--family", "single", "-n", "3", "--backend", "serial",
+            "--no-progress", "--methods", "test-wait-file", "--out", str(out)]
+    env = dict(os.environ, PYTHONPATH=TESTS + os.pathsep + os.environ.get("PYTHONPATH", ""),
+               UUVBENCH_TEST_RELEASE=str(release))
     first = subprocess.Popen([sys.executable, "-m", "benchmark.cli", *args], cwd=ROOT, env=env,
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        deadline = time.monotonic() + 60
+        deadline = time.monotonic() + 120
         while not (out / LOCK_NAME).exists() and time.monotonic() < deadline:
             time.sleep(0.02)
-        assert first.poll() is None, "the first run ended before the second started"
-        second = subprocess.run([sys.executable, "-m", "benchmark.cli", *args, "--resume"], cwd=ROOT, env=env,
-                                capture_output=True, text=True, timeout=120)
-        assert second.returncode == 1 and "another uuvbench run" in second.stderr
-        assert "Traceback" not in second.stderr
+        assert first.poll() is None and (out / LOCK_NAME).exists(), "the first run did not start"
+        for extra in (["--resume"], ["--force"]):  # refused whatever the flags: nothing is touched
+            second = subprocess.run([sys.executable, "-m", "benchmark.cli", *args, *extra], cwd=ROOT, env=env,
+                                    capture_output=True, text=True, timeout=120)
+            assert second.returncode == 1 and "another uuvbench run" in second.stderr, second.stderr
+            assert "Traceback" not in second.stderr
+        assert first.poll() is None  # still waiting for the release file: the refusals were not races
+        release.write_text("")
         _, err = first.communicate(timeout=120)
     finally:
+        release.write_text("")
         first.kill()
     assert first.returncode == 0, err
     man = json.loads((out / "manifest.json").read_text())
-    assert man["status"] == "complete" and len(pd.read_parquet(out / "runs.parquet")) == 40
+    assert man["status"] == "complete" and len(pd.read_parquet(out / "runs.parquet")) == 3
+    assert not (out / LOCK_NAME).exists()

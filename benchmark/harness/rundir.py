@@ -109,10 +109,16 @@ class RunLock:
             return {}
 
     def acquire(self) -> None:
-        if self.path.parent.exists() and not self.path.parent.is_dir():
-            raise RunDirError(f"--out {self.path.parent} is a file, not a directory")
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        if self._create():
+        """Take the lock (RunDirError when another live run holds it or the directory cannot be written)."""
+        out = self.path.parent
+        if out.exists() and not out.is_dir():
+            raise RunDirError(f"--out {out} is a file, not a directory")
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+            created = self._create()
+        except OSError as e:
+            raise RunDirError(f"--out {out}: cannot write there ({e.strerror or e})") from None
+        if created:
             self.held = True
             return
         h = self._holder()
