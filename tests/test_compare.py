@@ -12,7 +12,7 @@ import pytest
 
 from benchmark.cli import main
 from benchmark.report.compare import ALL, CompareError, Thresholds, compare_frames, write_compare
-from benchmark.report.stats import wilson
+from benchmark.report.intervals import wilson
 
 N = 60  # scenarios per family
 

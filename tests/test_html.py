@@ -167,8 +167,8 @@ def test_palette_is_fixed_for_shipped_methods_and_stable_for_others():
                                         "convex-bspline")]
     assert len(set(fixed)) == 6
     other = palette.colour("my-plugin[x=1]")
-    assert other == palette.colour("my-plugin[x=1]") and other in palette.EXTRA and other not in fixed
-    assert set(palette.EXTRA).isdisjoint(palette.FIXED.values())
+    assert other == palette.colour("my-plugin[x=1]") and other in palette.SPARE and other not in fixed
+    assert set(palette.SPARE).isdisjoint(palette.METHOD_COLOURS.values())
     with pytest.raises(ValueError, match="non-empty string"):
         palette.colour("")
 

@@ -6,7 +6,7 @@ the same (name, kappa_max and, when both runs have it, ``scenario_seed``); skipp
 (method, family), and per method over all families (family ``(all)``):
 
 * **valid %** of A and of B over the pairs, each with its Wilson 95 % interval; the change B - A (percentage
-  points) with Newcombe's paired interval (``benchmark.report.stats.paired_share_diff``). Verdict
+  points) with Newcombe's paired interval (``benchmark.report.intervals.paired_share_diff``). Verdict
   *better* / *worse* when the interval lies above / below 0, else *same*.
 * **length excess** (m) over the shortest valid path of the scenario in either run (any method), on the pairs
   valid in both: the medians of A and B, and the median of the paired change L_B - L_A with its seeded
@@ -19,8 +19,9 @@ the same (name, kappa_max and, when both runs have it, ``scenario_seed``); skipp
 The gate fails (``CompareResult.failures``; exit code 3 of the command) when a cell's valid % falls by more
 than its interval and more than ``valid_drop`` points (the interval's upper end below ``-valid_drop``), or
 its plan time rises by more than ``time_increase`` beyond doubt (the ratio's interval above ``1 +
-time_increase``). Validity is decided by the current metric registry on each run's columns; a check whose
-column only one run has is named in the output, since it makes the runs' verdicts differ.
+time_increase``). Validity: each run's own ``valid`` column when it has one, else the current metric
+registry's checks on its columns; a check whose column only one run has is named in the output, since it
+makes the runs' verdicts differ.
 """
 
 from __future__ import annotations
@@ -34,11 +35,11 @@ import numpy as np
 import pandas as pd
 
 from benchmark.metrics import registry
-from benchmark.metrics.validity import valid_mask
 
 from .htmlkit import Col, esc, filter_bar, page, table_spec
+from .intervals import Interval, bootstrap_median, paired_share_diff, wilson
 from .markdown import fmt, md_table
-from .stats import Interval, bootstrap_median, paired_share_diff, wilson
+from .scenario_page import row_valid
 from .tables import load_runs
 
 __all__ = ["Thresholds", "CompareResult", "CompareError", "pair_runs", "compare_frames", "compare_runs",
@@ -98,8 +99,9 @@ def pair_runs(a: pd.DataFrame, b: pd.DataFrame) -> tuple[pd.DataFrame, list[str]
     """The pairs (one row per job both ran, A's columns suffixed ``_a``, B's ``_b``) and notes on what was
     left out."""
     notes = []
-    a = a[a["status"] != "skipped"].assign(valid=valid_mask(a[a["status"] != "skipped"]))
-    b = b[b["status"] != "skipped"].assign(valid=valid_mask(b[b["status"] != "skipped"]))
+    a = a[a["status"] != "skipped"]
+    b = b[b["status"] != "skipped"]
+    a, b = a.assign(valid=row_valid(a)), b.assign(valid=row_valid(b))
     for name, d in (("A", a), ("B", b)):
         dup = d.duplicated(KEY).sum()
         if dup:

@@ -18,12 +18,12 @@ import numpy as np
 import pandas as pd
 
 from benchmark.metrics import registry
-from benchmark.metrics.validity import invalid_reasons, valid_mask, validity_rules
+from benchmark.metrics.validity import invalid_reasons, validity_rules
 
 from . import palette
 from .htmlkit import Col, clean, esc, figure_div, filter_bar, kappa_key, page, table_spec
-from .scenario_page import length_excess, page_slugs, page_url, worst_rows
-from .stats import wilson
+from .intervals import wilson
+from .scenario_page import length_excess, page_slugs, page_url, row_valid, worst_rows
 
 __all__ = ["summary_html", "frame_table", "rows_table", "figures", "Linker"]
 
@@ -115,6 +115,10 @@ def frame_table(table_id: str, frame: pd.DataFrame, df: pd.DataFrame, link: Link
     return table_spec(table_id, records, cols, filters)
 
 
+def _reasons(df: pd.DataFrame) -> pd.Series:
+    return df["invalid_reason"].fillna("") if "invalid_reason" in df else invalid_reasons(df)
+
+
 def rows_table(df: pd.DataFrame, link: Linker) -> dict:
     """Every row of the run (one per job): scenario (link), family, kappa_max, method, status, validity and
     the main metrics; 50 rows a page."""
@@ -128,7 +132,7 @@ def rows_table(df: pd.DataFrame, link: Linker) -> dict:
              "message": str(msg or "")[:90]}
             for s, f, i, k, m, st, v, why, L, lr, ex, kr, c, dv, t, msg in zip(
                 df["scenario"], df["family"], df["index"], df["kappa_max"], df["method_label"], df["status"],
-                valid_mask(df), invalid_reasons(df), col("length"), col("length_ratio"), length_excess(df),
+                row_valid(df), _reasons(df), col("length"), col("length_ratio"), length_excess(df),
                 col("kappa_ratio"), col("clearance_safety"), col("max_route_deviation"), plan, col("message"),
                 strict=True)]
     cols = [Col("scenario", "scenario", type="str", link="link", cmd="scenario"), Col("family", "family", type="str"),
@@ -170,7 +174,7 @@ def _valid_bars(df: pd.DataFrame, labels: list[str]) -> list[dict]:
             g = df[(df["method_label"] == m) & (df["family"] == f) & (df["status"] != "skipped")]
             if g.empty:
                 continue
-            w = wilson(int(valid_mask(g).sum()), len(g))
+            w = wilson(int(row_valid(g).sum()), len(g))
             x.append(f)
             y.append(100 * w.estimate)
             lo.append(100 * (w.estimate - w.low))
@@ -188,7 +192,7 @@ def figures(df: pd.DataFrame, link: Linker) -> list[dict]:
     length excess (valid paths; excess below 1 um drawn at 1 um on the log axis); clearance to the safety
     circle (ok paths, the axis on the 1st-99th percentile)."""
     labels = sorted(df["method_label"].unique())
-    d = df.assign(_valid=valid_mask(df), _excess=length_excess(df))
+    d = df.assign(_valid=row_valid(df), _excess=length_excess(df))
     d = d[d["status"] == "ok"]
     scatter, boxes = [], []
     for m in labels:

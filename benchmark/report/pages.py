@@ -27,11 +27,12 @@ def write_html(out: str | FsPath, df: pd.DataFrame, tables: Mapping[str, pd.Data
     slugs = page_slugs(df)
     picks = sample(df)
     store = stored_paths(out) if picks else {}
+    refs = stored_paths(out, "reference") if picks else {}
     pages: dict[str, list[str]] = {}
     with Progress(len(picks), "uuvbench report: scenario pages", unit="page", enabled=progress) as bar:
         for fam, idx, why in picks:
             slug = slugs[(fam, idx)]
-            write_scenario_page(out, df, fam, idx, slug=slug, replan=replan, why=why, store=store)
+            write_scenario_page(out, df, fam, idx, slug=slug, replan=replan, why=why, store=store, refs=refs)
             pages[slug] = why
             bar.update()
     for f in sorted((out / PAGE_DIR).glob("*.html")) if (out / PAGE_DIR).is_dir() else []:

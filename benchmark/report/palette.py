@@ -1,9 +1,10 @@
-"""One colour per method, the same in every figure and page of a report (and across reports).
+"""One colour per method, the same in every figure of a report, in ``uuvbench case``, and from run to run.
 
-The shipped methods have fixed colours (Okabe-Ito's colour-blind-safe set first, then Tableau's); any other
-label (a plugin method, a variant such as ``g2cbs[d_policy=max-fit]``) gets a colour from ``EXTRA`` chosen
-by a hash of the label, so it does not depend on which other methods a run has. Colours are ``#rrggbb``
-strings, which matplotlib and plotly both accept.
+The shipped methods have fixed colours (the colour-blind-safe set of Okabe and Ito first, then others); any
+other label (a plugin method, a variant such as ``g2cbs[d_policy=max-fit]``) takes a colour from
+``SPARE`` picked by a stable hash of its label, so it never depends on which other methods a run holds.
+Colours are ``#rrggbb`` strings (matplotlib, plotly and HTML all read them). The scene's other elements
+have their own fixed colours: the route, the reference path, the obstacles and their safety circles.
 """
 
 from __future__ import annotations
@@ -12,39 +13,41 @@ import hashlib
 from collections.abc import Iterable, Mapping
 from types import MappingProxyType
 
-__all__ = ["FIXED", "EXTRA", "ROUTE", "REFERENCE", "OBSTACLE", "SAFETY", "colour", "colours"]
+__all__ = ["METHOD_COLOURS", "SPARE", "ROUTE", "REFERENCE", "OBSTACLE", "SAFETY", "colour", "colours"]
 
-#: the shipped methods (and the peers being added) and their colours
-FIXED: Mapping[str, str] = MappingProxyType({
-    "g2cbs": "#0072B2",            # blue
-    "g2cbs-paper": "#56B4E9",      # sky blue
-    "dubins": "#E69F00",           # orange
-    "dubins-fillet": "#D55E00",    # vermilion
-    "casadi-bspline": "#009E73",   # bluish green
-    "convex-bspline": "#CC79A7",   # reddish purple
-    "ompl": "#8C564B",             # brown
-    "clothoid": "#9467BD",         # purple
+#: the shipped methods (and the peers) and their colours
+METHOD_COLOURS: Mapping[str, str] = MappingProxyType({
+    "g2cbs": "#0072B2",           # blue
+    "g2cbs-paper": "#56B4E9",     # sky blue
+    "dubins": "#E69F00",          # orange
+    "dubins-fillet": "#D55E00",   # vermilion
+    "casadi-bspline": "#009E73",  # bluish green
+    "convex-bspline": "#CC79A7",  # reddish purple
+    "ompl-rrtstar": "#8C6D31",    # ochre
+    "ompl-bitstar": "#843C39",    # brick
+    "clothoid-g2": "#7B4173",     # plum
 })
 
-#: colours for every other label (none of them equal to a FIXED one)
-EXTRA: tuple[str, ...] = ("#1F77B4", "#FF7F0E", "#2CA02C", "#D62728", "#BCBD22", "#17BECF", "#7F7F7F",
-                          "#AEC7E8", "#FFBB78", "#98DF8A", "#FF9896", "#C5B0D5", "#C49C94", "#F7B6D2")
+#: colours for any other label (none equal to a fixed one, none black or grey)
+SPARE: tuple[str, ...] = ("#1F77B4", "#FF7F0E", "#2CA02C", "#D62728", "#9467BD", "#BCBD22", "#17BECF",
+                          "#E377C2", "#393B79", "#637939", "#AD494A", "#6B6ECF")
 
-#: what is not a method's path
-ROUTE = "#555555"
+#: the scene: route polyline, reference path, physical obstacle (fill), safety circle (outline)
+ROUTE = "#444444"
 REFERENCE = "#000000"
-OBSTACLE = "#9E9E9E"
-SAFETY = "#424242"
+OBSTACLE = "#A0A0A0"
+SAFETY = "#505050"
 
 
 def colour(label: str) -> str:
-    """The colour of the method (or variant) ``label``: fixed for shipped methods, else a stable hash pick."""
+    """The colour of a method or variant ``label``: its fixed colour, else a pick from ``SPARE`` by a hash of
+    the label (the same in every process and run)."""
     if not isinstance(label, str) or not label:
         raise ValueError(f"a method label must be a non-empty string, got {label!r}")
-    if label in FIXED:
-        return FIXED[label]
-    h = int.from_bytes(hashlib.sha1(label.encode("utf-8")).digest()[:4], "big")
-    return EXTRA[h % len(EXTRA)]
+    if label in METHOD_COLOURS:
+        return METHOD_COLOURS[label]
+    digest = hashlib.blake2s(label.encode("utf-8"), digest_size=4).digest()
+    return SPARE[int.from_bytes(digest, "big") % len(SPARE)]
 
 
 def colours(labels: Iterable[str]) -> dict[str, str]:

@@ -7,9 +7,10 @@ SCENARIO`` writes one on demand; ``uuvbench report`` writes those of the declare
 
 * every paper case of the run (scenario names in ``scenarios.case_names()``);
 * for every method and family, its *worst* row: an ok path the harness found invalid, if any (the method's
-  own verdict is wrong there), else a row that is not ok (failed, infeasible, error, timeout), else the valid
-  path with the largest length excess over the shortest valid path of the same scenario; ties go to the
-  larger length excess, then to the lower scenario index.
+  own verdict is wrong there; the one whose length is farthest from the scenario's shortest valid path),
+  else a row that is not ok (failed, infeasible, error, timeout; the lowest index), else the valid path with
+  the largest length excess over the shortest valid path of the same scenario; remaining ties go to the
+  lower scenario index.
 
 Where a path comes from, said on the page for each method: ``exact`` (the run's path store, read by
 ``benchmark.load_paths`` when the run has one), ``sampled`` (the row's ``path_*`` columns, kept for a subset
@@ -37,7 +38,8 @@ from . import palette
 from .htmlkit import Col, esc, figure_div, page, table_spec, write_plotly
 
 __all__ = ["PAGE_DIR", "SampledPath", "ShowError", "sample", "page_slugs", "page_url", "scenario_rows",
-           "scenario_page", "write_scenario_page", "find_scenario", "length_excess"]
+           "scenario_page", "write_scenario_page", "find_scenario", "length_excess", "row_valid", "worst_rows",
+           "stored_paths"]
 
 PAGE_DIR = "scenarios"
 #: most points drawn per path (the sampling step is the path length over this, at least 1 cm)
@@ -60,13 +62,23 @@ class SampledPath:
     source: str
 
 
+def row_valid(df: pd.DataFrame) -> pd.Series:
+    """Per row: the harness's verdict, its ``valid`` column when the run has one (ok rows only), else
+    recomputed from the metric columns by the registry's checks."""
+    if "valid" in df.columns:
+        return df["valid"].astype("boolean").fillna(False).astype(bool) & (df["status"] == "ok")
+    return valid_mask(df)
+
+
+def _best_valid(df: pd.DataFrame) -> pd.Series:
+    lengths = pd.to_numeric(df["length"], errors="coerce").where(row_valid(df))
+    return lengths.groupby([df["family"], df["index"], df["replicate"]]).transform("min")
+
+
 def length_excess(df: pd.DataFrame) -> pd.Series:
-    """Per row: length minus the shortest valid length among the rows of the same scenario (family, index,
-    replicate), in m; NaN for rows without a length and on scenarios without a valid path."""
-    v = valid_mask(df)
-    key = [df["family"], df["index"], df["replicate"]]
-    best = df["length"].where(v).groupby(key).transform("min")
-    return pd.to_numeric(df["length"], errors="coerce") - best
+    """Per valid row: its length minus the shortest valid length among the rows of the same scenario
+    (family, index, replicate), in m; NaN for a row that is not valid."""
+    return (pd.to_numeric(df["length"], errors="coerce") - _best_valid(df)).where(row_valid(df))
 
 
 def page_slugs(df: pd.DataFrame) -> dict[tuple[str, int], str]:
@@ -99,14 +111,18 @@ def sample(df: pd.DataFrame) -> list[tuple[str, int, list[str]]]:
 
 
 def worst_rows(df: pd.DataFrame) -> dict[tuple[str, str], tuple[str, int]]:
-    """(method label, family) -> (family, index) of its worst row (module docstring)."""
+    """(method label, family) -> (family, index) of its worst row: an ok path the harness found invalid (the
+    one whose length is farthest from the scenario's shortest valid path; without one, the first), else a
+    row that is not ok (the first), else the valid path with the largest length excess."""
     d = df[df["status"] != "skipped"]
     if d.empty:
         return {}
-    valid = valid_mask(d)
-    cls = np.where((d["status"] == "ok") & ~valid, 0, np.where(d["status"] != "ok", 1, 2))
-    d = d.assign(_cls=cls, _excess=length_excess(d).fillna(-math.inf))
-    d = d.sort_values(["_cls", "_excess", "index"], ascending=[True, False, True], kind="stable")
+    valid = row_valid(d)
+    ok = d["status"] == "ok"
+    cls = np.where(ok & ~valid, 0, np.where(~ok, 1, 2))
+    gap = (pd.to_numeric(d["length"], errors="coerce") - _best_valid(d)).abs()
+    d = d.assign(_cls=cls, _gap=gap.fillna(-math.inf))
+    d = d.sort_values(["_cls", "_gap", "index"], ascending=[True, False, True], kind="stable")
     first = d.groupby(["method_label", "family"], sort=True).head(1)
     return {(r.method_label, r.family): (r.family, int(r.index)) for r in first.itertuples()}
 
@@ -180,18 +196,19 @@ def _replan(row: pd.Series, scenario):
     return res.path if res.status == "ok" else None
 
 
-def stored_paths(run_dir: str | FsPath) -> Mapping[str, Any]:
-    """job_id -> exact ``Path`` from the run's path store (``benchmark.load_paths``), or {} when this version
-    of the benchmark or this run has none."""
+def stored_paths(run_dir: str | FsPath, role: str = "method") -> Mapping[str, Any]:
+    """job_id -> exact ``Path`` from the run's path store (``benchmark.load_paths``; ``role`` "reference":
+    the reference witness of each job's scenario), or {} when this version of the benchmark or this run has
+    none."""
     try:
         from benchmark import load_paths  # the exact path store of issue 13, when installed
     except ImportError:
         return {}
     try:
-        paths = load_paths(run_dir)
-    except (FileNotFoundError, OSError):
+        paths = load_paths(run_dir) if role == "method" else load_paths(run_dir, role=role)
+    except (FileNotFoundError, OSError, TypeError, ValueError):
         return {}
-    return paths if isinstance(paths, Mapping) else dict(paths)
+    return dict(paths.items())
 
 
 def _path_for(row: pd.Series, store: Mapping[str, Any], scenario, replan: bool) -> SampledPath | None:
@@ -208,7 +225,14 @@ def _path_for(row: pd.Series, store: Mapping[str, Any], scenario, replan: bool) 
     return None
 
 
-def _reference(scenario) -> tuple[SampledPath | None, str]:
+def _reference(scenario, rows: pd.DataFrame, refs: Mapping[str, Any]) -> tuple[SampledPath | None, str]:
+    """The reference path of the scenario: the run's stored witness (``refs``, by job id) when it has one,
+    else ``benchmark.reference.reference`` when that module is installed."""
+    for jid in rows["job_id"]:
+        if jid in refs:
+            kind = rows.get("reference_kind", pd.Series([""])).iloc[0] if "reference_kind" in rows else ""
+            return _sample_path(refs[jid], f"reference {kind}".strip()), \
+                f"reference path from the run's path store ({kind or 'kind not recorded'})"
     try:
         from benchmark.reference import reference  # the physical reference of issue 14, when installed
     except ImportError:
@@ -294,8 +318,8 @@ def _cell(v: Any, unit: str = "", digits: int = 4) -> str:
 def _metrics_table(rows: pd.DataFrame) -> dict:
     """Metrics (records) x methods (columns): status, validity, the registry's columns, the plan times."""
     labels = list(rows["method_label"])
-    valid = valid_mask(rows)
-    reasons = invalid_reasons(rows)
+    valid = row_valid(rows)
+    reasons = rows["invalid_reason"].fillna("") if "invalid_reason" in rows else invalid_reasons(rows)
     excess = length_excess(rows)
     lines: list[tuple[str, str, str, list[Any]]] = [
         ("status", "", "the method's own verdict", list(rows["status"])),
@@ -303,7 +327,8 @@ def _metrics_table(rows: pd.DataFrame) -> dict:
          ["valid" if v else "invalid" for v in valid]),
         ("invalid reason", "", "the checks an ok path failed", [r or "–" for r in reasons]),
         ("message", "", "the method's message", [str(m or "")[:160] for m in rows["message"]]),
-        ("length excess", "m", "length - the shortest valid length on this scenario", list(excess)),
+        ("length excess", "m", "a valid path's length - the shortest valid length on this scenario",
+         list(excess)),
     ]
     for c in registry.columns():
         if c.name in rows.columns:
@@ -326,14 +351,16 @@ def _metrics_table(rows: pd.DataFrame) -> dict:
 
 def scenario_page(df: pd.DataFrame, family: str, index: int, run_dir: str | FsPath = ".",
                   replicate: int | None = None, replan: bool = False, why: list[str] | None = None,
-                  store: Mapping[str, Any] | None = None) -> str:
-    """The HTML of the page of scenario (family, index) of the run ``df`` (module docstring)."""
+                  store: Mapping[str, Any] | None = None, refs: Mapping[str, Any] | None = None) -> str:
+    """The HTML of the page of scenario (family, index) of the run ``df`` (module docstring); ``store`` and
+    ``refs``: the run's stored method and reference paths by job id (read from ``run_dir`` when None)."""
     rows = scenario_rows(df, family, index, replicate)
     first = rows.iloc[0]
     scenario = _rebuild(first)
     store = stored_paths(run_dir) if store is None else store
+    refs = stored_paths(run_dir, "reference") if refs is None else refs
     paths = {r["method_label"]: _path_for(r, store, scenario, replan) for _, r in rows.iterrows()}
-    ref, ref_note = _reference(scenario)
+    ref, ref_note = _reference(scenario, rows, refs)
     xy_layout = {"xaxis": {"title": {"text": "x (m)"}}, "yaxis": {"title": {"text": "y (m)"}, "scaleanchor": "x"},
                  "legend": {"x": 1.02, "y": 1, "xanchor": "left"}, "margin": {"t": 30, "r": 10},
                  "hovermode": "closest"}
@@ -376,12 +403,12 @@ def scenario_page(df: pd.DataFrame, family: str, index: int, run_dir: str | FsPa
 
 def write_scenario_page(run_dir: str | FsPath, df: pd.DataFrame, family: str, index: int, slug: str | None = None,
                         replicate: int | None = None, replan: bool = False, why: list[str] | None = None,
-                        store: Mapping[str, Any] | None = None) -> FsPath:
+                        store: Mapping[str, Any] | None = None, refs: Mapping[str, Any] | None = None) -> FsPath:
     """Write ``RUN_DIR/scenarios/<slug>.html`` (and the plotly bundle beside the run); returns its path."""
     run_dir = FsPath(run_dir)
     slug = slug or page_slugs(df)[(family, int(index))]
     out = run_dir / PAGE_DIR / f"{slug}.html"
     out.parent.mkdir(parents=True, exist_ok=True)
     write_plotly(run_dir)
-    out.write_text(scenario_page(df, family, index, run_dir, replicate, replan, why, store), encoding="utf-8")
+    out.write_text(scenario_page(df, family, index, run_dir, replicate, replan, why, store, refs), encoding="utf-8")
     return out

@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.stats import norm
 
-from benchmark.report.stats import StatsError, bootstrap_median, paired_share_diff, wilson
+from benchmark.report.intervals import StatsError, bootstrap_median, paired_share_diff, wilson
 
 Z = norm.ppf(0.975)
 
