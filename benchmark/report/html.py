@@ -55,6 +55,14 @@ def _label(name: str) -> tuple[str, str, float]:
     return name.replace("_", " "), unit if unit != "-" else "", 1.0
 
 
+def family_order(df: pd.DataFrame) -> list[str]:
+    """The run's families in the registry's order (``scenarios.family_names``), unknown ones after them."""
+    from scenarios.families import family_names
+
+    order = {f: i for i, f in enumerate(family_names())}
+    return sorted(dict.fromkeys(df["family"]), key=lambda f: (order.get(f, len(order)), f))
+
+
 def _scenario_family(df: pd.DataFrame) -> dict[str, str]:
     return dict(zip(df["scenario"], df["family"], strict=False))
 
@@ -166,7 +174,7 @@ def _customdata(g: pd.DataFrame, link: Linker) -> list[list]:
 
 
 def _valid_bars(df: pd.DataFrame, labels: list[str]) -> list[dict]:
-    fams = list(dict.fromkeys(df["family"]))
+    fams = family_order(df)
     bars = []
     for m in labels:
         x, y, lo, hi, txt = [], [], [], [], []
@@ -299,7 +307,7 @@ def summary_html(df: pd.DataFrame, tables: Mapping[str, pd.DataFrame], man: dict
     static = "".join(f'<a href="{esc(f)}"><img src="{esc(f)}" alt="{esc(f)}" style="max-width:31%;margin:0.3%"></a>'
                      for f in figs)
     body = (_header(df, man)
-            + filter_bar(dict.fromkeys(df["family"]), df["kappa_max"].dropna().unique(),
+            + filter_bar(family_order(df), df["kappa_max"].dropna().unique(),
                          sorted(df["method_label"].unique()))
             + '<nav class="toc note">' + " ".join(f'<a href="#{a}">{t}</a>' for a, t in (
                 ("figs", "figures"), ("tables", "tables"), ("rows", "every row"), ("pages", "scenario pages"),
