@@ -31,7 +31,7 @@ from methods.geometry import Path
 from scenarios import Scenario
 
 from .arcs import segments_clearance, to_path
-from .single import candidates, regime_margin
+from .single import _dubins_segments, candidates, regime_margin
 from .taut import disjoint_subset, taut_many, tour_bound
 from .witness import WITNESS_CLEARANCE, connect, roadmap, verify
 
@@ -124,7 +124,7 @@ def reference(scenario: Scenario, corridor: float | None = None) -> Reference:
             info["reason"] = "a route end lies inside a safety circle: no valid path exists"
             return Reference(math.inf, "exact", math.inf, False, None, info)
     lb, kind, how = _lower_bound(A, B, rho_lb, circles, W, checked, tols, info)
-    taut, taut_kind = _taut(A, B, circles, W, checked, tols)
+    taut, taut_kind = _taut(circles, info)
     info["taut_kind"] = taut_kind
     info["winner"] = how
     feasible, path = _witness(scenario, A, B, checked, tols, info)
@@ -132,15 +132,20 @@ def reference(scenario: Scenario, corridor: float | None = None) -> Reference:
 
 
 def _lower_bound(A, B, rho_lb, circles, W, checked, tols, info) -> tuple[float, str, str]:
-    """The largest relaxation value and whether an optimal path of one relaxation meets every constraint."""
+    """The largest relaxation value, and "exact" when an optimal path of one relaxation meets every
+    constraint (the relaxations' values go to info["relaxations"])."""
+    a, b = (A[0], A[1]), (B[0], B[1])
     free = shortest_path(A, B, rho_lb)
-    values = {"dubins": free.length}
-    if free.path is None or _meets(_free_segments(free), circles, W, checked, tols):
-        info["relaxations"] = values
+    values = {"dubins": free.length, "taut": taut_many(a, b, circles)}
+    info["relaxations"] = values
+    if checked:
+        discs = [(W[i][0], W[i][1], t) for i, t in zip(checked, tols, strict=True)]
+        values["tour"], info["tour_orders"] = tour_bound(a, b, discs)
+    if free.path is None or _meets(_dubins_segments(free), circles, W, checked, tols):
         return free.length, "exact", "dubins"
     exact_hit: tuple[float, str] | None = None
-    # the one-circle problem of each circle alone: exact only on its own (no other circle, no checked
-    # waypoint) when the conditions of docs/reference.md hold: R >= rho and the heading budget
+    # the one-circle problem of each circle alone: exact (on its own) when the conditions of
+    # docs/reference.md hold: R >= rho and the heading budget
     for j, circle in enumerate(circles):
         res = _one_circle(A, B, rho_lb, circle, exact_ok=circle[2] >= rho_lb)
         if res is None or not res[3]:
@@ -148,32 +153,23 @@ def _lower_bound(A, B, rho_lb, circles, W, checked, tols, info) -> tuple[float, 
         values[f"circle{j}"] = res[0]
         if _meets(res[1], circles, W, checked, tols) and (exact_hit is None or res[0] > exact_hit[0]):
             exact_hit = (res[0], f"circle{j}:{res[2]}")
-    values["taut"] = taut_many((A[0], A[1]), (B[0], B[1]), circles)
-    if checked:
-        values["tour"], info["tour_orders"] = tour_bound((A[0], A[1]), (B[0], B[1]),
-                                                         [(W[i][0], W[i][1], t) for i, t in zip(checked, tols,
-                                                                                                strict=True)])
-    info["relaxations"] = values
     best_name = max(values, key=values.__getitem__)
-    if exact_hit is not None and exact_hit[0] >= values[best_name] - 1e-9:
-        return exact_hit[0], "exact", exact_hit[1]
+    if exact_hit is not None:
+        if exact_hit[0] >= values[best_name] - 1e-9:
+            return exact_hit[0], "exact", exact_hit[1]
+        # an optimum below another relaxation's bound would be a contradiction: report it, keep the bound
+        info["inconsistent"] = f"{exact_hit[1]} = {exact_hit[0]!r} < {best_name} = {values[best_name]!r}"
     return values[best_name], "bound", best_name
 
 
-def _free_segments(dp) -> list:
-    from .single import _dubins_segments
-
-    return _dubins_segments(dp)
-
-
-def _taut(A, B, circles, W, checked, tols) -> tuple[float, str]:
-    a, b = (A[0], A[1]), (B[0], B[1])
-    t = taut_many(a, b, circles)
+def _taut(circles, info) -> tuple[float, str]:
+    """length_taut from the relaxations computed for the lower bound: the taut string around the circles
+    (exact when they are disjoint), with the tour of the checked discs as a further bound when there are any."""
+    values = info["relaxations"]
     exact = len(disjoint_subset(circles)) == len(circles)
-    if checked:
-        tour, _ = tour_bound(a, b, [(W[i][0], W[i][1], r) for i, r in zip(checked, tols, strict=True)])
-        return max(t, tour), "bound"
-    return t, "exact" if exact else "bound"
+    if "tour" in values:
+        return max(values["taut"], values["tour"]), "bound"
+    return values["taut"], "exact" if exact else "bound"
 
 
 def _witness(sc: Scenario, A, B, checked, tols, info) -> tuple[bool, Path | None]:

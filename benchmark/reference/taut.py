@@ -120,7 +120,7 @@ def taut_many(a: Point, b: Point, circles: Sequence[tuple[float, float, float]])
         nodes.append((cx + R * math.cos(ang), cy + R * math.sin(ang)))
         k = len(nodes) - 1
         edges[k] = []
-        on_circle[j].append((ang, k))
+        on_circle[j].append((ang % (2.0 * math.pi), k))  # in [0, 2 pi): consecutive gaps are >= 0
         return k
 
     def link(i: int, k: int, skip: tuple[int, ...]) -> None:
@@ -186,7 +186,7 @@ def _best_in_disc(p: Point, q: Point, w: Point, r: float) -> Point:
     lo, hi = base - 0.5 * math.pi, base + 0.5 * math.pi
     g1, g2 = hi - 0.618033988749895 * (hi - lo), lo + 0.618033988749895 * (hi - lo)
     f1, f2 = f(g1), f(g2)
-    for _ in range(36):
+    for _ in range(24):  # 0.618^24 pi ~ 3e-5 rad: the dual bound stays valid whatever the accuracy
         if f1 < f2:
             hi, g2, f2 = g2, g1, f1
             g1 = hi - 0.618033988749895 * (hi - lo)
@@ -204,8 +204,13 @@ def _order_bound(a: Point, b: Point, discs: Sequence[tuple[float, float, float]]
     duality from a near-optimal polygon (see the module docstring)."""
     q = [a] + [(d[0], d[1]) for d in discs] + [b]
     for _ in range(sweeps):
+        moved = 0.0
         for i, (wx, wy, r) in enumerate(discs, start=1):
-            q[i] = _best_in_disc(q[i - 1], q[i + 1], (wx, wy), r)
+            new = _best_in_disc(q[i - 1], q[i + 1], (wx, wy), r)
+            moved = max(moved, abs(new[0] - q[i][0]) + abs(new[1] - q[i][1]))
+            q[i] = new
+        if moved < 1e-9:
+            break
     v = []
     for i in range(len(q) - 1):
         dx, dy = q[i + 1][0] - q[i][0], q[i + 1][1] - q[i][1]

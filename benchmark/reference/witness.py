@@ -8,14 +8,15 @@ proves nothing.
 ``roadmap``: poses at the start, at each checked waypoint (in route order, passing through the waypoint
 itself, with a few headings: the bisector of its legs and the two legs' own) and at the end; consecutive
 layers are joined by ``connect``, the shortest of: the Dubins paths, the one-circle classes of ``single``
-around each circle, and chains that wrap two circles in turn (tangent - arc - tangent - arc - tangent), each
-kept only when it clears every circle; Dijkstra on the layers gives the path.
+around each circle, and chains that wrap two or three circles in turn (tangent - arc - tangent - arc - ...),
+each kept only when it clears every circle; Dijkstra on the layers gives the path.
 
 Frame: the scenario's planar frame; metres, radians, 1/m.
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -35,9 +36,10 @@ Circ = tuple[float, float, float]
 
 
 def connect(q0: Pose, q1: Pose, rho: float, circles: Sequence[Circ], pairs: bool = True,
-            tol: float = 1e-9) -> tuple[float, tuple[Segment, ...]] | None:
+            tol: float = 1e-9, max_circles: int = 3) -> tuple[float, tuple[Segment, ...]] | None:
     """The shortest path found from pose q0 to pose q1 with turning radius ``rho`` (m) outside every circle
-    (cx, cy, R) to within ``tol`` (m): (length m, segments), or None."""
+    (cx, cy, R) to within ``tol`` (m): (length m, segments), or None. ``pairs``: also try the chains that wrap
+    up to ``max_circles`` circles in turn."""
     best: tuple[float, tuple[Segment, ...]] | None = None
 
     def offer(length: float, segs) -> None:
@@ -56,17 +58,15 @@ def connect(q0: Pose, q1: Pose, rho: float, circles: Sequence[Circ], pairs: bool
                 offer(cand.length, cand.segments)
     if pairs and len(near) > 1:
         C0, C1 = pose_circles(*q0, rho), pose_circles(*q1, rho)
-        for i, ci in enumerate(near):
-            for j, cj in enumerate(near):
-                if i == j or ci[2] < rho or cj[2] < rho:
-                    continue
-                for si in (1.0, -1.0):
-                    for sj in (1.0, -1.0):
-                        for a in C0:
-                            for b in C1:
-                                res = chain(q0, [a, (*ci, si), (*cj, sj), b], q1)
-                                if res is not None:
-                                    offer(*res)
+        wrap = [c for c in near if c[2] >= rho]
+        for seq in _sequences(len(wrap), max_circles):
+            for senses in itertools.product((1.0, -1.0), repeat=len(seq)):
+                mid = [(*wrap[i], s) for i, s in zip(seq, senses, strict=True)]
+                for a in C0:
+                    for b in C1:
+                        res = chain(q0, [a, *mid, b], q1)
+                        if res is not None:
+                            offer(*res)
     if best is None:  # nothing of the closed forms clears: search the contact poses of each near circle
         for c in near:
             found = contact_search(q0, q1, rho, c, circles, tol=tol)
@@ -109,6 +109,11 @@ def _clear_dubins(q0: Pose, q1: Pose, rho: float, circles: Sequence[Circ], tol: 
         if c.clearance >= -tol:
             return c.length, c.segments
     return None
+
+
+def _sequences(n: int, longest: int) -> list[tuple[int, ...]]:
+    """Ordered selections of 2..min(n, longest) of n circles (a single circle is the one-circle classes')."""
+    return [p for k in range(2, min(n, longest) + 1) for p in itertools.permutations(range(n), k)]
 
 
 def _near(q0: Pose, q1: Pose, c: Circ, rho: float) -> bool:
