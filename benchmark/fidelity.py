@@ -37,7 +37,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from methods.g2cbs import GAMMA_STRAIGHT, corner_spirals, deflection
-from methods.geometry import CubicBezier, Path
+from methods.geometry import Bezier, CubicBezier, Path
 from scenarios import Scenario
 
 __all__ = ["FLOOR", "NEAR_TURNS", "FIDELITY_COLUMNS", "FidelityError", "RouteCriterion", "corner_cut",
@@ -208,10 +208,16 @@ def _outside(L: float, spans: list[tuple[float, float]]) -> list[tuple[float, fl
 
 
 def _path_samples(path: Path, step: float) -> np.ndarray:
+    """Points of the path at most ``step`` m apart along it (both ends of every piece included); Béziers are
+    sampled evenly in their parameter with enough points that no chord exceeds ``step`` (their speed is
+    bounded by degree x the longest edge of their control polygon)."""
     pts = []
     for p in path.pieces:
-        n = max(int(math.ceil(p.length / step)), 1) + 1
-        pts.append(p.point_at(np.linspace(0.0, p.length, n)))
+        if isinstance(p, Bezier):
+            vmax = p.degree * float(np.max(np.hypot(*np.diff(p.P, axis=0).T)))
+            pts.append(p.point_t(np.linspace(0.0, 1.0, max(int(math.ceil(vmax / step)), 1) + 1)))
+        else:
+            pts.append(p.point_at(np.linspace(0.0, p.length, max(int(math.ceil(p.length / step)), 1) + 1)))
     return np.concatenate(pts)
 
 
@@ -220,9 +226,10 @@ def route_departure_length(path: Path, scenario: Scenario, criterion: RouteCrite
     """Length (m) of route outside the avoidance windows that lies farther than the corridor w from the path.
 
     The route is sampled every ``step`` m or less; a route point's distance to the path is taken from the
-    nearest of the path's samples (at most ``step`` m apart along it, so within ``step``/2 of the exact
-    distance) and computed exactly (minimised over the continuous path) wherever that leaves the verdict in
-    doubt. A sub-interval between two route samples counts in full when both are far, half when one is."""
+    nearest of the path's samples (at most ``step`` m apart along it, so the exact distance lies within
+    ``step``/2 below it) and computed exactly (minimised over the continuous path) where that leaves the
+    verdict in doubt. A sub-interval between two route samples counts in full when both are far, half when
+    one is."""
     if isinstance(step, bool) or not (isinstance(step, (int, float)) and math.isfinite(step) and step > 0):
         raise FidelityError(f"step must be a finite number > 0 m, got {step!r}")
     crit = route_criterion(scenario) if criterion is None else criterion
@@ -239,7 +246,7 @@ def route_departure_length(path: Path, scenario: Scenario, criterion: RouteCrite
             s = np.linspace(lo, hi, n + 1)
             q = p0[None, :] + s[:, None] * u[None, :]
             d, _ = tree.query(q)
-            doubt = np.abs(d - w) <= step
+            doubt = (d > w) & (d - 0.5 * step <= w)
             for k in np.nonzero(doubt)[0]:
                 d[k] = path.min_distance(q[k])
             far = (d > w).astype(float)
