@@ -4,6 +4,7 @@ feasible paths and the paths of the project's methods; and the leg / leg-hard fa
 from __future__ import annotations
 
 import math
+import pickle
 
 import numpy as np
 import pytest
@@ -27,7 +28,7 @@ from benchmark.reference.taut import taut_one, tour_bound
 from benchmark.reference.witness import contact_search
 from methods import get_method
 from scenarios import Obstacle, Scenario, load_case
-from scenarios.families import family_names, generate, get_family, make_scenario
+from scenarios.families import degenerate_names, family_names, generate, make_scenario
 
 
 def _leg(L=200.0, along=0.5, offset=0.0, kappa=1.0, heading=0.0, radius=5.0, margin=1.0) -> Scenario:
@@ -235,9 +236,15 @@ def test_reference_columns():
         reference_columns(sc, "not a reference", "ok", 1.0)
 
 
+def test_reference_pickles():
+    ref = reference(_leg(150.0, 0.4, 1.0, 0.5))
+    back = pickle.loads(pickle.dumps(ref))
+    assert back.length_ref == ref.length_ref and back.kind == ref.kind and dict(back.info) == dict(ref.info)
+    assert back.path.length == ref.path.length
+
+
 def test_a_route_end_inside_a_circle_has_no_valid_path():
-    sc = make_scenario("degenerate", index=get_family("degenerate").size and 5)  # covers-start
-    assert sc.name == "covers-start"
+    sc = make_scenario("degenerate", index=degenerate_names().index("covers-start"))
     ref = reference(sc)
     assert ref.length_ref == math.inf and ref.kind == "exact" and not ref.feasible and ref.path is None
     cols = reference_columns(sc, ref, "infeasible", None)

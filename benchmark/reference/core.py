@@ -74,6 +74,10 @@ class Reference:
             raise ReferenceError(f"kind must be 'exact' or 'bound', got {self.kind!r}")
         object.__setattr__(self, "info", MappingProxyType(dict(self.info)))
 
+    def __reduce__(self):  # a read-only mapping does not pickle: rebuild from a plain dict
+        return (Reference, (self.length_ref, self.kind, self.length_taut, self.feasible, self.path,
+                            dict(self.info)))
+
 
 def _poses(sc: Scenario) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
     (x0, y0), (x1, y1) = sc.waypoints[0].tolist(), sc.waypoints[-1].tolist()
