@@ -251,6 +251,17 @@ def test_a_route_end_inside_a_circle_has_no_valid_path():
     assert not cols["false_infeasible"] and math.isnan(cols["length_excess"])
 
 
+def test_a_closed_route_still_visits_its_waypoints():
+    """Start pose = end pose: the free Dubins path has length 0, but the checked waypoints must be visited,
+    so the reference is at least the sum of the gaps between the tolerance discs."""
+    sc = Scenario([[0.0, 0.0], [50.0, 50.0], [-50.0, 0.0], [0.0, 0.0]], [], 0.5)
+    ref = reference(sc)
+    assert ref.kind == "bound" and ref.info["winner"] == "tour"
+    t1, t2 = route_criterion(sc).tolerances
+    gaps = (math.hypot(50, 50) - t1) + (math.hypot(100, 50) - t1 - t2) + (50.0 - t2)
+    assert gaps < ref.length_ref <= ref.path.length and ref.feasible
+
+
 def test_bad_input():
     with pytest.raises(ReferenceError, match="Scenario"):
         reference("paper-IV")

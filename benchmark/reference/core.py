@@ -145,7 +145,8 @@ def _lower_bound(A, B, rho_lb, circles, W, checked, tols, info) -> tuple[float, 
     if checked:
         discs = [(W[i][0], W[i][1], t) for i, t in zip(checked, tols, strict=True)]
         values["tour"], info["tour_orders"] = tour_bound(a, b, discs)
-    if free.path is None or _meets(_dubins_segments(free), circles, W, checked, tols):
+    if (free.path is None and not checked) or (free.path is not None and _meets(_dubins_segments(free), circles,
+                                                                                W, checked, tols)):
         return free.length, "exact", "dubins"
     exact_hit: tuple[float, str] | None = None
     # the one-circle problem of each circle alone: exact (on its own) when the conditions of
