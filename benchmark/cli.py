@@ -53,12 +53,19 @@ def config_from_args(args: argparse.Namespace) -> dict:
     """The run config: the file (or defaults) with the flags applied on top."""
     from scenarios.families import get_family
 
-    from .config import load_config, normalise
+    from .harness.config import ConfigError, load_config, normalise
+    from .plugins import import_modules
 
     def _random(name: str) -> bool:
         return get_family(name).random  # an unknown name raises ScenarioError listing the families
 
     cfg = load_config(args.config)
+    if args.imports:  # first: the modules may register the families named below
+        cfg["imports"] = list(cfg["imports"]) + list(args.imports)
+        try:
+            import_modules(args.imports, cfg["python_path"])
+        except ImportError as e:
+            raise ConfigError(f"--import: {type(e).__name__}: {e}") from None
     if args.methods:
         cfg["methods"] = list(args.methods)
         cfg["variants"] = [v for v in cfg["variants"] if v["method"] in args.methods]
@@ -77,14 +84,14 @@ def config_from_args(args: argparse.Namespace) -> dict:
         v = getattr(args, key)
         if v is not None:
             cfg[key] = v
-    if args.imports:
-        cfg["imports"] = list(cfg["imports"]) + list(args.imports)
     return normalise(cfg)
 
 
 def _list(args=None) -> int:
     import methods
     from scenarios.families import family_names, get_family
+
+    from .metrics import registry
 
     print("methods:")
     for name in methods.available():
@@ -106,11 +113,15 @@ def _list(args=None) -> int:
         fam = get_family(f)
         print(f"  {f}: {fam.doc}; " + (f"{fam.size} fixed scenarios" if not fam.random else "random; parameters "
                                         + ", ".join(f"{k}={v}" for k, v in fam.defaults.items())))
+    print("metric groups (columns of every row; [decides validity: label]):")
+    for g in registry.groups():
+        verdict = f" [decides validity: {g.invalid_reason}]" if g.decides_validity else ""
+        print(f"  {g.name}: {g.doc}{verdict}; " + ", ".join(f"{c.name} ({c.unit})" for c in g.columns))
     return 0
 
 
 def _run(args) -> int:
-    from .runner import run
+    from .harness.runner import run
 
     cfg = config_from_args(args)
     retry = ("error", "timeout") if args.retry_failed else ()
@@ -131,7 +142,7 @@ def _report(args) -> int:
 
 
 def _case(args) -> int:
-    from .casefig import plot_case  # written by the lead; imported only for this verb
+    from .report.casefig import plot_case  # imported only for this verb
 
     if args.methods:
         plot_case(args.name, args.plot, methods=args.methods)
