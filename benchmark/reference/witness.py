@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 from methods.geometry import Path
 
-from .arcs import TWO_PI, Segment, chain, pose_circles, segments_clearance, sweep, to_path
+from .arcs import TWO_PI, Segment, chain, pose_circles, segments_clearance, sweep
 from .single import candidates, free_candidates
 
 __all__ = ["WITNESS_CLEARANCE", "Verdict", "connect", "contact_search", "roadmap", "verify"]
@@ -201,8 +201,3 @@ def verify(path: Path | None, A: Pose, B: Pose, kappa: float, obstacles, W, chec
     if not excess <= 0.0:
         reasons.append(f"a checked waypoint is missed by {excess:.6g} m beyond its tolerance")
     return Verdict(not reasons, cl, mk, gap, jump, ends, excess, "; ".join(reasons))
-
-
-def segments_path(segs: Sequence[Segment]) -> Path | None:
-    """``arcs.to_path`` (re-exported for the callers of this module)."""
-    return to_path(segs)
