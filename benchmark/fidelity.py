@@ -14,7 +14,12 @@ W_0..W_{N-1}, kappa = the scenario's kappa_max, safety circles (c_j, R_j) with R
   round-off. A U-turn (gamma within 1e-9 rad of pi) has no finite G2CBS corner: its tolerance is infinite.
 * ``max_waypoint_miss``: the largest exact distance (minimised over the continuous path) from a checked
   waypoint to the path (0 when none is checked); ``waypoint_miss_excess``: the largest dist_i - tol_i
-  (-inf when none is checked); ``route_following``: every checked waypoint within its tolerance.
+  (-inf when none is checked); ``waypoints_in_order``: the path passes the checked waypoints within their
+  tolerances in route order (arc lengths s_1 <= s_2 <= ..., each s_i the earliest passage of W_i after
+  s_{i-1}, to 2 x ``step`` of arc length); ``route_following``: both (every checked waypoint within its
+  tolerance, in order). Order matters where tolerance discs overlap: on a survey whose lane spacing is
+  below twice the tolerance, a path walking one column of lane ends and then the other passes every
+  waypoint but not in order.
 * ``route_departure_length``: length of route polyline outside the avoidance windows (route points within
   R_j + 3/kappa of some centre c_j) whose distance to the path exceeds w. Reported, never deciding validity.
   The route is sampled every ``step`` m (default 0.05 m) and each sample's distance to the path decided
@@ -41,8 +46,8 @@ from methods.geometry import Bezier, Path
 from scenarios import Scenario
 
 __all__ = ["FLOOR", "NEAR_TURNS", "FIDELITY_COLUMNS", "FidelityError", "RouteCriterion", "corner_cut",
-           "corridor_width", "route_criterion", "waypoint_distances", "fidelity_metrics",
-           "route_departure_length", "avoidance_windows"]
+           "corridor_width", "route_criterion", "waypoint_distances", "fidelity_metrics", "waypoints_in_order",
+           "route_departure_length", "avoidance_windows", "PathSamples"]
 
 #: absolute slack (m) added to every waypoint tolerance
 FLOOR = 1e-6
@@ -50,7 +55,8 @@ FLOOR = 1e-6
 NEAR_TURNS = 3.0
 #: the columns ``fidelity_metrics`` returns, with their units
 FIDELITY_COLUMNS: dict[str, str] = {"max_waypoint_miss": "m", "waypoint_miss_excess": "m",
-                                    "route_following": "bool", "route_departure_length": "m"}
+                                    "waypoints_in_order": "bool", "route_following": "bool",
+                                    "route_departure_length": "m"}
 
 
 class FidelityError(ValueError):
@@ -136,17 +142,48 @@ def waypoint_distances(path: Path, scenario: Scenario, criterion: RouteCriterion
 def fidelity_metrics(path: Path, scenario: Scenario, corridor: float | None = None,
                      step: float = 0.05) -> dict[str, Any]:
     """The route-fidelity columns (``FIDELITY_COLUMNS``) of ``path`` planned for ``scenario``."""
+    _check_step(step)
     crit = route_criterion(scenario, corridor)
     dist = waypoint_distances(path, scenario, crit)
+    samples = PathSamples.of(path, step)
     if dist.size:
         excess = dist - np.array(crit.tolerances)
         miss, worst = float(np.max(dist)), float(np.max(excess))
         # written so that a NaN distance fails the criterion
-        following = bool(np.all(excess <= 0.0))
+        within = bool(np.all(excess <= 0.0))
+        in_order = within and waypoints_in_order(path, scenario, crit, samples)
     else:
-        miss, worst, following = 0.0, -math.inf, True
-    return {"max_waypoint_miss": miss, "waypoint_miss_excess": worst, "route_following": following,
-            "route_departure_length": route_departure_length(path, scenario, crit, step)}
+        miss, worst, in_order, within = 0.0, -math.inf, True, True
+    return {"max_waypoint_miss": miss, "waypoint_miss_excess": worst, "waypoints_in_order": in_order,
+            "route_following": within and in_order,
+            "route_departure_length": route_departure_length(path, scenario, crit, step, samples)}
+
+
+def waypoints_in_order(path: Path, scenario: Scenario, criterion: RouteCriterion,
+                       samples: PathSamples) -> bool:
+    """Whether ``path`` passes the checked waypoints within their tolerances in route order.
+
+    Greedy on the earliest passage: W_i's passage is searched after W_{i-1}'s. Every point of the path lies
+    within step/2 of a sample (along the path, hence in distance), so a passage within tol_i has a sample
+    within tol_i + step/2 whose arc length is within step/2 of it; each such candidate, in order of arc
+    length, is decided exactly on the window [s_k - step, s_k + step] (``Path.project``). The passage is
+    recorded at the window's start, a lower bound of the true earliest passage, so the next search is at
+    most 2 x step more permissive than an exact one, never stricter."""
+    s_prev = 0.0
+    step = samples.step
+    for i, tol in zip(criterion.checked, criterion.tolerances, strict=True):
+        if not math.isfinite(tol):
+            continue  # a U-turn waypoint: any passage serves
+        W = scenario.waypoints[i]
+        near = samples.tree.query_ball_point(W, tol + 0.5 * step)
+        for k in sorted((k for k in near if samples.s[k] >= s_prev - step), key=lambda k: samples.s[k]):
+            lo, hi = max(s_prev, samples.s[k] - step), min(path.length, samples.s[k] + step)
+            if hi >= lo and path.project(W, lo, hi)[1] <= tol:
+                s_prev = lo
+                break
+        else:
+            return False
+    return True
 
 
 def avoidance_windows(scenario: Scenario, criterion: RouteCriterion | None = None) -> list[list[tuple[float, float]]]:
@@ -194,22 +231,42 @@ def _outside(L: float, spans: list[tuple[float, float]]) -> list[tuple[float, fl
     return out
 
 
-def _path_samples(path: Path, step: float) -> np.ndarray:
-    """Points of the path at most ``step`` m apart along it (both ends of every piece included); Béziers are
-    sampled evenly in their parameter with enough points that no chord exceeds ``step`` (their speed is
-    bounded by degree x the longest edge of their control polygon)."""
-    pts = []
-    for p in path.pieces:
-        if isinstance(p, Bezier):
-            vmax = p.degree * float(np.max(np.hypot(*np.diff(p.P, axis=0).T)))
-            pts.append(p.point_t(np.linspace(0.0, 1.0, max(int(math.ceil(vmax / step)), 1) + 1)))
-        else:
-            pts.append(p.point_at(np.linspace(0.0, p.length, max(int(math.ceil(p.length / step)), 1) + 1)))
-    return np.concatenate(pts)
+def _check_step(step) -> None:
+    if isinstance(step, bool) or not (isinstance(step, (int, float)) and math.isfinite(step) and step > 0):
+        raise FidelityError(f"step must be a finite number > 0 m, got {step!r}")
+
+
+@dataclass(frozen=True)
+class PathSamples:
+    """Points of a path at most ``step`` m apart along it (both ends of every piece included), their arc
+    lengths ``s`` (m) and a k-d tree over them. Béziers are sampled evenly in their parameter with enough
+    points that no arc between samples exceeds ``step`` (their speed is bounded by degree x the longest edge
+    of their control polygon)."""
+
+    points: np.ndarray
+    s: np.ndarray
+    step: float
+    tree: cKDTree
+
+    @classmethod
+    def of(cls, path: Path, step: float) -> PathSamples:
+        pts, ss = [], []
+        for a, p in zip(path.offsets[:-1], path.pieces, strict=True):
+            if isinstance(p, Bezier):
+                vmax = p.degree * float(np.max(np.hypot(*np.diff(p.P, axis=0).T)))
+                t = np.linspace(0.0, 1.0, max(int(math.ceil(vmax / step)), 1) + 1)
+                pts.append(p.point_t(t))
+                ss.append(a + p.arclength_t(t))
+            else:
+                s = np.linspace(0.0, p.length, max(int(math.ceil(p.length / step)), 1) + 1)
+                pts.append(p.point_at(s))
+                ss.append(a + s)
+        P = np.concatenate(pts)
+        return cls(P, np.concatenate(ss), float(step), cKDTree(P))
 
 
 def route_departure_length(path: Path, scenario: Scenario, criterion: RouteCriterion | None = None,
-                           step: float = 0.05) -> float:
+                           step: float = 0.05, samples: PathSamples | None = None) -> float:
     """Length (m) of route outside the avoidance windows that lies farther than the corridor w from the path.
 
     The route is sampled every ``step`` m or less; a route point's distance to the path is taken from the
@@ -217,10 +274,9 @@ def route_departure_length(path: Path, scenario: Scenario, criterion: RouteCrite
     ``step``/2 below it) and computed exactly (minimised over the continuous path) where that leaves the
     verdict in doubt. A sub-interval between two route samples counts in full when both are far, half when
     one is."""
-    if isinstance(step, bool) or not (isinstance(step, (int, float)) and math.isfinite(step) and step > 0):
-        raise FidelityError(f"step must be a finite number > 0 m, got {step!r}")
+    _check_step(step)
     crit = route_criterion(scenario) if criterion is None else criterion
-    tree = cKDTree(_path_samples(path, step))
+    tree = (PathSamples.of(path, step) if samples is None else samples).tree
     W = scenario.waypoints
     w = crit.corridor
     total = 0.0

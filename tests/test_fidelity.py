@@ -161,3 +161,24 @@ def test_a_path_far_from_the_route_fails():
     p = Path.from_polyline(np.array(sc.waypoints) + [0.0, 1e3])
     m = fidelity_metrics(p, sc)
     assert not m["route_following"] and m["max_waypoint_miss"] == pytest.approx(1e3, rel=1e-12)
+
+
+def test_waypoints_must_be_passed_in_route_order():
+    # a survey of 4 lanes 4 m apart with a 4.5 m corridor: each lane end's tolerance disc (4.5 m + the cut)
+    # covers the next lane's end, so a path walking first the column of right-hand ends, then the left-hand
+    # ones, passes within tolerance of every waypoint, but not in route order
+    kappa, sp, L, w = 2.0, 4.0, 60.0, 4.5
+    W = [[0.0, 0.0], [L, 0.0], [L, sp], [0.0, sp], [0.0, 2 * sp], [L, 2 * sp], [L, 3 * sp], [0.0, 3 * sp]]
+    sc = Scenario(W, [], kappa)
+    columns = Path.from_polyline([[0.0, 0.0], [L, 0.0], [L, 3 * sp], [0.0, 3 * sp], [0.0, 0.5 * sp],
+                                  [0.0, 3 * sp]])
+    m = fidelity_metrics(columns, sc, corridor=w)
+    assert m["waypoint_miss_excess"] <= 0.0  # every checked waypoint is passed within its tolerance...
+    assert not m["waypoints_in_order"] and not m["route_following"]  # ...but not in the route's order
+    # the route itself, and its G2CBS smoothing, pass in order with the same corridor
+    for p in (Path.from_polyline(W), smooth(W, kappa)):
+        m = fidelity_metrics(p, sc, corridor=w)
+        assert m["waypoints_in_order"] and m["route_following"]
+    # the same route flown backwards (end to start) visits the lane ends in reverse: out of order
+    back = Path.from_polyline(W[::-1])
+    assert not fidelity_metrics(back, sc, corridor=w)["waypoints_in_order"]
