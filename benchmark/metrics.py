@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 from scipy.optimize import brentq
 
-from methods.geometry import Arc, Bezier, Line, Path, wrap_angle
+from methods.geometry import Arc, Bezier, Clothoid, Line, Path, wrap_angle
 from methods.geometry.polyline import project_to_polyline
 from scenarios import Scenario
 
@@ -86,6 +86,8 @@ def kappa_excess_length(path: Path, kappa_max: float, rtol: float = 1e-6) -> flo
             total += p.length if 1.0 / p.radius > k else 0.0
         elif isinstance(p, Bezier):
             total += _bezier_excess(p, k)
+        elif isinstance(p, Clothoid):  # curvature linear in s: closed form
+            total += p.curvature_excess_length(k)
         else:  # another piece type: sampled
             s = np.linspace(0.0, p.length, 1025)
             total += p.length * float(np.mean(np.abs(p.curvature_at(s)) > k))

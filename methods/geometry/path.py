@@ -1,4 +1,4 @@
-"""A path: consecutive pieces (lines, arcs, Béziers) parametrised by total arc length (metres)."""
+"""A path: consecutive pieces (lines, arcs, Béziers, clothoids) parametrised by total arc length (metres)."""
 
 from __future__ import annotations
 
@@ -9,11 +9,12 @@ from functools import cached_property
 
 import numpy as np
 
+from .clothoid import Clothoid
 from .pieces import Arc, Bezier, CubicBezier, GeometryError, Line, Piece, wrap_angle
 
 __all__ = ["Path", "Joint"]
 
-_PIECE_TYPES = frozenset({Line, Arc, Bezier, CubicBezier})
+_PIECE_TYPES = frozenset({Line, Arc, Bezier, CubicBezier, Clothoid})
 
 
 @dataclass(frozen=True)
