@@ -24,6 +24,9 @@ _REGISTRY: dict[str, str] = {
     "dubins-fillet": "methods.dubins_fillet:DubinsFillet",
     "casadi-bspline": "methods.casadi_bspline:CasadiBSpline",
     "convex-bspline": "methods.convex_bspline:ConvexBSpline",
+    "ompl-rrtstar": "methods.peers.ompl:OMPLRRTstar",
+    "ompl-bitstar": "methods.peers.ompl:OMPLBITstar",
+    "clothoid-g2": "methods.peers.clothoid:ClothoidG2",
 }
 _LOADED: dict[str, type[Method]] = {}
 

@@ -1,0 +1,156 @@
+"""What the peers plan, and how their result joins the route and is checked.
+
+Route following (declared strategy, the same for every peer): the route is kept everywhere except in the
+avoidance windows of ``methods.spline_window.choose_windows`` (one per cluster of obstacles touching the
+route or its G2CBS-smoothed corners; from ``lead_factor`` turning radii plus the safety radius before the
+obstacles to as far after them), and smoothed there by G2CBS with the minimum d of eq. (19), as the spline
+optimisers do. A peer plans inside each window, from the entry pose (a point on a leg, with the leg's heading
+and zero curvature) to the exit pose. Inside a window, every dropped route waypoint that the route-fidelity
+criterion checks (farther than R_j + 3/kappa_max from every safety circle) becomes an intermediate goal pose:
+the peer passes through it exactly, with the heading of the bisector of its two legs. A window is thus planned
+as one or more *sections* between consecutive poses.
+
+Every path is verified on its exact geometry before it is returned ``ok``: max |kappa| from the pieces'
+formulas and the distance from every obstacle centre minimised over the continuous path.
+
+Units: metres, radians (CCW from +x), curvature 1/m.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import struct
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from methods import PlanResult
+from methods.g2cbs import SmoothingError, smooth
+from methods.geometry import Path
+from methods.spline_window import Window, assemble_windows, between, project_to_route, route_stations
+from scenarios import Obstacle, Scenario
+
+__all__ = ["CHECK_REACH", "Section", "sections", "checked", "bisector_heading", "smoothed_route", "assemble",
+           "verify", "job_seed", "install_hint", "KAPPA_RTOL", "CLEARANCE_TOL"]
+
+#: a waypoint within R_j + CHECK_REACH / kappa_max of a safety circle may be replaced by the detour (turning radii)
+CHECK_REACH = 3.0
+#: the verification's tolerances: relative on kappa_max, absolute on the clearance (m)
+KAPPA_RTOL = 1e-6
+CLEARANCE_TOL = 1e-9
+
+Pose = tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class Section:
+    """One stretch a peer plans: from pose ``start`` to pose ``goal`` (x m, y m, heading rad; both with zero
+    curvature on the route, or at a checked waypoint), inside window ``window``. ``route`` is the route
+    polyline between them (m), ``obstacles`` the ones whose safety circle comes within ``reach`` of that
+    polyline (those a detour passes beside), in route order."""
+
+    start: Pose
+    goal: Pose
+    window: int
+    route: np.ndarray
+    obstacles: tuple[Obstacle, ...] = field(default=())
+
+
+def checked(point, scenario: Scenario) -> bool:
+    """Whether the route-fidelity criterion checks a waypoint: farther than R_j + CHECK_REACH / kappa_max from
+    every obstacle centre c_j."""
+    reach = CHECK_REACH / scenario.kappa_max
+    return all(math.hypot(point[0] - o.center[0], point[1] - o.center[1]) > o.safety_radius + reach
+               for o in scenario.obstacles)
+
+
+def bisector_heading(W: np.ndarray, i: int) -> float:
+    """Heading (rad) of the bisector of the legs into and out of interior waypoint ``i``: the direction of
+    u_in + u_out (unit leg directions). Raises ``SmoothingError`` at a U-turn (no bisector)."""
+    u = (W[i] - W[i - 1]) / math.hypot(*(W[i] - W[i - 1]))
+    v = (W[i + 1] - W[i]) / math.hypot(*(W[i + 1] - W[i]))
+    b = u + v
+    if math.hypot(*b) < 1e-9:
+        raise SmoothingError(f"waypoint {i} is a U-turn: no heading to pass it with")
+    return math.atan2(b[1], b[0])
+
+
+def _touching(route: np.ndarray, obstacles, reach: float) -> tuple[Obstacle, ...]:
+    near = []
+    for o in obstacles:
+        st, dist = project_to_route(route, o.center)
+        if float(dist[0]) < o.safety_radius + reach:
+            near.append((float(st[0]), o))
+    return tuple(o for _, o in sorted(near, key=lambda t: t[0]))
+
+
+def sections(scenario: Scenario, window: Window, index: int, reach: float = 0.0) -> list[Section]:
+    """The sections of ``window`` (see the module docstring): entry pose, the poses of the checked waypoints
+    strictly inside the window, exit pose. ``reach`` (m) widens which obstacles count as beside a section."""
+    W = np.asarray(scenario.waypoints, dtype=float)
+    cum = route_stations(W)
+    eps = 1e-9 * max(1.0, float(np.max(np.abs(W))))
+    stops: list[tuple[float, Pose]] = [(window.entry_s, (float(window.entry[0]), float(window.entry[1]),
+                                                          float(window.entry_heading)))]
+    for k in range(1, len(W) - 1):
+        if window.entry_s + eps < cum[k] < window.exit_s - eps and checked(W[k], scenario):
+            stops.append((float(cum[k]), (float(W[k, 0]), float(W[k, 1]), bisector_heading(W, k))))
+    stops.append((window.exit_s, (float(window.exit[0]), float(window.exit[1]), float(window.exit_heading))))
+    out = []
+    for (s_a, q_a), (s_b, q_b) in zip(stops[:-1], stops[1:], strict=True):
+        route = between(scenario, s_a, s_b)
+        out.append(Section(q_a, q_b, index, route, _touching(route, window.obstacles, reach)))
+    return out
+
+
+def smoothed_route(scenario: Scenario) -> PlanResult:
+    """The plan when no obstacle touches the route: the G2CBS-smoothed route, verified."""
+    try:
+        path = smooth(scenario.waypoints, scenario.kappa_max)
+    except SmoothingError as exc:
+        return PlanResult("failed", message=f"no obstacle on the route, but G2CBS cannot smooth it: {exc}")
+    why = verify(path, scenario)
+    if why:
+        return PlanResult("failed", message=f"the smoothed route fails the exact check: {why}")
+    return PlanResult("ok", path, "no obstacle touches the route: the G2CBS-smoothed route", {"windows": []})
+
+
+def assemble(scenario: Scenario, windows: list[Window], parts: list[list]) -> Path:
+    """One ``Path``: the G2CBS-smoothed route outside the windows and each window's pieces (``parts[k]``, the
+    pieces of window k in order). Raises ``SmoothingError`` when the route outside cannot be smoothed."""
+    return assemble_windows(scenario, windows, [Path(p) for p in parts])
+
+
+def verify(path: Path, scenario: Scenario) -> str:
+    """'' when ``path`` is within kappa_max (relative ``KAPPA_RTOL``) and outside every safety circle (to
+    ``CLEARANCE_TOL``) on its exact geometry, else what fails."""
+    k = path.max_curvature()
+    if not k <= scenario.kappa_max * (1.0 + KAPPA_RTOL):
+        return f"max curvature {k:.9g} 1/m above kappa_max {scenario.kappa_max:.9g}"
+    if scenario.obstacles:
+        c = path.clearance(scenario.obstacles)
+        if not c >= -CLEARANCE_TOL:
+            return f"clearance {c:.3g} m: the path enters a safety circle"
+    return ""
+
+
+def job_seed(scenario: Scenario, seed: int, *more: int) -> int:
+    """A seed in [1, 2^31 - 2] from the scenario's own seed (``meta["scenario_seed"]``; for a scenario without
+    one, a digest of its waypoints, obstacles and kappa_max), the method's ``seed`` and ``more`` (e.g. the
+    section's index). OMPL reduces its seed modulo 2^31 - 1 and refuses 0, hence the range."""
+    base = scenario.meta.get("scenario_seed")
+    if base is None:
+        h = hashlib.sha256(np.ascontiguousarray(scenario.waypoints).tobytes())
+        for o in scenario.obstacles:
+            h.update(struct.pack("<4d", float(o.center[0]), float(o.center[1]), o.radius, o.margin))
+        h.update(struct.pack("<d", scenario.kappa_max))
+        base = int.from_bytes(h.digest()[:8], "little")
+    word = np.random.SeedSequence([int(base), int(seed), *map(int, more)]).generate_state(1)[0]
+    return int(word) % 2147483646 + 1
+
+
+def install_hint(package: str, exc: BaseException) -> str:
+    """The message of a method whose third-party package does not import."""
+    return (f"the Python package {package!r} does not import ({type(exc).__name__}: {exc}); install it with "
+            f"`python -m pip install {package}` (it is a dependency of uuvbench in pyproject.toml)")
