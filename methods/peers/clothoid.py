@@ -137,6 +137,9 @@ class ClothoidG2(Method):
             for k, w in enumerate(wins):
                 pieces: list = []
                 for sec in sections(scenario, w, k, reach=1.0 / scenario.kappa_max):
+                    if sec.fixed:  # a checked waypoint's G2CBS corner
+                        pieces += sec.fixed
+                        continue
                     res = self._section(scenario, sec, info)
                     if isinstance(res, str):
                         return PlanResult("failed", message=res, info=info)

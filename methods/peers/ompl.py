@@ -196,6 +196,9 @@ class OMPLPlanner(Method):
             for k, w in enumerate(wins):
                 pieces: list = []
                 for sec in sections(scenario, w, k):
+                    if sec.fixed:  # a checked waypoint's G2CBS corner
+                        pieces += sec.fixed
+                        continue
                     res = self._query(scenario, sec, len(info["queries"]), info)
                     if isinstance(res, str):
                         return PlanResult("failed", message=res, info=info)
@@ -293,7 +296,7 @@ class OMPLRRTstar(OMPLPlanner):
 
     name = "ompl-rrtstar"
     default_planner = "RRTstar"
-    default_budget = 300
+    default_budget = 500
 
 
 class OMPLBITstar(OMPLPlanner):

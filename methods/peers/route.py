@@ -6,9 +6,10 @@ route or its G2CBS-smoothed corners; from ``lead_factor`` turning radii plus the
 obstacles to as far after them), and smoothed there by G2CBS with the minimum d of eq. (19), as the spline
 optimisers do. A peer plans inside each window, from the entry pose (a point on a leg, with the leg's heading
 and zero curvature) to the exit pose. Inside a window, every dropped route waypoint that the route-fidelity
-criterion checks (farther than R_j + 3/kappa_max from every safety circle) becomes an intermediate goal pose:
-the peer passes through it exactly, with the heading of the bisector of its two legs. A window is thus planned
-as one or more *sections* between consecutive poses.
+criterion checks (farther than R_j + 3/kappa_max from every safety circle) keeps its G2CBS corner (minimum d,
+eq. 19): the window is split there, and the peer plans the stretches between the window's ends and those
+corners' ends (points on the legs, with the legs' headings and zero curvature). A window is thus a sequence of
+*sections*: planned ones, and fixed ones (a checked waypoint's two spirals; nothing for a straight one).
 
 Every path is verified on its exact geometry before it is returned ``ok``: max |kappa| from the pieces'
 formulas and the distance from every obstacle centre minimised over the continuous path.
@@ -26,12 +27,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from methods import PlanResult
-from methods.g2cbs import SmoothingError, smooth
+from methods.g2cbs import GAMMA_STRAIGHT, SmoothingError, corner_d, corner_pieces, deflection, smooth, smooth_corners
 from methods.geometry import Path
 from methods.spline_window import Window, assemble_windows, between, project_to_route, route_stations
 from scenarios import Obstacle, Scenario
 
-__all__ = ["CHECK_REACH", "Section", "sections", "checked", "bisector_heading", "smoothed_route", "assemble",
+__all__ = ["CHECK_REACH", "Section", "sections", "checked", "smoothed_route", "assemble",
            "verify", "job_seed", "install_hint", "KAPPA_RTOL", "CLEARANCE_TOL"]
 
 #: a waypoint within R_j + CHECK_REACH / kappa_max of a safety circle may be replaced by the detour (turning radii)
@@ -45,16 +46,17 @@ Pose = tuple[float, float, float]
 
 @dataclass(frozen=True)
 class Section:
-    """One stretch a peer plans: from pose ``start`` to pose ``goal`` (x m, y m, heading rad; both with zero
-    curvature on the route, or at a checked waypoint), inside window ``window``. ``route`` is the route
-    polyline between them (m), ``obstacles`` the ones whose safety circle comes within ``reach`` of that
-    polyline (those a detour passes beside), in route order."""
+    """One stretch of a window: a peer plans it from pose ``start`` to pose ``goal`` (x m, y m, heading rad;
+    zero curvature at both, on the route's legs) unless ``fixed`` holds its pieces already (the G2CBS corner of
+    a checked waypoint). ``route`` is the route polyline between the two poses (m), ``obstacles`` the ones whose
+    safety circle comes within ``reach`` of it (those a detour passes beside), in route order."""
 
     start: Pose
     goal: Pose
     window: int
     route: np.ndarray
     obstacles: tuple[Obstacle, ...] = field(default=())
+    fixed: tuple = field(default=())
 
 
 def checked(point, scenario: Scenario) -> bool:
@@ -63,17 +65,6 @@ def checked(point, scenario: Scenario) -> bool:
     reach = CHECK_REACH / scenario.kappa_max
     return all(math.hypot(point[0] - o.center[0], point[1] - o.center[1]) > o.safety_radius + reach
                for o in scenario.obstacles)
-
-
-def bisector_heading(W: np.ndarray, i: int) -> float:
-    """Heading (rad) of the bisector of the legs into and out of interior waypoint ``i``: the direction of
-    u_in + u_out (unit leg directions). Raises ``SmoothingError`` at a U-turn (no bisector)."""
-    u = (W[i] - W[i - 1]) / math.hypot(*(W[i] - W[i - 1]))
-    v = (W[i + 1] - W[i]) / math.hypot(*(W[i + 1] - W[i]))
-    b = u + v
-    if math.hypot(*b) < 1e-9:
-        raise SmoothingError(f"waypoint {i} is a U-turn: no heading to pass it with")
-    return math.atan2(b[1], b[0])
 
 
 def _touching(route: np.ndarray, obstacles, reach: float) -> tuple[Obstacle, ...]:
@@ -85,22 +76,60 @@ def _touching(route: np.ndarray, obstacles, reach: float) -> tuple[Obstacle, ...
     return tuple(o for _, o in sorted(near, key=lambda t: t[0]))
 
 
+def _unit(a, b) -> np.ndarray:
+    d = np.asarray(b, dtype=float) - np.asarray(a, dtype=float)
+    return d / math.hypot(d[0], d[1])
+
+
+def _corner(W: np.ndarray, k: int, kappa: float) -> tuple[float, Pose, Pose, tuple]:
+    """G2CBS corner of waypoint k with the minimum d of eq. (19): (d m, pose where it leaves leg k-1, pose
+    where it joins leg k, its two spirals); d = 0 and no pieces at a straight waypoint."""
+    u, v = _unit(W[k - 1], W[k]), _unit(W[k], W[k + 1])
+    hu, hv = math.atan2(u[1], u[0]), math.atan2(v[1], v[0])
+    gamma = deflection(W[k - 1], W[k], W[k + 1])
+    if gamma < GAMMA_STRAIGHT:
+        p = (float(W[k, 0]), float(W[k, 1]))
+        return 0.0, (*p, hu), (*p, hv), ()
+    d = corner_d(gamma, kappa)
+    if not math.isfinite(d):
+        raise SmoothingError(f"waypoint {k} is a U-turn: no G2CBS corner fits")
+    far = 2.0 * d + 1.0  # legs long enough to hold the corner: only its two spirals are kept
+    (corner,) = smooth_corners(np.array([W[k] - far * u, W[k], W[k] + far * v]), kappa)
+    b, e = corner_pieces(corner)
+    return d, (*map(float, b.start), hu), (*map(float, e.end), hv), (b, e)
+
+
 def sections(scenario: Scenario, window: Window, index: int, reach: float = 0.0) -> list[Section]:
-    """The sections of ``window`` (see the module docstring): entry pose, the poses of the checked waypoints
-    strictly inside the window, exit pose. ``reach`` (m) widens which obstacles count as beside a section."""
+    """The sections of ``window`` in route order (see the module docstring); stretches shorter than 1e-9 of the
+    coordinates' scale are left out. ``reach`` (m) widens which obstacles count as beside a section. Raises
+    ``SmoothingError`` when a checked waypoint's corner does not fit between the window's ends and the
+    neighbouring corners."""
     W = np.asarray(scenario.waypoints, dtype=float)
     cum = route_stations(W)
     eps = 1e-9 * max(1.0, float(np.max(np.abs(W))))
-    stops: list[tuple[float, Pose]] = [(window.entry_s, (float(window.entry[0]), float(window.entry[1]),
-                                                          float(window.entry_heading)))]
+    s_cur = window.entry_s
+    pose = (float(window.entry[0]), float(window.entry[1]), float(window.entry_heading))
+    out: list[Section] = []
+
+    def planned(s_a: float, q_a: Pose, s_b: float, q_b: Pose) -> None:
+        if s_b - s_a > eps:
+            route = between(scenario, s_a, s_b)
+            out.append(Section(q_a, q_b, index, route, _touching(route, window.obstacles, reach)))
+
     for k in range(1, len(W) - 1):
-        if window.entry_s + eps < cum[k] < window.exit_s - eps and checked(W[k], scenario):
-            stops.append((float(cum[k]), (float(W[k, 0]), float(W[k, 1]), bisector_heading(W, k))))
-    stops.append((window.exit_s, (float(window.exit[0]), float(window.exit[1]), float(window.exit_heading))))
-    out = []
-    for (s_a, q_a), (s_b, q_b) in zip(stops[:-1], stops[1:], strict=True):
-        route = between(scenario, s_a, s_b)
-        out.append(Section(q_a, q_b, index, route, _touching(route, window.obstacles, reach)))
+        if not (window.entry_s + eps < cum[k] < window.exit_s - eps and checked(W[k], scenario)):
+            continue
+        d, q_in, q_out, pieces = _corner(W, k, scenario.kappa_max)
+        if cum[k] - d < s_cur - eps:
+            raise SmoothingError(f"the corner of checked waypoint {k} (d = {d:.6g} m) overlaps the window's entry "
+                                 "or the previous corner")
+        planned(s_cur, pose, cum[k] - d, q_in)
+        if pieces:
+            out.append(Section(q_in, q_out, index, between(scenario, cum[k] - d, cum[k] + d), fixed=pieces))
+        s_cur, pose = float(cum[k] + d), q_out
+    if window.exit_s < s_cur - eps:
+        raise SmoothingError("the corner of a checked waypoint overlaps the window's exit")
+    planned(s_cur, pose, window.exit_s, (float(window.exit[0]), float(window.exit[1]), float(window.exit_heading)))
     return out
 
 
