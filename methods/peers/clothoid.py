@@ -1,13 +1,14 @@
 """``clothoid-g2``: a G2 clothoid detour through pass points beside the obstacles, fitted with pyclothoids.
 
-Each section of each avoidance window (``methods.peers.route``: entry pose, checked waypoints inside the
-window, exit pose; zero curvature at the window's ends, where the G2CBS-smoothed route continues straight)
-is replaced by a chain of G2 clothoid fits (``pyclothoids.SolveG2``: three clothoids matching position,
-heading and curvature at both ends) through one pass point per obstacle beside the section's route. A pass
-point lies on the line through the obstacle's centre normal to the route, at ``R + delta`` from the centre on
-one side, with the route's heading there and a curvature chosen among three rules: zero, the curvature of the
-circle of radius ``R + delta`` about the centre (turning round the obstacle, capped at kappa_max), or the
-mean of the end curvatures of the two G1 Hermite clothoids (``Clothoid.G1Hermite``) into and out of the point.
+Each planned section of each avoidance window (``methods.peers.route``: the stretches between the window's
+ends and the G2CBS corners of the checked waypoints inside it; poses on the legs with zero curvature, where
+the G2CBS-smoothed route continues straight) is replaced by a chain of G2 clothoid fits
+(``pyclothoids.SolveG2``: three clothoids matching position, heading and curvature at both ends) through one
+pass point per obstacle beside the section's route. A pass point lies on the line through the obstacle's
+centre normal to the route, at ``R + delta`` from the centre on one side, with the route's heading there and a
+curvature chosen among three rules: zero, the curvature of the circle of radius ``R + delta`` about the centre
+(turning round the obstacle, capped at kappa_max), or the mean of the end curvatures of the two G1 Hermite
+clothoids (``Clothoid.G1Hermite``) into and out of the point.
 
 The search (small, exhaustive): every side combination (at most ``max_combinations``, the sides away from
 the centres first), ``n_offsets`` offsets delta geometrically spaced in [``offset_min``, ``offset_max``]

@@ -1,10 +1,11 @@
 """OMPL's sampling-based optimal planners in a Dubins state space: methods ``ompl-rrtstar`` and ``ompl-bitstar``.
 
-Each section of each avoidance window (``methods.peers.route``: entry pose, the checked waypoints inside the
-window, exit pose) is one OMPL query in ``DubinsStateSpace(1 / kappa_max)``: poses (x, y, heading), motions
-the shortest Dubins path between two poses, ``PathLengthOptimizationObjective``, and the planner chosen by
-the ``planner`` parameter (``RRTstar``, ``BITstar``, ``InformedRRTstar``, ``FMT``). The rest of the route is
-smoothed by G2CBS (eq. 19 minimum d), so the path follows the route as the route-fidelity criterion asks.
+Each planned section of each avoidance window (``methods.peers.route``: the stretches between the window's
+ends and the G2CBS corners of the checked waypoints inside it) is one OMPL query in ``DubinsStateSpace(1 /
+kappa_max)``: poses (x, y, heading), motions the shortest Dubins path between two poses,
+``PathLengthOptimizationObjective``, and the planner chosen by the ``planner`` parameter (``RRTstar``,
+``BITstar``, ``InformedRRTstar``, ``FMT``). The rest of the route is smoothed by G2CBS (eq. 19 minimum d), so
+the path follows the route as the route-fidelity criterion asks.
 
 Exactness. States are valid outside every safety circle. Motions are checked by an exact motion validator
 (``ExactDubinsValidator``): the Dubins path between the two poses is rebuilt with ``methods.dubins``
