@@ -6,10 +6,9 @@ For each scenario and each method (every registered method at its defaults, plus
 of ``VARIANTS``), one plan on a fresh scenario after ``setup()`` (timed: the plan time a user sees on a new
 scenario), in one process, sequentially. Per row: the harness's metrics (``benchmark.metrics.path_metrics``),
 *valid* = today's checks (ok, curvature, safety circle, obstacle, fold, end poses within 1e-3 m / rad) plus
-G1 continuity (joint gaps <= 1e-6 m, heading jumps <= 1e-6 rad) and the route-fidelity criterion (issue 13):
-every interior waypoint farther than R_j + 3/kappa from every safety circle within cut(gamma, kappa) + w + 1e-6
-m of the path, cut the exact distance from the corner to the G2CBS corner of minimum d (eq. 19), w the
-largest safety radius. Per method: valid %, length excess over the best valid path of the same scenario
+G1 continuity (joint gaps <= 1e-6 m, heading jumps <= 1e-6 rad) and the route-fidelity criterion of
+``benchmark.fidelity`` (``route_following``: every checked waypoint within cut(gamma, kappa) + w of the path;
+w the largest safety radius). Per method: valid %, length excess over the best valid path of the same scenario
 among all methods (median, p90, m), first-plan time (median, p95), G2 share of valid paths, and the share of
 scenarios (both ok) where it passes the obstacle on the other side from ``g2cbs``.
 
@@ -27,7 +26,6 @@ import platform
 import sys
 import time
 from datetime import UTC, datetime
-from functools import lru_cache
 from importlib import metadata
 from pathlib import Path as FsPath
 from typing import Any
@@ -35,17 +33,12 @@ from typing import Any
 import numpy as np
 
 import methods
+from benchmark.fidelity import fidelity_metrics
 from benchmark.metrics import path_metrics
-from methods.g2cbs import GAMMA_STRAIGHT, corner_d, deflection, smooth
-from methods.spline_window import point_at_station, project_to_route
-from scenarios import Scenario
+from methods.spline.window import point_at_station, project_to_route
+from scenarios import Scenario, make_scenario
 
-try:
-    from scenarios import make_scenario
-except ImportError:  # before the families move (issue 12)
-    from scenarios.generators import make_scenario
-
-__all__ = ["VARIANTS", "PEERS", "cut", "route_fidelity", "pass_side", "evaluate", "summarise", "main"]
+__all__ = ["VARIANTS", "PEERS", "pass_side", "evaluate", "summarise", "main"]
 
 PEERS = ("ompl-rrtstar", "ompl-bitstar", "clothoid-g2")
 #: the budgets of benchmark/configs/peers.toml ("1 s" per query, calibrated on this machine type)
@@ -56,34 +49,6 @@ VARIANTS: tuple[tuple[str, dict[str, Any]], ...] = (
 END_TOL = (1e-3, 1e-3)  # m, rad
 G1_TOL = (1e-6, 1e-6)  # m, rad
 G2_TOL = 1e-6  # x kappa_max
-
-
-@lru_cache(maxsize=4096)
-def cut(gamma: float, kappa: float) -> float:
-    """Exact distance (m) from a corner of deflection ``gamma`` (rad) to its G2CBS curve with the minimum d of
-    eq. (19) at curvature ``kappa`` (1/m): the corner smoothed on legs long enough to hold it, measured
-    exactly (errata 6: about 0.5089 tan^2(gamma/2) / kappa)."""
-    if gamma < GAMMA_STRAIGHT:
-        return 0.0
-    L = 2.0 * corner_d(gamma, kappa) + 1.0
-    W = np.array([[-L, 0.0], [0.0, 0.0], [L * math.cos(gamma), L * math.sin(gamma)]])
-    return smooth(W, kappa).min_distance((0.0, 0.0))
-
-
-def route_fidelity(path, sc: Scenario, corridor: float | None = None) -> dict[str, Any]:
-    """The route-fidelity columns of issue 13 for ``path`` on ``sc``."""
-    W = sc.waypoints
-    k = sc.kappa_max
-    w = corridor if corridor is not None else max((o.safety_radius for o in sc.obstacles), default=1.0 / k)
-    miss, excess = 0.0, -math.inf
-    for i in range(1, len(W) - 1):
-        if any(math.hypot(*(W[i] - o.center)) <= o.safety_radius + 3.0 / k for o in sc.obstacles):
-            continue
-        d = path.min_distance(W[i])
-        tol = cut(deflection(W[i - 1], W[i], W[i + 1]), k) + w + 1e-6
-        miss, excess = max(miss, d), max(excess, d - tol)
-    return {"max_waypoint_miss": miss, "waypoint_miss_excess": excess if math.isfinite(excess) else math.nan,
-            "route_following": not excess > 0.0}
 
 
 def pass_side(path, sc: Scenario) -> int:
@@ -122,11 +87,12 @@ def evaluate(label: str, inst, sc: Scenario) -> dict[str, Any]:
     if r.status != "ok":
         return row
     m = path_metrics(r.path, sc)
-    fid = route_fidelity(r.path, sc)
+    fid = fidelity_metrics(r.path, sc)
     ok, why = _valid(m, fid)
     g2 = ok and m["max_kappa_jump"] <= G2_TOL * sc.kappa_max
     row.update(valid=ok, invalid_reason=why, length=m["length"], clearance=m["clearance_safety"], g2=g2,
-               side=pass_side(r.path, sc), **fid)
+               side=pass_side(r.path, sc), **{k: (bool(v) if k == "route_following" else float(v))
+                                              for k, v in fid.items()})
     if "queries" in r.info:
         row["checks"] = sum(q.get("checks", 0) for q in r.info["queries"])
     return row

@@ -13,17 +13,11 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from methods import ParameterError, get_method
-from methods.avoidance import (
-    LegFrame,
-    bezier_distance_lb,
-    contact_points,
-    corner_chain,
-    lateral_distances,
-    paper_side,
-    tangent_points,
-)
 from methods.g2cbs import smooth
-from methods.g2cbs_corrected import AvoidanceInfeasible, avoidance_waypoints
+from methods.g2cbs.bounds import bezier_distance_lb
+from methods.g2cbs.chains import corner_chain
+from methods.g2cbs.corrected import AvoidanceInfeasible, avoidance_waypoints
+from methods.g2cbs.frames import LegFrame, contact_points, lateral_distances, paper_side, tangent_points
 from methods.geometry import CubicBezier, wrap_angle
 from scenarios import Obstacle, Scenario, load_case
 
@@ -280,7 +274,7 @@ def test_mirrored_scenario_gives_mirrored_path(seed, n):
 # -- against the printed steps -------------------------------------------------------------------------------
 
 def test_succeeds_wherever_printed_steps_are_collision_free():
-    from scenarios.generators import generate
+    from scenarios.families import generate
 
     paper = get_method("g2cbs-paper")
     free = 0
@@ -396,7 +390,7 @@ def test_detour_waypoints_never_cross_on_generated_families():
     # issue 4: obstacles whose detours would overlap are handled together "rather than producing crossing
     # waypoints"; multi-00037 (seed 20261212) produced a self-crossing polyline before the check existed
     from methods.geometry.polyline import first_crossing
-    from scenarios.generators import generate, make_scenario
+    from scenarios.families import generate, make_scenario
 
     m = get_method("g2cbs")
     scenarios = [make_scenario("multi", 20261212, 37)] + generate("multi", 60, 7) + generate("lawnmower", 20, 7)

@@ -12,12 +12,7 @@ from methods.g2cbs import smooth
 from methods.geometry import Clothoid, Line
 from methods.peers import clothoid as peers_clothoid
 from methods.peers.route import checked
-from scenarios import Obstacle, Scenario
-
-try:
-    from scenarios import make_scenario
-except ImportError:  # before the families move (issue 12)
-    from scenarios.generators import make_scenario
+from scenarios import Obstacle, Scenario, make_scenario
 
 pyclothoids = pytest.importorskip("pyclothoids")
 

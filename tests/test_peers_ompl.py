@@ -16,12 +16,7 @@ from methods.g2cbs import smooth
 from methods.geometry import Arc, Line
 from methods.peers import ompl as peers_ompl
 from methods.peers.route import CHECK_REACH, checked
-from scenarios import Obstacle, Scenario
-
-try:
-    from scenarios import make_scenario
-except ImportError:  # before the families move (issue 12)
-    from scenarios.generators import make_scenario
+from scenarios import Obstacle, Scenario, make_scenario
 
 pytest.importorskip("ompl")
 
@@ -135,10 +130,7 @@ def test_seeded_runs_repeat_exactly_whatever_ran_before():
 
 _CHILD = """
 import json, methods
-try:
-    from scenarios import make_scenario
-except ImportError:
-    from scenarios.generators import make_scenario
+from scenarios import make_scenario
 out = []
 for name, budget in (("ompl-rrtstar", 200), ("ompl-bitstar", 500)):
     r = methods.get_method(name, budget=budget).plan(make_scenario("single", seed=20261212, index=1))
@@ -200,7 +192,7 @@ def test_bounds_hold_the_section_and_its_circles():
     ob = peers_ompl.load_ompl()["ob"]
     sc = make_scenario("single", seed=20261212, index=0)
     from methods.peers.route import sections
-    from methods.spline_window import choose_windows
+    from methods.spline.window import choose_windows
 
     sec = sections(sc, choose_windows(sc)[0], 0)[0]
     b = peers_ompl._bounds(ob, sec, sc.obstacles, 8.0)

@@ -15,9 +15,9 @@ import scipy.linalg
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from benchmark.guidance import GuidanceError, GuidanceParams, HeadingGains, SampledPaths
-from benchmark.tracking import METRIC_KEYS, TrackConfig, simulate, simulate_many, track_metrics, track_metrics_many
-from benchmark.vehicle import FOSSEN, REMUS100, VehicleError, VehicleParams, get_vehicle
+from benchmark.sim.guidance import GuidanceError, GuidanceParams, HeadingGains, SampledPaths
+from benchmark.sim.tracking import METRIC_KEYS, TrackConfig, simulate, simulate_many, track_metrics, track_metrics_many
+from benchmark.sim.vehicle import FOSSEN, REMUS100, VehicleError, VehicleParams, get_vehicle
 from methods.geometry import Arc, CubicBezier, Line, Path
 from scenarios import Obstacle, Scenario
 
@@ -405,7 +405,7 @@ def test_deterministic_and_batched_api_agrees():
 # -- report ----------------------------------------------------------------------------------------------------
 
 def test_scaled_scenario_is_similar():
-    from benchmark.tracking_report import flyable_factor, scaled_scenario
+    from benchmark.report.tracking import flyable_factor, scaled_scenario
     from scenarios import load_case
 
     sc = load_case("paper-I")
@@ -425,7 +425,7 @@ def test_report_section_table_and_figures(tmp_path):
 
     import pandas as pd
 
-    from benchmark.tracking import report_section
+    from benchmark.report.tracking import report_section
     from methods import get_method
     from scenarios import load_case
 
@@ -448,3 +448,17 @@ def test_report_section_table_and_figures(tmp_path):
     md2 = report_section(pd.DataFrame([dict(method="g2cbs", family="paper", scenario="paper-I", status="ok")]),
                          tmp_path, flyable=False)
     assert "tracking was off" in md2
+
+
+def test_the_simulation_never_imports_the_report_or_the_harness():
+    """The simulation is a library the harness and the report use, never the other way round (issue 12)."""
+    import subprocess
+    import sys
+
+    code = ("import sys; from benchmark.sim import N_STATES, GuidanceParams, HeadingGains, SampledPaths, TrackConfig, "
+            "VehicleParams, get_vehicle, los_course, rk4_step, rudder_command, simulate, simulate_many, "
+            "track_metrics, track_metrics_many; "
+            "print(sorted(m for m in sys.modules if m.startswith(('benchmark.report', 'benchmark.harness', "
+            "'benchmark.metrics', 'matplotlib'))))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"

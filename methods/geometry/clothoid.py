@@ -44,7 +44,7 @@ import math
 
 import numpy as np
 
-from .pieces import GeometryError, Piece, frozen, wrap_angle
+from .piece import GeometryError, Piece, frozen, wrap_angle
 
 __all__ = ["Clothoid", "SERIES_TERMS", "SERIES_TAIL", "DIST_TOL"]
 

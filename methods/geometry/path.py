@@ -9,8 +9,11 @@ from functools import cached_property
 
 import numpy as np
 
+from .arc import Arc
+from .bezier import Bezier, CubicBezier
 from .clothoid import Clothoid
-from .pieces import Arc, Bezier, CubicBezier, GeometryError, Line, Piece, wrap_angle
+from .line import Line
+from .piece import GeometryError, Piece, wrap_angle
 
 __all__ = ["Path", "Joint"]
 

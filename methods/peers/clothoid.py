@@ -29,18 +29,13 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from methods import Method, Param, PlanResult
+from methods import Capabilities, Method, Param, PlanResult
 from methods.g2cbs import SmoothingError
 from methods.geometry import Clothoid, GeometryError
-from methods.spline_window import WindowError, choose_windows, point_at_station, project_to_route
+from methods.spline.window import WindowError, choose_windows, point_at_station, project_to_route
 from scenarios import Scenario
 
 from .route import KAPPA_RTOL, Section, assemble, install_hint, sections, smoothed_route, verify
-
-try:  # the capabilities contract (issue 12): declared when the base class offers it
-    from methods import Capabilities as _Capabilities
-except ImportError:  # pragma: no cover - before the restructuring lands
-    _Capabilities = None
 
 __all__ = ["ClothoidG2", "CURVATURE_RULES", "fit_g2"]
 
@@ -90,9 +85,7 @@ class ClothoidG2(Method):
     """G2 clothoid detours fitted by pyclothoids (see the module docstring)."""
 
     name: ClassVar[str] = "clothoid-g2"
-    handles_multiple_obstacles: ClassVar[bool] = True
-    if _Capabilities is not None:
-        capabilities = _Capabilities(multiple_obstacles=True, continuity="G2")
+    capabilities: ClassVar[Capabilities] = Capabilities(multiple_obstacles=True, continuity="G2")
     parameters: ClassVar[dict[str, Param]] = {
         "offset_min": Param(0.05, "smallest pass-point offset outside the safety circle (turning radii)",
                             low=0.0, high=100.0),
@@ -102,7 +95,7 @@ class ClothoidG2(Method):
         "max_combinations": Param(16, "side combinations tried per section (away sides first)", low=1,
                                   high=4096),
         "lead_factor": Param(3.0, "window lead before/after the obstacles, in turning radii "
-                             "(methods.spline_window)", low=0.0, high=50.0),
+                             "(methods.spline.window)", low=0.0, high=50.0),
     }
 
     def setup(self) -> None:

@@ -40,18 +40,13 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from methods import Method, Param, PlanResult
+from methods import Capabilities, Method, Param, PlanResult
 from methods.dubins import connection_clearance, shortest_path
 from methods.g2cbs import SmoothingError
-from methods.spline_window import WindowError, choose_windows
+from methods.spline.window import WindowError, choose_windows
 from scenarios import Scenario
 
 from .route import Section, assemble, install_hint, job_seed, sections, smoothed_route, verify
-
-try:  # the capabilities contract (issue 12): declared when the base class offers it
-    from methods import Capabilities as _Capabilities
-except ImportError:  # pragma: no cover - before the restructuring lands
-    _Capabilities = None
 
 __all__ = ["OMPLPlanner", "OMPLRRTstar", "OMPLBITstar", "PLANNERS", "load_ompl"]
 
@@ -149,9 +144,7 @@ class OMPLPlanner(Method):
     planner and budget."""
 
     name: ClassVar[str] = ""
-    handles_multiple_obstacles: ClassVar[bool] = True
-    if _Capabilities is not None:
-        capabilities = _Capabilities(multiple_obstacles=True, continuity="G1")
+    capabilities: ClassVar[Capabilities] = Capabilities(multiple_obstacles=True, continuity="G1")
     default_planner: ClassVar[str] = "RRTstar"
     default_budget: ClassVar[int] = 300
 
@@ -168,7 +161,7 @@ class OMPLPlanner(Method):
             "hang_guard": Param(60.0, "wall-time guard per query (s): the query ends failed when it fires",
                                 low=0.01, high=86400.0),
             "lead_factor": Param(3.0, "window lead before/after the obstacles, in turning radii "
-                                 "(methods.spline_window)", low=0.0, high=50.0),
+                                 "(methods.spline.window)", low=0.0, high=50.0),
             "bounds_margin": Param(4.0, "sampling box: the section's route and safety circles plus this many "
                                    "turning radii on every side", low=0.5, high=100.0),
         }

@@ -1,7 +1,7 @@
 """What the peers plan, and how their result joins the route and is checked.
 
 Route following (declared strategy, the same for every peer): the route is kept everywhere except in the
-avoidance windows of ``methods.spline_window.choose_windows`` (one per cluster of obstacles touching the
+avoidance windows of ``methods.spline.window.choose_windows`` (one per cluster of obstacles touching the
 route or its G2CBS-smoothed corners; from ``lead_factor`` turning radii plus the safety radius before the
 obstacles to as far after them), and smoothed there by G2CBS with the minimum d of eq. (19), as the spline
 optimisers do. A peer plans inside each window, from the entry pose (a point on a leg, with the leg's heading
@@ -29,7 +29,7 @@ import numpy as np
 from methods import PlanResult
 from methods.g2cbs import GAMMA_STRAIGHT, SmoothingError, corner_d, corner_pieces, deflection, smooth, smooth_corners
 from methods.geometry import Path
-from methods.spline_window import Window, assemble_windows, between, project_to_route, route_stations
+from methods.spline.window import Window, assemble_windows, between, project_to_route, route_stations
 from scenarios import Obstacle, Scenario
 
 __all__ = ["CHECK_REACH", "Section", "sections", "checked", "smoothed_route", "assemble",
