@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 from scipy.optimize import brentq
 
-from methods.geometry import Arc, Bezier, Line, Path
+from methods.geometry import Arc, Bezier, Clothoid, Line, Path
 
 from .context import MetricContext
 from .registry import Check, Column, MetricGroup
@@ -62,6 +62,8 @@ def kappa_excess_length(path: Path, kappa_max: float, rtol: float = 1e-6) -> flo
             total += p.length if 1.0 / p.radius > k else 0.0
         elif isinstance(p, Bezier):
             total += _bezier_excess(p, k)
+        elif isinstance(p, Clothoid):  # curvature linear in s: closed form
+            total += p.curvature_excess_length(k)
         else:  # another piece type: sampled
             s = np.linspace(0.0, p.length, 1025)
             total += p.length * float(np.mean(np.abs(p.curvature_at(s)) > k))
