@@ -70,8 +70,9 @@ def test_summary_tables_carry_the_csv_values_and_every_row(report):
     assert len(every) == len(df)
     mask = valid_mask(df)
     got = {(r["scenario"], r["method"]): r["valid"] for r in every}
-    assert got == {(s, m): "yes" if v else "no" for s, m, v in zip(df["scenario"], df["method_label"], mask,
-                                                                    strict=True)}
+    assert got == {(s, m): "yes" if v else "–" if st == "skipped" else "no"  # skipped: in no share
+                   for s, m, v, st in zip(df["scenario"], df["method_label"], mask, df["status"], strict=True)}
+    assert "–" in got.values()  # the polyline method declines scenarios with several obstacles
 
 
 def test_every_link_resolves_and_the_sample_is_declared(report):

@@ -135,8 +135,8 @@ def rows_table(df: pd.DataFrame, link: Linker) -> dict:
 
     plan = pd.to_numeric(df["plan_time"], errors="coerce") * 1e3 if "plan_time" in df else col("plan_time")
     recs = [{"scenario": s, "link": link(f, i), "family": f, "kappa_max": k, "_kappa": kappa_key(k), "method": m,
-             "status": st, "valid": "yes" if v else "no", "why": why, "length": L, "length_ratio": lr,
-             "excess": ex, "kappa_ratio": kr, "clearance": c, "deviation": dv, "plan_ms": t,
+             "status": st, "valid": "yes" if v else ("–" if st == "skipped" else "no"), "why": why, "length": L,
+             "length_ratio": lr, "excess": ex, "kappa_ratio": kr, "clearance": c, "deviation": dv, "plan_ms": t,
              "message": str(msg or "")[:90]}
             for s, f, i, k, m, st, v, why, L, lr, ex, kr, c, dv, t, msg in zip(
                 df["scenario"], df["family"], df["index"], df["kappa_max"], df["method_label"], df["status"],
