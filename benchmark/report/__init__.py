@@ -3,10 +3,12 @@
 Tables: ``benchmark.report.tables`` (``table_methods.csv``, ``table_paired.csv``, ``table_degenerate.csv``,
 ``table_strata.csv``); Markdown: ``benchmark.report.markdown``; figures (PNG: plan-time box plot (log),
 length-ratio and clearance distributions, every method's path on six representative scenarios, their
-curvature profiles): ``benchmark.report.figures``; the tracking section: ``benchmark.report.tracking``; the
-encounter section (rows of kind ``encounter``, issue 16; the plan tables leave them out):
-``benchmark.report.encounter``.
-Column names, units and validity: the metric registry (``benchmark.metrics.registry``).
+curvature profiles): ``benchmark.report.figures``; the tracking section: ``benchmark.report.tracking``.
+Column names, units and validity: the metric registry (``benchmark.metrics.registry``). HTML:
+``summary.html`` (``benchmark.report.html``) and the scenario pages (``benchmark.report.scenario_page``),
+written by ``benchmark.report.pages``.
+The encounter section (rows of kind ``encounter``, issue 16; the plan tables, figures and HTML pages leave
+them out): ``benchmark.report.encounter``.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from pathlib import Path as FsPath
 
 import pandas as pd
 
+from benchmark.harness.progress import stage
 from benchmark.plugins import import_modules
 
 from .encounter import encounter_section, split_rows
@@ -60,26 +63,37 @@ def _plugins(man: dict) -> None:
               "their families are left out of the figures", file=sys.stderr)
 
 
-def write_report(run_dir: str | FsPath, figures: bool = True) -> FsPath:
-    """Write the tables, figures and ``summary.md`` of a run; returns the summary's path."""
+def write_report(run_dir: str | FsPath, figures: bool = True, html: bool = True, progress: bool = False,
+                 replan: bool = True) -> FsPath:
+    """Write the tables, figures, ``summary.md`` and (``html``) ``summary.html`` with the scenario pages of
+    the report's sample (``benchmark.report.pages``; ``replan``: plan again a sample row whose path the run
+    did not keep); returns the path of ``summary.md``. ``progress`` prints each stage and its time."""
     out = FsPath(run_dir)
-    df, enc = split_rows(load_runs(out))  # encounter rows (issue 16) have their own section
-    try:
-        man = json.loads((out / "manifest.json").read_text())
-    except (OSError, ValueError):
-        man = {}
-    _plugins(man)
-    tables = {"methods": method_table(df), "paired": paired_table(df), "degenerate": degenerate_table(df),
-              "strata": strata_table(df)}
-    for name, t in tables.items():
-        t.to_csv(out / f"table_{name}.csv", index=False)
+    with stage("reading the run", enabled=progress):
+        df, enc = split_rows(load_runs(out))  # encounter rows (issue 16) have their own section
+        try:
+            man = json.loads((out / "manifest.json").read_text())
+        except (OSError, ValueError):
+            man = {}
+        _plugins(man)
+    with stage("tables", enabled=progress):
+        tables = {"methods": method_table(df), "paired": paired_table(df), "degenerate": degenerate_table(df),
+                  "strata": strata_table(df)}
+        for name, t in tables.items():
+            t.to_csv(out / f"table_{name}.csv", index=False)
     figs = []
     if figures:
         from .figures import write_figures
-        figs = write_figures(df, out)
-    track_note = _tracking_section(df, out)
+        with stage("figures", enabled=progress):
+            figs = write_figures(df, out)
+    with stage("tracking section", enabled=progress):
+        track_note = _tracking_section(df, out)
     p = out / "summary.md"
-    text = summary_md(df, tables, man, figs, track_note, _strata_labels)
-    text += encounter_section(enc, out, man, figures)
-    p.write_text(text, encoding="utf-8")
+    with stage("encounter section", enabled=progress):
+        enc_md = encounter_section(enc, out, man, figures)
+    with stage("summary.md", enabled=progress):
+        p.write_text(summary_md(df, tables, man, figs, track_note, _strata_labels) + enc_md, encoding="utf-8")
+    if html:
+        from .pages import write_html
+        write_html(out, df, tables, man, figs, progress=progress, replan=replan)
     return p
