@@ -125,6 +125,11 @@ def test_jobs_one_per_range_ids_stable_distinct_and_plan_ids_unchanged():
     assert {j.job_id for j in plan} == {job_id("g2cbs", pj, "single", 3, i, "{}", 0) for i in (0, 1)}
     again = build_jobs(cfg, resolve_methods(cfg))
     assert [j.job_id for j in again] == [j.job_id for j in jobs]
+    only = normalise({**cfg, "methods": ["g2cbs", "dubins"], "encounter": {**cfg["encounter"], "methods": ["dubins"]}})
+    assert {(j.method, bool(j.encounter)) for j in build_jobs(only, resolve_methods(only))} == \
+        {("g2cbs", False), ("dubins", False), ("dubins", True)}
+    with pytest.raises(ConfigError, match="unknown method"):
+        normalise({"encounter": {"methods": ["no-such-method"]}})
     other = normalise({**cfg, "encounter": {**cfg["encounter"], "latency": 1.0}})
     changed = {j.job_id for j in build_jobs(other, resolve_methods(other)) if j.encounter}
     assert not changed & {j.job_id for j in enc}  # another setting is another job

@@ -8,9 +8,10 @@ the vehicle flies the route, the sonar sees the obstacle at range D, the method 
 per (method, scenario, D), with the encounter parameters as columns and ``row_kind = "encounter"``.
 
 The ``[encounter]`` section (``ENCOUNTER_KEYS``; defaults: ``benchmark.sim.encounter.EncounterParams``, ranges
-``RANGES``): ``ranges`` (m), the sonar's ``sonar_half_angle_deg`` (deg) and ``ping_period`` (s), ``sigma`` (m)
-and ``noise_seed``, ``latency`` (s) and ``latency_mode``, the replanning settings, ``initial``, and
-``track`` (tracking parameters for ``benchmark.sim.tracking.TrackConfig.from_params``).
+``RANGES``): ``ranges`` (m), ``methods`` (those flown; default every method of the run), the sonar's
+``sonar_half_angle_deg`` (deg) and ``ping_period`` (s), ``sigma`` (m) and ``noise_seed``, ``latency`` (s) and
+``latency_mode``, the replanning settings, ``initial``, and ``track`` (tracking parameters for
+``benchmark.sim.tracking.TrackConfig.from_params``).
 
 Job ids: the id of the job it expands (method, parameters, family, seed, index, overrides, replicate) hashed
 with the job's encounter parameters (D among them): stable across runs, distinct per D and per setting.
@@ -51,6 +52,7 @@ _D = EncounterParams()
 #: every key of the ``[encounter]`` section: default and meaning (units)
 ENCOUNTER_KEYS: dict[str, tuple[Any, str]] = {
     "ranges": (list(RANGES), "sonar ranges D (m, > 0): each (method, scenario) is flown once per D"),
+    "methods": ([], "registry names of the methods flown through the encounter; [] = every method of the run"),
     "sonar_half_angle_deg": (math.degrees(_D.sonar.half_angle), "sonar half-angle theta (deg)"),
     "ping_period": (_D.sonar.ping_period, "time between pings (s; a whole number of control steps)"),
     "sigma": (_D.sonar.sigma, "measurement noise: standard deviation of centre coordinates and radius (m)"),
@@ -88,6 +90,18 @@ def _ranges(v: Any) -> list[float]:
     return out
 
 
+def _methods(v: Any) -> list[str]:
+    import methods
+
+    if not (isinstance(v, (list, tuple)) and all(isinstance(x, str) for x in v)):
+        raise EncounterError(f"methods must be a list of method registry names ([] = every method of the run), "
+                             f"got {v!r}")
+    unknown = [x for x in v if x not in methods.available()]
+    if unknown:
+        raise EncounterError(f"methods: unknown method(s) {unknown}; allowed: {methods.available()}")
+    return list(dict.fromkeys(v))
+
+
 def encounter_settings(section: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """The ``[encounter]`` section with every key (``ENCOUNTER_KEYS``' defaults for those missing), checked:
     unknown keys and bad values raise ``EncounterError`` (or the sonar's / tracking's typed ValueError) saying
@@ -100,6 +114,7 @@ def encounter_settings(section: Mapping[str, Any] | None = None) -> dict[str, An
            for k, (d, _) in ENCOUNTER_KEYS.items()}
     out.update(given)
     out["ranges"] = _ranges(out["ranges"])
+    out["methods"] = _methods(out["methods"])
     if not isinstance(out["track"], Mapping):
         raise EncounterError(f"track must be a table of tracking parameters, got {out['track']!r}")
     out["track"] = dict(out["track"])
@@ -108,7 +123,7 @@ def encounter_settings(section: Mapping[str, Any] | None = None) -> dict[str, An
 
 
 def _flat(settings: Mapping[str, Any], sonar_range: float) -> dict[str, Any]:
-    flat = {k: v for k, v in settings.items() if k not in ("ranges", "track")}
+    flat = {k: v for k, v in settings.items() if k not in ("ranges", "methods", "track")}
     clash = set(flat) & set(settings["track"])
     if clash:
         raise EncounterError(f"track must not repeat encounter keys {sorted(clash)}")
@@ -123,7 +138,10 @@ def encounter_params(settings: Mapping[str, Any], sonar_range: float) -> Encount
 def expand_encounter(job, settings: Mapping[str, Any]) -> list:
     """One job per detection range of ``settings`` (the normalised ``[encounter]`` section) from a plan job
     of an encounter family: its ``encounter`` field the parameters as JSON, its id the job's id hashed with
-    them; no tracking metrics, no stored path (the encounter flies its own)."""
+    them; no tracking metrics, no stored path (the encounter flies its own). No job for a method the section's
+    ``methods`` leaves out."""
+    if settings["methods"] and job.method not in settings["methods"]:
+        return []
     out = []
     for D in settings["ranges"]:
         enc = _json(_flat(settings, D))
