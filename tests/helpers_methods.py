@@ -1,4 +1,4 @@
-"""Test-only methods, in an importable module so that fresh worker processes (loky, dask) find them: a job
+"""Test-only methods, in an importable module so that fresh worker processes (process pool, dask) find them: a job
 carries this module's name and the worker imports it, which registers the methods.
 
 ``register_all()`` / ``unregister_all()`` are idempotent; importing the module registers them.

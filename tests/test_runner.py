@@ -1,4 +1,4 @@
-"""The runner: one row per job, errors and hangs recorded, resume after a kill, dask = loky, seeded reruns."""
+"""The runner: one row per job, errors and hangs recorded, resume after a kill, dask = process pool, seeded reruns."""
 
 from __future__ import annotations
 
@@ -92,7 +92,7 @@ def test_one_row_per_job_identity_metrics_and_per_scenario_skip(tmp_path):
 
 def test_raising_hanging_and_stuck_methods_recorded_and_run_completes(tmp_path):
     cfg = _cfg(methods=[hm.RAISES, hm.HANGS, hm.STUCK, hm.POLYLINE], families={"single": {"n": 2}},
-               backend="loky", time_limit=0.5, timing={"warmup": 1, "repeats": 2, "budget": 0.0, "grace": 0.5})
+               backend="process", time_limit=0.5, timing={"warmup": 1, "repeats": 2, "budget": 0.0, "grace": 0.5})
     t0 = time.perf_counter()
     s = run(cfg, tmp_path, progress=False)
     assert time.perf_counter() - t0 < 60
@@ -102,15 +102,14 @@ def test_raising_hanging_and_stuck_methods_recorded_and_run_completes(tmp_path):
     assert df.loc[hm.RAISES, "message"].str.contains("boom").all()
     assert (df.loc[hm.HANGS, "status"] == "timeout").all()
     assert df.loc[hm.HANGS, "message"].str.contains("0.5 s").all()
-    # SIGALRM blocked: the watchdog ends the worker, the runner records the row and carries on
+    # SIGALRM blocked: the pool kills the worker, records the row and carries on
     assert (df.loc[hm.STUCK, "status"] == "timeout").all()
     assert df.loc[hm.STUCK, "message"].str.contains("worker replaced").all()
     assert (df.loc[hm.POLYLINE, "status"] == "ok").all()
-    assert not list((tmp_path / "orphans").glob("*.json"))
 
 
 def test_setup_stuck_in_c_code_is_a_timeout_row(tmp_path):
-    cfg = _cfg(methods=[hm.STUCK_SETUP, hm.POLYLINE], families={"single": {"n": 1}}, backend="loky", jobs=1,
+    cfg = _cfg(methods=[hm.STUCK_SETUP, hm.POLYLINE], families={"single": {"n": 1}}, backend="process", jobs=1,
                time_limit=0.5, timing={"warmup": 0, "repeats": 1, "budget": 0.0, "grace": 0.5})
     s = run(cfg, tmp_path, progress=False)
     df = pd.read_parquet(tmp_path / "runs.parquet").set_index("method")
@@ -149,15 +148,15 @@ def test_resume_after_a_killed_run_has_exactly_one_row_per_job(tmp_path):
     assert (df["status"] == "ok").all()
 
 
-def test_dask_local_cluster_gives_the_same_values_as_loky(tmp_path):
+def test_dask_local_cluster_gives_the_same_values_as_the_process_pool(tmp_path):
     cfg = _cfg(methods=[hm.POLYLINE, "g2cbs-paper"], families={"paper": {}, "single": {"n": 6}}, track=True,
                variants=[{"method": hm.HANGS}], time_limit=0.5)
     cfg["families"]["single"]["params"] = {"n_waypoints": [2, 3]}
-    run(dict(cfg, backend="loky"), tmp_path / "loky", progress=False)
+    run(dict(cfg, backend="process"), tmp_path / "process", progress=False)
     run(dict(cfg, backend="dask"), tmp_path / "dask", progress=False)
-    a = pd.read_parquet(tmp_path / "loky" / "runs.parquet")
+    a = pd.read_parquet(tmp_path / "process" / "runs.parquet")
     b = pd.read_parquet(tmp_path / "dask" / "runs.parquet")
-    assert set(a["backend"]) == {"loky"} and set(b["backend"]) == {"dask"}
+    assert set(a["backend"]) == {"process"} and set(b["backend"]) == {"dask"}
     assert (a["status"] == "ok").sum() > 5
     # a hang is a timeout on dask too (there the plan runs on a helper thread that is abandoned)
     assert (b.loc[b["method"] == hm.HANGS, "status"] == "timeout").sum() == 11
@@ -242,7 +241,7 @@ def test_resume_refuses_a_different_row_config(tmp_path):
 
 
 def test_a_plugin_metric_group_is_a_column_of_every_row_and_decides_validity(tmp_path):
-    """Adding a metric = one module that registers a group (here named in `imports`, so the loky workers
+    """Adding a metric = one module that registers a group (here named in `imports`, so the worker processes
     import it too): its column in every row, its setting from [metrics], its check in `valid`."""
     import plugins_bench
 
@@ -251,7 +250,7 @@ def test_a_plugin_metric_group_is_a_column_of_every_row_and_decides_validity(tmp
     plugins_bench.register_all()
     try:
         cfg = _cfg(methods=[hm.POLYLINE, "g2cbs-paper"], families={"paper": {}, "single": {"n": 3}},
-                   imports=["helpers_methods", "plugins_bench"], backend="loky", metrics={"toy_max_joints": 2})
+                   imports=["helpers_methods", "plugins_bench"], backend="process", metrics={"toy_max_joints": 2})
         run(cfg, tmp_path, progress=False)
         df = pd.read_parquet(tmp_path / "runs.parquet")
         man = json.loads((tmp_path / "manifest.json").read_text())

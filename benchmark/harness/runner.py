@@ -1,10 +1,14 @@
-"""Run a config: build the jobs, dispatch them (loky, dask or in-process: ``benchmark.harness.dispatch``),
-write rows as shards as they finish, resume an interrupted run, and assemble ``runs.parquet`` +
-``manifest.json``.
+"""Run a config: build the jobs, dispatch them (the harness's process pool, dask or in-process:
+``benchmark.harness.dispatch``), write rows as shards as they finish, resume an interrupted run, and assemble
+``runs.parquet`` + ``manifest.json``.
 
-Time limits: each plan call is limited in the worker (``benchmark.timing``). With loky, a call stuck in
-C code is ended by the worker's watchdog, which writes the job's ``timeout`` row and exits; the runner
-then restarts the pool and resubmits the jobs that were in flight (their rows were never written).
+Time limits: each plan call is limited in the worker (``benchmark.harness.timing``); on the ``process``
+backend a call held in native code past its limit plus ``grace`` has its worker killed and replaced by the
+pool, which writes the job's ``timeout`` row (``benchmark.harness.pool``).
+
+Interruption: SIGINT or SIGTERM during the dispatch sets ``timing.INTERRUPT`` and stops the run; the rows
+already received are written, ``runs.parquet`` is not, the manifest says ``interrupted``, and the summary
+counts the rows written and the rows missing and gives the command that resumes the run.
 """
 
 from __future__ import annotations
@@ -12,8 +16,11 @@ from __future__ import annotations
 import json
 import math
 import os
+import shlex
 import shutil
+import signal
 import sys
+import threading
 import time
 import warnings
 from dataclasses import dataclass, field
@@ -24,34 +31,47 @@ import pandas as pd
 
 from . import manifest as mf
 from .config import ConfigError, normalise
-from .dispatch import DISPATCH, chunked, collect_orphans
+from .dispatch import DISPATCH, chunked
 from .jobs import Job, MethodSpec, build_jobs, resolve_methods
 from .shards import ShardWriter, assemble, finished_ids
-from .timing import TimingSettings
+from .timing import INTERRUPT, TimingSettings
 from .worker import WorkerSettings, error_row
 
-__all__ = ["RunSummary", "run", "chunked", "NOT_OK"]
+__all__ = ["RunSummary", "RunDirError", "run", "chunked", "NOT_OK", "EXIT_INTERRUPTED"]
 
 #: statuses that make the exit code 2
-NOT_OK = ("error", "timeout")
+NOT_OK = ("error", "timeout", "crashed")
+#: the exit code of an interrupted run (128 + SIGINT, as a shell reports it)
+EXIT_INTERRUPTED = 130
+
+
+class RunDirError(ValueError):
+    """The run directory (``--out``) cannot be created or written."""
 
 
 @dataclass
 class RunSummary:
+    """What a run did. n_jobs: jobs of the config; n_run: jobs dispatched by this call; n_rows: rows in the run
+    directory (one per job at most); n_missing: jobs without a row; resume_command: the command line that
+    continues the run (set when rows are missing and the command line is known)."""
+
     out_dir: str
     n_jobs: int
     n_run: int
     counts: dict[str, int] = field(default_factory=dict)
     wall_time: float = 0.0
     exit_code: int = 0
+    n_rows: int = 0
+    n_missing: int = 0
+    interrupted: bool = False
+    resume_command: str = ""
 
 
-def _settings(cfg: dict, orphan_dir: str, backend: str) -> WorkerSettings:
+def _settings(cfg: dict, backend: str) -> WorkerSettings:
     t = cfg["timing"]
     timing = TimingSettings(warmup=int(t["warmup"]), repeats=int(t["repeats"]), min_repeats=int(t["min_repeats"]),
                             budget=float(t["budget"]), time_limit=cfg["time_limit"], grace=float(t["grace"]))
     return WorkerSettings(timing=timing, metrics=dict(cfg["metrics"]), max_path_points=int(cfg["paths"]["max_points"]),
-                          orphan_dir=orphan_dir, hard_kill=backend == "loky",
                           python_path=tuple(os.path.abspath(p) for p in cfg["python_path"]),
                           imports=tuple(cfg["imports"]), backend=backend)
 
@@ -85,13 +105,20 @@ def _check_resumable(manifest_path, cfg) -> None:
 
 
 def _fresh(out: FsPath, resume: bool) -> None:
-    """Without ``resume``, remove an earlier run's rows and manifest from ``out``; create ``out``."""
+    """Without ``resume``, remove an earlier run's rows and manifest from ``out``; create ``out`` and check that
+    it can be written (RunDirError saying why not)."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / f".uuvbench-write-test-{os.getpid()}"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as e:
+        raise RunDirError(f"--out {str(out)!r}: cannot create or write the run directory ({e.strerror or e}); "
+                          "choose a directory you can write") from None
     if not resume:
-        for p in (out / "shards", out / "orphans"):
-            shutil.rmtree(p, ignore_errors=True)
+        shutil.rmtree(out / "shards", ignore_errors=True)
         for f in ("runs.parquet", "manifest.json"):
             (out / f).unlink(missing_ok=True)
-    out.mkdir(parents=True, exist_ok=True)
 
 
 def _specs_and_jobs(cfg: dict) -> tuple[list[MethodSpec], list[Job]]:
@@ -116,10 +143,40 @@ def _manifest(cfg: dict, out: FsPath, resume: bool, argv, specs: list[MethodSpec
             "scheduler": cfg["scheduler"], "provenance": mf.provenance()}
 
 
+class _Interrupts:
+    """SIGINT and SIGTERM, while the jobs run, become the run's interrupt: ``timing.INTERRUPT`` is set (so that
+    the worker tells it from a KeyboardInterrupt a method raises) and KeyboardInterrupt is raised here. Only
+    on the main thread (elsewhere signals cannot be handled); the previous handlers come back afterwards."""
+
+    def __enter__(self) -> _Interrupts:
+        INTERRUPT.clear()
+        self._old: dict[int, object] = {}
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                self._old[sig] = signal.signal(sig, self._handle)
+        return self
+
+    @staticmethod
+    def _handle(signum, frame) -> None:
+        if INTERRUPT.is_set():  # a second signal while the run is being closed: let the closing finish
+            return
+        INTERRUPT.set()
+        raise KeyboardInterrupt(f"signal {signal.Signals(signum).name}")
+
+    def __exit__(self, *exc) -> None:
+        for sig, h in self._old.items():
+            signal.signal(sig, h)
+        INTERRUPT.clear()
+
+
+def _chunk_size(cfg: dict, n_todo: int) -> int:
+    n_workers = int(cfg["jobs"])
+    return int(cfg["chunk"]) or max(1, min(25, math.ceil(n_todo / (n_workers * 8)) if n_todo else 1))
+
+
 def _dispatch(cfg: dict, todo: list[Job], settings: WorkerSettings, writer: ShardWriter, progress: bool) -> bool:
     """Run ``todo`` on the config's backend, writing rows as they come; returns whether it was interrupted."""
-    n_workers = int(cfg["jobs"])
-    chunk = int(cfg["chunk"]) or max(1, min(25, math.ceil(len(todo) / (n_workers * 8)) if todo else 1))
+    chunk = _chunk_size(cfg, len(todo))
     bar = None
     if progress:
         from tqdm import tqdm
@@ -132,39 +189,51 @@ def _dispatch(cfg: dict, todo: list[Job], settings: WorkerSettings, writer: Shar
             bar.update(len(rows))
 
     try:
-        if todo:
-            DISPATCH[cfg["backend"]](chunked(todo, chunk), settings, on_rows, n_workers=n_workers, chunk_size=chunk,
-                                     scheduler=cfg["scheduler"])
-    except KeyboardInterrupt:
-        return True
+        with _Interrupts():
+            try:
+                if todo:
+                    DISPATCH[cfg["backend"]](chunked(todo, chunk), settings, on_rows, n_workers=int(cfg["jobs"]),
+                                             chunk_size=chunk, scheduler=cfg["scheduler"])
+            except KeyboardInterrupt:
+                return True
+            finally:
+                writer.close()
     finally:
-        writer.close()
         if bar is not None:
             bar.close()
     return False
 
 
+def resume_command(argv: list[str] | None) -> str:
+    """The command line that continues the run of ``argv`` (``uuvbench run ... --resume``); "" when ``argv``
+    is not a ``uuvbench run`` command line."""
+    if not argv or "run" not in argv[1:]:
+        return ""
+    args = list(argv[1:])
+    if "--resume" not in args:
+        args.append("--resume")
+    return shlex.join(["uuvbench", *args])
+
+
 def run(cfg: dict, out_dir: str | os.PathLike, resume: bool = False, retry: tuple[str, ...] = (),
         progress: bool = True, argv: list[str] | None = None) -> RunSummary:
     """Run ``cfg`` into ``out_dir``. Without ``resume`` an earlier run there is removed first; with it,
-    jobs that already have a row are skipped (``retry`` statuses are run again). Returns a summary whose
-    ``exit_code`` is 0 (all rows fine) or 2 (some rows error/timeout)."""
+    jobs that already have a row are skipped (``retry`` statuses are run again). The config is validated
+    whole before anything is written (ConfigError); an unwritable ``out_dir`` is a RunDirError. Returns a
+    summary whose ``exit_code`` is 0 (all rows fine), 2 (some rows error, timeout or crashed), 1 (rows
+    missing) or ``EXIT_INTERRUPTED`` (130: SIGINT/SIGTERM; ``runs.parquet`` is not written)."""
     t_start = time.perf_counter()
     cfg = normalise(cfg)
     out = FsPath(out_dir)
-    shard_dir, orphan_dir = out / "shards", out / "orphans"
-    _fresh(out, resume)
+    shard_dir = out / "shards"
     specs, jobs = _specs_and_jobs(cfg)
-    all_ids = {j.job_id for j in jobs}
     if resume:
         _check_resumable(out / "manifest.json", cfg)
+    _fresh(out, resume)
+    all_ids = {j.job_id for j in jobs}
     done = finished_ids(shard_dir, retry) if resume else set()
-    # rows from a watchdog that fired after the last shard was written
     writer = ShardWriter(shard_dir)
-    orphans = collect_orphans(orphan_dir) if orphan_dir.exists() else []
-    writer.add(orphans)
-    done |= {r["job_id"] for r in orphans}
-    settings = _settings(cfg, str(orphan_dir), cfg["backend"])
+    settings = _settings(cfg, cfg["backend"])
     todo = [j for j in jobs if j.job_id not in done]
     broken = {s.label: s.error for s in specs if s.error}
     pre = [error_row(j, "error", "method unavailable: " + broken[j.label], settings)
@@ -173,7 +242,12 @@ def run(cfg: dict, out_dir: str | os.PathLike, resume: bool = False, retry: tupl
     man = _manifest(cfg, out, resume, argv, specs, len(jobs), len(done & all_ids))
     mf.write_manifest(out / "manifest.json", man)
     writer.add(pre)
-    interrupted = _dispatch(cfg, todo, settings, writer, progress)
+    try:
+        interrupted = _dispatch(cfg, todo, settings, writer, progress)
+    except BaseException as e:
+        man.update(status="failed", finished=mf.now(), error=f"{type(e).__name__}: {e}")
+        mf.write_manifest(out / "manifest.json", man)
+        raise
     df = _fix_lists(assemble(shard_dir, all_ids))
     counts = {str(k): int(v) for k, v in df["status"].value_counts().items()} if len(df) else {}
     if not interrupted:
@@ -184,5 +258,10 @@ def run(cfg: dict, out_dir: str | os.PathLike, resume: bool = False, retry: tupl
                finished=mf.now(), wall_time=wall, counts=counts, n_rows=len(df), n_missing=missing,
                n_run=len(todo) + len(pre))
     mf.write_manifest(out / "manifest.json", man)
-    code = 1 if (interrupted or missing) else (2 if any(counts.get(s, 0) for s in NOT_OK) else 0)
-    return RunSummary(str(out), len(jobs), len(todo) + len(pre), counts, wall, code)
+    if interrupted:
+        code = EXIT_INTERRUPTED
+    else:
+        code = 1 if missing else (2 if any(counts.get(s, 0) for s in NOT_OK) else 0)
+    return RunSummary(str(out), len(jobs), len(todo) + len(pre), counts, wall, code, n_rows=len(df),
+                      n_missing=missing, interrupted=interrupted,
+                      resume_command=resume_command(argv) if missing else "")

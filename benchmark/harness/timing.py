@@ -3,11 +3,14 @@
 * ``pin_threads()``: one BLAS/OpenMP thread per worker (environment variables for libraries loaded later,
   threadpoolctl for those already loaded) — the harness parallelises over jobs, not inside numpy.
 * ``call_with_limit(fn, seconds)``: runs ``fn()``; raises ``JobTimeout`` when it runs past the limit. On a
-  process's main thread (loky workers, serial runs) a SIGALRM interrupts the call (sleeping or looping in
-  Python); elsewhere (dask worker threads) the call runs on a helper thread that is abandoned on time-out.
-* ``Watchdog``: the backstop for a call stuck in C code that never returns to the interpreter, so the
-  alarm cannot fire: past the limit plus a grace period it writes the job's time-out row to a file and
-  ends the worker process with ``os._exit``; the runner picks the row up and restarts the pool.
+  process's main thread (the process backend's workers, serial runs) a SIGALRM interrupts the call (sleeping
+  or looping in Python); elsewhere (dask worker threads) the call runs on a helper thread that is abandoned on
+  time-out.
+* The hard limit, for a call held in native code that never returns to the interpreter (so the alarm cannot
+  fire, and a thread of the worker could not run either when the call keeps the GIL), is the runner's: the
+  ``process`` backend's pool kills the worker past the limit plus ``grace`` (``benchmark.harness.pool``).
+* ``INTERRUPT`` / ``method_fault``: which BaseExceptions are a method's fault (recorded on its row) and which
+  belong to the run (its own interrupt, the time limit).
 * ``time_plan``: warm-up calls, then timed calls (``time.perf_counter``) until ``repeats`` or the time
   ``budget`` (s) is spent (at least ``min_repeats``); median and min recorded. The worker decides the
   warm-up count (see ``benchmark.worker``): ``warmup`` calls on a method's first job in a process, and on
@@ -17,7 +20,6 @@
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import signal
@@ -26,10 +28,10 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from pathlib import Path as FsPath
 from typing import Any
 
-__all__ = ["THREAD_ENV", "JobTimeout", "TimingSettings", "pin_threads", "call_with_limit", "Watchdog", "time_plan"]
+__all__ = ["THREAD_ENV", "JobTimeout", "TimingSettings", "INTERRUPT", "method_fault", "pin_threads",
+           "call_with_limit", "time_plan"]
 
 _THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "BLIS_NUM_THREADS",
                 "VECLIB_MAXIMUM_THREADS", "NUMEXPR_NUM_THREADS")
@@ -43,12 +45,26 @@ class JobTimeout(BaseException):
     ``except Exception`` cannot swallow it."""
 
 
+#: set by the runner when the run itself is interrupted (SIGINT or SIGTERM reached the main process, see
+#: ``benchmark.harness.runner``); while it is clear, a KeyboardInterrupt was raised by a method
+INTERRUPT = threading.Event()
+
+
+def method_fault(e: BaseException) -> bool:
+    """Whether ``e``, raised while a job ran, is the job's own failure (to be recorded on its row): every
+    exception except the time limit (``JobTimeout``) and the run's interrupt (a KeyboardInterrupt while
+    ``INTERRUPT`` is set). SystemExit, GeneratorExit and a KeyboardInterrupt raised by a method are faults."""
+    if isinstance(e, JobTimeout):
+        return False
+    return not (isinstance(e, KeyboardInterrupt) and INTERRUPT.is_set())
+
+
 @dataclass(frozen=True)
 class TimingSettings:
     """warmup: untimed plan calls per job; repeats: at most this many timed calls; min_repeats: at least
     this many; budget (s): no further timed call once the timed calls add up to this; time_limit (s): the
-    limit of each single call (plan, or the metrics), None for none; grace (s): extra time the watchdog
-    gives a call stuck in C code before it ends the worker."""
+    limit of each single call (plan, or the metrics), None for none; grace (s): extra time the runner gives
+    a call held in native code before it kills the worker (``process`` backend)."""
 
     warmup: int = 1
     repeats: int = 5
@@ -108,48 +124,6 @@ def call_with_limit(fn: Callable[[], Any], seconds: float | None) -> Any:
     return box["value"]
 
 
-class Watchdog:
-    """One daemon thread per worker process: ``arm(deadline, row, orphan_dir)`` before a call, ``disarm()``
-    after. If the call is still running ``grace`` s past the deadline, ``row`` (the job's time-out row) is
-    written to ``orphan_dir/<job_id>.json`` and the process exits (status 70)."""
-
-    _instance: Watchdog | None = None
-
-    def __init__(self, poll: float = 0.05):
-        self._lock = threading.Lock()
-        self._armed: tuple[float, dict, str] | None = None
-        self._poll = poll
-        threading.Thread(target=self._loop, daemon=True, name="uuvbench-watchdog").start()
-
-    @classmethod
-    def get(cls) -> Watchdog:
-        if cls._instance is None:
-            cls._instance = Watchdog()
-        return cls._instance
-
-    def arm(self, deadline: float, row: dict, orphan_dir: str) -> None:
-        with self._lock:
-            self._armed = (deadline, row, orphan_dir)
-
-    def disarm(self) -> None:
-        with self._lock:
-            self._armed = None
-
-    def _loop(self) -> None:
-        while True:
-            time.sleep(self._poll)
-            with self._lock:
-                armed = self._armed
-            if armed is not None and time.monotonic() > armed[0]:
-                _, row, orphan_dir = armed
-                d = FsPath(orphan_dir)
-                d.mkdir(parents=True, exist_ok=True)
-                tmp = d / f".{row['job_id']}.tmp"
-                tmp.write_text(json.dumps(row, default=str))
-                os.replace(tmp, d / f"{row['job_id']}.json")
-                os._exit(70)
-
-
 # -- timing ------------------------------------------------------------------------------------------------------
 def time_plan(plan: Callable[[], Any], settings: TimingSettings,
               guard: Callable[[float], None] | None = None,
@@ -157,7 +131,7 @@ def time_plan(plan: Callable[[], Any], settings: TimingSettings,
     """Run ``plan`` ``warmup`` (default ``settings.warmup``) times untimed, then time it; returns (first
     timed result, timings).
 
-    ``guard(limit)`` (optional) is called before each call with the call's limit, for the watchdog.
+    ``guard(limit)`` (optional) is called before each call with the call's limit (the runner's hard limit).
     timings: plan_time (median, s), plan_time_min (s), plan_time_warmup (s, first warm-up call, NaN when
     none), n_warmup, n_timed. Each call is subject to ``settings.time_limit`` (``JobTimeout``).
     """

@@ -16,6 +16,7 @@ import os
 import socket
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from typing import Any
@@ -29,9 +30,9 @@ from scenarios import Scenario
 from scenarios.families import make_scenario
 
 from .jobs import Job
-from .timing import JobTimeout, TimingSettings, Watchdog, call_with_limit, pin_threads, time_plan
+from .timing import JobTimeout, TimingSettings, call_with_limit, method_fault, pin_threads, time_plan
 
-__all__ = ["WorkerSettings", "run_job", "run_batch", "scenario_columns", "error_row"]
+__all__ = ["WorkerSettings", "run_job", "run_batch", "scenario_columns", "error_row", "set_monitor"]
 
 _MAX_MESSAGE = 200
 
@@ -41,8 +42,6 @@ class WorkerSettings:
     timing: TimingSettings = field(default_factory=TimingSettings)
     metrics: dict = field(default_factory=dict)  # metric settings (the registry's defaults for those missing)
     max_path_points: int = 400
-    orphan_dir: str | None = None     # where the watchdog writes the row of a job it kills the worker for
-    hard_kill: bool = False           # arm the watchdog (only in worker processes the runner can replace)
     python_path: tuple[str, ...] = ()
     imports: tuple[str, ...] = ()
     backend: str = ""
@@ -53,10 +52,24 @@ _METHODS: dict[tuple[str, str], tuple[Any, float, str]] = {}
 _IMPORTED: set[str] = set()
 #: per worker process: (method, params_json) -> duration (s) of its last timed plan call
 _LAST: dict[tuple[str, str], float] = {}
+#: set in a worker process of the ``process`` backend (``benchmark.harness.child``): called with (job id,
+#: phase, limit s) before each time-limited call and with (job id, "", None) after the job's last one, so that
+#: the runner can end a call held in native code; None elsewhere (serial, dask: the in-process limit only)
+_monitor: Callable[[str, str, float | None], None] | None = None
+_armed = False  # a limited call has been announced and not yet closed
+
+
+def set_monitor(fn: Callable[[str, str, float | None], None] | None) -> None:
+    """Install the hook told about every time-limited call of this process (None removes it)."""
+    global _monitor
+    _monitor = fn
 
 
 def _short(e: BaseException | str) -> str:
-    msg = e if isinstance(e, str) else f"{type(e).__name__}: {e}"
+    try:
+        msg = e if isinstance(e, str) else f"{type(e).__name__}: {e}"
+    except Exception:  # noqa: BLE001 - an exception whose str() raises still gets a row
+        msg = type(e).__name__
     msg = " ".join(str(msg).split())
     return msg if len(msg) <= _MAX_MESSAGE else msg[: _MAX_MESSAGE - 3] + "..."
 
@@ -85,7 +98,9 @@ def _method(job: Job, settings: WorkerSettings):
             _METHODS[key] = (inst, time.perf_counter() - t0, "")
         except JobTimeout:
             _METHODS[key] = (None, math.nan, f"setup exceeded the {settings.timing.time_limit} s limit")
-        except Exception as e:  # noqa: BLE001
+        except BaseException as e:  # noqa: BLE001 - SystemExit, KeyboardInterrupt... raised by the method too
+            if not method_fault(e):
+                raise
             _METHODS[key] = (None, math.nan, "setup/import failed: " + _short(e))
     return _METHODS[key]
 
@@ -163,36 +178,38 @@ def _track(path, sc: Scenario) -> dict[str, Any]:
     return out
 
 
-def _guard(job: Job, settings: WorkerSettings, sc: Scenario):
-    """The watchdog arm for this job (None when the worker cannot be replaced) and the timeout row it writes
-    if it fires: ``guard(seconds)`` arms it for a call of that limit (plus the grace period)."""
-    limit = settings.timing.time_limit
-    if not (settings.hard_kill and settings.orphan_dir and limit):
-        return None, None
-    dog = Watchdog.get()
-    dead = error_row(job, "timeout", f"plan exceeded the {limit} s limit (stuck; worker replaced)", settings, sc)
+def _guard(job: Job, settings: WorkerSettings, phase: str) -> Callable[[float | None], None] | None:
+    """``guard(limit)``: tells the runner that a call of ``phase`` with that limit (s) starts now (None when no
+    runner watches this process, or there is no limit)."""
+    monitor = _monitor
+    if monitor is None or not settings.timing.time_limit:
+        return None
 
-    def guard(lim):
-        dog.arm(time.monotonic() + lim + settings.timing.grace, dead, settings.orphan_dir)
-    return guard, dead
-
-
-def _instance(job: Job, settings: WorkerSettings, guard, dead):
-    """``_method`` under the watchdog when this process has not set the method up yet (a first setup stuck
-    in C code is ended like a stuck plan)."""
-    if (job.method, job.params_json) in _METHODS or guard is None:
-        return _method(job, settings)
-    limit = settings.timing.time_limit
-    dead["message"] = f"setup exceeded the {limit} s limit (stuck; worker replaced)"
-    guard(limit)
-    try:
-        return _method(job, settings)
-    finally:
-        Watchdog.get().disarm()
-        dead["message"] = f"plan exceeded the {limit} s limit (stuck; worker replaced)"
+    def guard(lim: float | None) -> None:
+        global _armed
+        _armed = True
+        monitor(job.job_id, phase, lim)
+    return guard
 
 
-def _grade(row: dict[str, Any], job: Job, settings: WorkerSettings, sc: Scenario, result, guard) -> None:
+def _disarm(job: Job) -> None:
+    """Tell the runner that no limited call of ``job`` runs any more (once after each armed call)."""
+    global _armed
+    if _armed and _monitor is not None:
+        _armed = False
+        _monitor(job.job_id, "", None)
+
+
+def _instance(job: Job, settings: WorkerSettings):
+    """``_method``, with the runner told when this process sets the method up (a first setup held in native
+    code is ended like a held plan)."""
+    guard = None if (job.method, job.params_json) in _METHODS else _guard(job, settings, "setup")
+    if guard is not None:
+        guard(settings.timing.time_limit)
+    return _method(job, settings)
+
+
+def _grade(row: dict[str, Any], job: Job, settings: WorkerSettings, sc: Scenario, result) -> None:
     """The outcome columns of a planned job: status and message, the metrics of an ok path (an error row when
     they fail or run past the limit), its stored samples and tracking metrics when the job asks for them."""
     limit = settings.timing.time_limit
@@ -204,6 +221,7 @@ def _grade(row: dict[str, Any], job: Job, settings: WorkerSettings, sc: Scenario
         row.update(status=result.status, message=_short(result.message), metrics_time=math.nan, **empty_metrics())
         return
     t0 = time.perf_counter()
+    guard = _guard(job, settings, "metrics")
     try:
         if guard is not None:
             guard(limit)
@@ -213,6 +231,8 @@ def _grade(row: dict[str, Any], job: Job, settings: WorkerSettings, sc: Scenario
         row.update(status="error", message=f"harness: metrics exceeded the {limit} s limit", **empty_metrics())
     except Exception as e:  # noqa: BLE001 - e.g. a path with NaN pieces
         row.update(status="error", message="harness: metrics failed on the path: " + _short(e), **empty_metrics())
+    finally:
+        _disarm(job)
     row["metrics_time"] = time.perf_counter() - t0
     if row["status"] == "ok":
         if job.keep_path:
@@ -221,16 +241,9 @@ def _grade(row: dict[str, Any], job: Job, settings: WorkerSettings, sc: Scenario
             row.update(_track(result.path, sc))
 
 
-def run_job(job: Job, settings: WorkerSettings) -> dict[str, Any]:
-    """The row of one job. Never raises for a method's failure: exceptions become ``error`` rows, calls past
-    the time limit ``timeout`` rows, a scenario the method declines (``Method.skip``) a ``skipped`` row."""
-    _prepare(settings)
-    try:
-        sc = make_scenario(job.family, job.seed, job.index, **json.loads(job.overrides_json))
-    except Exception as e:  # noqa: BLE001 - a generator bug must not stop the run either
-        return error_row(job, "error", "scenario could not be built: " + _short(e), settings)
-    guard, dead = _guard(job, settings, sc)
-    inst, setup_time, err = _instance(job, settings, guard, dead)
+def _planned(job: Job, settings: WorkerSettings, sc: Scenario) -> dict[str, Any]:
+    """The row of a job whose scenario is built: setup, skip, timed plan calls, grading."""
+    inst, setup_time, err = _instance(job, settings)
     if inst is None:
         return error_row(job, "timeout" if "exceeded" in err else "error", err, settings, sc)
 
@@ -241,32 +254,54 @@ def run_job(job: Job, settings: WorkerSettings) -> dict[str, Any]:
 
     try:
         reason = inst.skip(sc)
-    except Exception as e:  # noqa: BLE001 - a broken skip hook is the method's error, not the run's
+    except BaseException as e:  # noqa: BLE001 - a broken skip hook is the method's error, not the run's
+        if not method_fault(e):
+            raise
         return error_row(job, "error", "skip() failed: " + _short(e), settings, sc)
     if reason:
         return failed("skipped", str(reason))
     row = _identity(job, settings)
     row.update(scenario_columns(sc))
     try:
-        try:
-            key = (job.method, job.params_json)
-            last = _LAST.get(key)
-            warm = settings.timing.warmup if last is None or last < settings.timing.budget else 0
-            result, timing = time_plan(lambda: inst.plan(sc), settings.timing, guard, warmup=warm)
-            _LAST[key] = timing["plan_time_min"]
-        except JobTimeout:
-            return failed("timeout", f"plan exceeded the {settings.timing.time_limit} s limit")
-        except Exception as e:  # noqa: BLE001
-            return failed("error", _short(e))
-        row.update(setup_time=setup_time, **timing)
-        _grade(row, job, settings, sc, result, guard)
-    finally:
-        if guard is not None:
-            Watchdog.get().disarm()
+        key = (job.method, job.params_json)
+        last = _LAST.get(key)
+        warm = settings.timing.warmup if last is None or last < settings.timing.budget else 0
+        result, timing = time_plan(lambda: inst.plan(sc), settings.timing, _guard(job, settings, "plan"),
+                                   warmup=warm)
+        _LAST[key] = timing["plan_time_min"]
+    except JobTimeout:
+        return failed("timeout", f"plan exceeded the {settings.timing.time_limit} s limit")
+    except BaseException as e:  # noqa: BLE001 - SystemExit, KeyboardInterrupt, GeneratorExit from the method too
+        if not method_fault(e):
+            raise
+        return failed("error", _short(e))
+    row.update(setup_time=setup_time, **timing)
+    _grade(row, job, settings, sc, result)
     row.update(_provenance(settings))
     return row
 
 
+def run_job(job: Job, settings: WorkerSettings) -> dict[str, Any]:
+    """The row of one job. Never raises for a method's failure: exceptions (any ``BaseException`` the method
+    raises, SystemExit and KeyboardInterrupt included) become ``error`` rows, calls past the time limit
+    ``timeout`` rows, a scenario the method declines (``Method.skip``) a ``skipped`` row. Raises only the run's
+    own interrupt (``timing.INTERRUPT`` set). A fault of the harness itself on this job (e.g. sampling a
+    strange path) is an ``error`` row whose message starts with "harness:"."""
+    try:
+        _prepare(settings)
+        try:
+            sc = make_scenario(job.family, job.seed, job.index, **json.loads(job.overrides_json))
+        except Exception as e:  # noqa: BLE001 - a generator bug must not stop the run either
+            return error_row(job, "error", "scenario could not be built: " + _short(e), settings)
+        return _planned(job, settings, sc)
+    except BaseException as e:  # noqa: BLE001 - see the docstring
+        if not method_fault(e):
+            raise
+        return error_row(job, "error", "harness: the job failed: " + _short(e), settings)
+    finally:
+        _disarm(job)
+
+
 def run_batch(jobs: list[Job], settings: WorkerSettings) -> list[dict[str, Any]]:
-    """The rows of several jobs, run one after the other in this process."""
+    """The rows of several jobs, run one after the other in this process (serial and dask backends)."""
     return [run_job(j, settings) for j in jobs]
