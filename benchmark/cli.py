@@ -1,13 +1,16 @@
 """``uuvbench``: list methods, run a benchmark, report on a run, draw a paper case.
 
     uuvbench list
-    uuvbench run [--config FILE] [--methods M ...] [--family F ...] [-n N] [--seed S] [-j J]
-                 [--backend loky|dask|serial] [--scheduler ADDRESS] [--out DIR] [--resume] [--retry-failed]
+    uuvbench run [--config FILE] [--methods M ...] [--family F ...] [-n N] [--seed S] [-j J] [--force-jobs]
+                 [--backend process|dask|serial] [--scheduler ADDRESS] [--out DIR] [--resume] [--retry-failed]
                  [--track/--no-track] [--time-limit S] [--import MODULE ...]
     uuvbench report RUN_DIR
     uuvbench case NAME --plot FILE [--method M ...]
 
-Exit codes: 0 all fine, 2 some jobs ended in error or timeout, 1 the harness itself failed.
+Exit codes: 0 all fine; 2 some jobs ended in error, timeout or crashed (rows in the table); 1 a user error
+(one line on stderr: a bad config key, an unknown method or family, an unwritable --out, a missing run) or a
+failure of the harness itself (with its traceback); 130 the run was interrupted (SIGINT/SIGTERM: the closing
+line counts the rows written and missing and gives the --resume command).
 """
 
 from __future__ import annotations
@@ -17,6 +20,11 @@ import sys
 import traceback
 
 __all__ = ["main", "build_parser", "config_from_args"]
+
+
+class _UserError(ValueError):
+    """A command-line mistake the CLI reports in one line."""
+
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="uuvbench", description="Benchmark of curvature-bounded UUV avoidance")
@@ -28,8 +36,10 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--family", nargs="+", help="only these families (random ones get -n or their config n)")
     r.add_argument("-n", type=int, help="scenarios per random family")
     r.add_argument("--seed", type=int, help="base seed")
-    r.add_argument("-j", "--jobs", type=int, help="worker processes")
-    r.add_argument("--backend", choices=["loky", "dask", "serial"])
+    r.add_argument("-j", "--jobs", type=int, help="worker processes (at most the available cores)")
+    r.add_argument("--force-jobs", action="store_true", default=None, help="allow -j above the available cores")
+    r.add_argument("--backend", choices=["process", "dask", "serial", "loky"],
+                   help="process (default; loky is its former name), dask, serial")
     r.add_argument("--scheduler", help="dask scheduler address (default: a local cluster)")
     r.add_argument("--out", default="results/run", help="run directory (default results/run)")
     r.add_argument("--resume", action="store_true", help="skip jobs that already have a row in --out")
@@ -50,25 +60,26 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def config_from_args(args: argparse.Namespace) -> dict:
-    """The run config: the file (or defaults) with the flags applied on top."""
+    """The run config: the file (or defaults) with the flags applied on top, validated once, whole."""
     from scenarios.families import get_family
 
-    from .harness.config import ConfigError, load_config, normalise
-    from .plugins import import_modules
+    from .harness.config import ConfigError, import_plugins, merge, normalise, read_config
+    from .harness.schema import DEFAULT_CONFIG
 
     def _random(name: str) -> bool:
         return get_family(name).random  # an unknown name raises ScenarioError listing the families
 
-    cfg = load_config(args.config)
+    cfg = merge(DEFAULT_CONFIG, read_config(args.config) if args.config else {})
     if args.imports:  # first: the modules may register the families named below
-        cfg["imports"] = list(cfg["imports"]) + list(args.imports)
-        try:
-            import_modules(args.imports, cfg["python_path"])
-        except ImportError as e:
-            raise ConfigError(f"--import: {type(e).__name__}: {e}") from None
+        cfg["imports"] = [*(cfg["imports"] if isinstance(cfg["imports"], list) else []), *args.imports]
+        import_plugins(cfg["imports"], cfg["python_path"])
     if args.methods:
         cfg["methods"] = list(args.methods)
-        cfg["variants"] = [v for v in cfg["variants"] if v["method"] in args.methods]
+        if isinstance(cfg["variants"], list):
+            cfg["variants"] = [v for v in cfg["variants"] if not isinstance(v, dict) or v.get("method") in args.methods]
+    if (args.family or args.n is not None) and not (
+            isinstance(cfg["families"], dict) and all(isinstance(v, dict) for v in cfg["families"].values())):
+        raise ConfigError(f"families = {cfg['families']!r}: must be a table of [families.NAME] tables")
     if args.family:
         fams = {}
         for f in args.family:
@@ -80,10 +91,10 @@ def config_from_args(args: argparse.Namespace) -> dict:
         for f in cfg["families"]:
             if _random(f):
                 cfg["families"][f]["n"] = args.n
-    for key in ("seed", "jobs", "backend", "scheduler", "track", "time_limit"):
-        v = getattr(args, key)
+    for k in ("seed", "jobs", "force_jobs", "backend", "scheduler", "track", "time_limit"):
+        v = getattr(args, k)
         if v is not None:
-            cfg[key] = v
+            cfg[k] = v
     return normalise(cfg)
 
 
@@ -120,23 +131,46 @@ def _list(args=None) -> int:
     return 0
 
 
-def _run(args) -> int:
+def _closing_lines(s) -> list[tuple[str, bool]]:
+    """The run's closing lines (text, to stderr?)."""
+    counts = ", ".join(f"{k}: {v}" for k, v in sorted(s.counts.items()))
+    if s.interrupted:
+        lines = [(f"uuvbench: interrupted after {s.wall_time:.1f} s: {s.n_rows} of {s.n_jobs} rows written "
+                  f"({counts or 'none'}), {s.n_missing} missing -> {s.out_dir}; runs.parquet not written", True)]
+    else:
+        lines = [(f"uuvbench: {s.n_run} of {s.n_jobs} jobs run in {s.wall_time:.1f} s -> {s.out_dir} ({counts})",
+                  False)]
+        if s.n_missing:
+            lines.append((f"uuvbench: {s.n_missing} of {s.n_jobs} jobs have no row", True))
+    if s.n_missing and s.resume_command:
+        lines.append((f"uuvbench: continue with: {s.resume_command}", True))
+    if s.exit_code == 2:
+        lines.append(("uuvbench: some jobs ended in error or timeout, or crashed (exit 2); see the message column",
+                      True))
+    return lines
+
+
+def _run(args, argv: list[str]) -> int:
     from .harness.runner import run
 
     cfg = config_from_args(args)
-    retry = ("error", "timeout") if args.retry_failed else ()
-    s = run(cfg, args.out, resume=args.resume, retry=retry, progress=not args.no_progress, argv=sys.argv)
-    counts = ", ".join(f"{k}: {v}" for k, v in sorted(s.counts.items()))
-    print(f"uuvbench: {s.n_run} of {s.n_jobs} jobs run in {s.wall_time:.1f} s -> {s.out_dir} ({counts})")
-    if s.exit_code == 2:
-        print("uuvbench: some jobs ended in error or timeout (exit 2); see the message column", file=sys.stderr)
+    retry = ("error", "timeout", "crashed") if args.retry_failed else ()
+    s = run(cfg, args.out, resume=args.resume, retry=retry, progress=not args.no_progress, argv=argv)
+    for text, err in _closing_lines(s):
+        print(text, file=sys.stderr if err else sys.stdout)
     return s.exit_code
 
 
 def _report(args) -> int:
+    from pathlib import Path as FsPath
+
     from .report import write_report
 
-    path = write_report(args.run_dir, figures=not args.no_figures)
+    run_dir = FsPath(args.run_dir)
+    if not (run_dir / "runs.parquet").is_file():
+        why = "is not a directory" if not run_dir.is_dir() else "has no runs.parquet (an unfinished run? resume it)"
+        raise _UserError(f"report: {str(run_dir)!r} {why}; give the --out directory of a finished uuvbench run")
+    path = write_report(run_dir, figures=not args.no_figures)
     print(f"uuvbench: report written to {path}")
     return 0
 
@@ -157,13 +191,18 @@ def main(argv: list[str] | None = None) -> int:
         args = build_parser().parse_args(argv)
     except SystemExit as e:  # argparse exits 2 on a usage error; 2 means "some jobs failed" here
         return 0 if e.code in (0, None) else 1
+    from .harness.runner import EXIT_INTERRUPTED
+
+    command = list(sys.argv) if argv is None else ["uuvbench", *argv]
+    verbs = {"list": _list, "run": lambda a: _run(a, command), "report": _report, "case": _case}
     try:
-        return {"list": _list, "run": _run, "report": _report, "case": _case}[args.verb](args)
-    except KeyboardInterrupt:
-        print("uuvbench: interrupted; rerun with --resume to continue", file=sys.stderr)
-        return 1
-    except ValueError as e:  # bad configuration or scenario input (ConfigError, ScenarioError, ...)
-        print(f"uuvbench: {type(e).__name__}: {e}", file=sys.stderr)
+        return verbs[args.verb](args)
+    except KeyboardInterrupt:  # outside the dispatch (which closes the run itself): nothing was running
+        print("uuvbench: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except ValueError as e:  # bad configuration, scenario input, run directory (ConfigError, ScenarioError...)
+        kind = "" if isinstance(e, _UserError) else f"{type(e).__name__}: "
+        print(f"uuvbench: {kind}{e}", file=sys.stderr)
         return 1
     except Exception as e:  # noqa: BLE001 - exit code 1: the harness itself failed
         traceback.print_exc()

@@ -104,7 +104,7 @@ def test_case_verb_calls_casefig_plot_case(tmp_path, monkeypatch):
 
 def test_a_plugin_family_runs_through_uuvbench_run_list_and_report(tmp_path, capsys):
     """Adding a family = one module that registers it (here a plugin named by --import): the config, -n, job
-    expansion, the loky workers, `list` and the figures read it from the registry."""
+    expansion, the worker processes, `list` and the figures read it from the registry."""
     import json
 
     import plugins_bench
@@ -116,7 +116,7 @@ def test_a_plugin_family_runs_through_uuvbench_run_list_and_report(tmp_path, cap
     try:
         out = tmp_path / "run"
         cfg_file = tmp_path / "c.toml"
-        cfg_file.write_text(f"python_path = [{TESTS!r}]\nbackend = 'loky'\njobs = 2\n")
+        cfg_file.write_text(f"python_path = [{TESTS!r}]\nbackend = 'process'\njobs = 2\n")
         args = ["run", "--config", str(cfg_file), "--methods", hm.POLYLINE, "g2cbs", "--family", "toy-line",
                 "--seed", "4", "--no-progress", "--out", str(out)]
         assert main(args) == 1  # not registered yet: a clear error naming the known families
@@ -130,7 +130,7 @@ def test_a_plugin_family_runs_through_uuvbench_run_list_and_report(tmp_path, cap
             assert r["scenario"] == sc.name and r["route_length"] == sc.route_length == 60.0
             assert r["meta_toy_offset"] == sc.meta["toy_offset"] and r["scenario_seed"] == sc.meta["scenario_seed"]
         assert (df.loc[df["method"] == hm.POLYLINE, "status"] == "ok").all()
-        assert len(set(df["pid"])) >= 1 and set(df["backend"]) == {"loky"}
+        assert len(set(df["pid"])) >= 1 and set(df["backend"]) == {"process"}
         # the family's default n when --family names it without -n
         cfg = config_from_args(build_parser().parse_args(["run", "--family", "toy-line"]))
         assert cfg["families"] == {"toy-line": {"n": sys.modules["plugins_bench"].TOY_FAMILY.default_n}}
