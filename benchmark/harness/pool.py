@@ -80,10 +80,14 @@ class _Worker:
 class ProcessPool:
     """``n_workers`` worker processes running chunks of jobs; ``on_rows(rows)`` is called with each row."""
 
-    def __init__(self, n_workers: int, settings: WorkerSettings, on_rows: OnRows, poll: float = 0.5):
+    def __init__(self, n_workers: int, settings: WorkerSettings, on_rows: OnRows, poll: float = 0.5,
+                 python: str = sys.executable):
+        """``poll`` (s): the longest wait between checks of the deadlines; ``python``: the interpreter the
+        workers run (the runner's own)."""
         if n_workers < 1:
             raise ValueError(f"n_workers must be >= 1, got {n_workers}")
         self.n_workers, self.settings, self.on_rows, self.poll = n_workers, settings, on_rows, poll
+        self.python = python
         self._workers: list[_Worker] = []
         self._queue: deque[list[Job]] = deque()
         self._fruitless = 0
@@ -188,7 +192,7 @@ class ProcessPool:
         else:
             status, msg = "timeout", f"{w.phase} exceeded the {w.limit} s limit ({how})"
         self._requeue(w, job)
-        self.on_rows([error_row(job, status, msg, self.settings)])
+        self.on_rows([self._row(w, job, status, msg)])
 
     # -- workers -------------------------------------------------------------------------------------------
     def _spawn(self) -> _Worker:
@@ -198,7 +202,7 @@ class ProcessPool:
                "PYTHONPATH": os.pathsep.join(p for p in (_ROOT, os.environ.get("PYTHONPATH", "")) if p)}
         try:
             proc = subprocess.Popen(
-                [sys.executable, "-m", "benchmark.harness.child", str(r_job), str(w_msg), str(os.getpid())],
+                [self.python, "-m", "benchmark.harness.child", str(r_job), str(w_msg), str(os.getpid())],
                 pass_fds=(r_job, w_msg), env=env, stdin=subprocess.DEVNULL, start_new_session=True)
         except BaseException:
             for fd in (w_job, r_msg):
@@ -238,14 +242,20 @@ class ProcessPool:
         self._requeue(w, job)
         if job is not None:
             during = f" during {w.phase}" if w.armed is not None else ""
-            self.on_rows([error_row(job, "crashed", f"the worker process died on this job{during}: "
-                                    f"{describe_exit(code)}", self.settings)])
+            self.on_rows([self._row(w, job, "crashed", f"the worker process died on this job{during}: "
+                                    f"{describe_exit(code)}")])
             return
         self._fruitless += 1
         if self._fruitless >= _MAX_FRUITLESS:
             when = "at start-up" if not w.ready else "between jobs"
             raise WorkerStartError(f"{self._fruitless} worker processes in a row died {when} without finishing "
                                    f"a job (the last {describe_exit(code)}); their output is above")
+
+    def _row(self, w: _Worker, job: Job, status: str, message: str) -> dict:
+        """The row of a job the pool ends (or saw end), with the worker's pid."""
+        row = error_row(job, status, message, self.settings)
+        row["pid"] = w.proc.pid
+        return row
 
     def _retire(self, w: _Worker) -> None:
         self._send(w, ("stop",))

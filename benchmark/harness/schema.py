@@ -47,6 +47,11 @@ def available_cores() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+def _fmt(x: float) -> str:
+    """A bound in words: integers exactly (with thousands separators), other numbers in %g."""
+    return f"{int(x):,}" if float(x).is_integer() else f"{x:g}"
+
+
 def _short_repr(v: Any) -> str:
     r = repr(v)
     return r if len(r) <= 80 else r[:77] + "..."
@@ -87,10 +92,10 @@ class Key:
         unit = f" {self.unit}" if self.unit else ""
         if self.kind in ("int", "number"):
             what = "an integer" if self.kind == "int" else "a finite number"
-            lo = "" if self.low is None else f"{'(' if self.low_open else '['}{self.low:g}"
-            hi = "" if self.high is None else f"{self.high:g}]"
-            rng = f" in {lo}, {hi}{unit}" if lo and hi else (f" >= {self.low:g}{unit}" if lo else "")
-            return what + rng + (" (or None: no limit)" if self.none_ok else "")
+            lo = "" if self.low is None else f"{'(' if self.low_open else '['}{_fmt(self.low)}"
+            hi = "" if self.high is None else f"{_fmt(self.high)}]"
+            rng = f" in {lo}, {hi}{unit}" if lo and hi else (f" >= {_fmt(self.low)}{unit}" if lo else "")
+            return what + rng + (" (or None from Python: no limit)" if self.none_ok else "")
         if self.kind == "str" and self.choices:
             return "one of " + ", ".join(repr(c) for c in self.choices)
         return {"bool": "true or false", "str": "a string", "strings": "a list of strings",

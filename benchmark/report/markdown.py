@@ -76,13 +76,14 @@ def _methods_md(mt: pd.DataFrame) -> list[str]:
              "A number in parentheses is how many rows of the group the statistic could not use "
              "(rows not ok, or no obstacle for the clearance).", ""]
     hdr = ["method", "family", "κmax", "n", "ok %", "valid %", "infeas. %", "failed %", "error %", "timeout %",
-           "plan median (ms)", "plan p95 (ms)", "length ratio", "worst κ/κmax", "κ violations", "collisions",
+           "crashed %", "plan median (ms)", "plan p95 (ms)", "length ratio", "worst κ/κmax", "κ violations", "collisions",
            "in safety circle", "folds", f"min clearance ({_unit('clearance_safety')})"]
     rows = []
     for _, r in mt.iterrows():
         rows.append([r["method"], r["family"], fmt(r["kappa_max"]), r["n"], fmt(r["ok_pct"]),
                      fmt(r["valid_pct"]), fmt(r["infeasible_pct"]), fmt(r["failed_pct"]), fmt(r["error_pct"]),
-                     fmt(r["timeout_pct"]), _with_missing(r, "plan_time_median", 3, 1e3),
+                     fmt(r["timeout_pct"]), fmt(r.get("crashed_pct", 0.0)),
+                     _with_missing(r, "plan_time_median", 3, 1e3),
                      _with_missing(r, "plan_time_p95", 3, 1e3), _with_missing(r, "length_ratio_median", 4),
                      _with_missing(r, "worst_kappa_ratio", 4), _with_missing(r, "curvature_violations"),
                      _with_missing(r, "collisions"), _with_missing(r, "safety_violations"),

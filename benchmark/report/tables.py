@@ -28,7 +28,7 @@ __all__ = ["STATUSES", "FLAG_COUNTS", "method_table", "paired_table", "degenerat
 
 #: the statuses whose shares the method table gives (``skipped`` rows, declined by the method's declared
 #: scope, are counted apart and are in no share)
-STATUSES = ("ok", "infeasible", "failed", "error", "timeout")
+STATUSES = ("ok", "infeasible", "failed", "error", "timeout", "crashed")
 
 #: flag columns of the registry counted over ok rows in the method table, and the table's column for each
 FLAG_COUNTS = (("kappa_violation", "curvature_violations"), ("collision", "collisions"),

@@ -128,10 +128,10 @@ def scaling(n: int, reps: int, spin: float) -> dict:
     t1, t2, r1, r2, ctrl = [], [], [], [], []
     for _ in range(reps):
         ctrl.append(machine_speedup())
-        w, df = _one(_cfg("bench-spin", n, 1, "loky", {"spin": spin}))
+        w, df = _one(_cfg("bench-spin", n, 1, "process", {"spin": spin}))
         t1.append(w)
         r1.append(_steady_rate(df))
-        w, df = _one(_cfg("bench-spin", n, 2, "loky", {"spin": spin}))
+        w, df = _one(_cfg("bench-spin", n, 2, "process", {"spin": spin}))
         t2.append(w)
         r2.append(_steady_rate(df))
     return {"j1": statistics.median(t1), "j2": statistics.median(t2), "j1_all": t1, "j2_all": t2,
@@ -144,8 +144,8 @@ def growth(n: int, reps: int, spin: float) -> dict:
     """Wall time (s) of n and 10 n bench-spin jobs with -j 2, medians."""
     a, b = [], []
     for _ in range(reps):
-        a.append(_one(_cfg("bench-spin", n, 2, "loky", {"spin": spin}))[0])
-        b.append(_one(_cfg("bench-spin", 10 * n, 2, "loky", {"spin": spin}))[0])
+        a.append(_one(_cfg("bench-spin", n, 2, "process", {"spin": spin}))[0])
+        b.append(_one(_cfg("bench-spin", 10 * n, 2, "process", {"spin": spin}))[0])
     return {"small": statistics.median(a), "large": statistics.median(b), "small_all": a, "large_all": b,
             "ratio": statistics.median(b) / statistics.median(a)}
 
@@ -201,7 +201,7 @@ def main(argv: list[str] | None = None) -> int:
     load0 = os.getloadavg()
     t0 = time.perf_counter()
     ov_serial = overhead(n_over, reps, "serial")
-    ov_loky = overhead(n_over, reps, "loky", 1)
+    ov_process = overhead(n_over, reps, "process", 1)
     sc = scaling(n_scale, reps, spin)
     gr = growth(n_scale // 10, reps, spin)
     mc = metrics_cost(8 if q else 40)
@@ -226,10 +226,10 @@ def main(argv: list[str] | None = None) -> int:
         "|---|---|---|---|---|",
         *[f"| {name} | {o['marginal_ms']:.3f} | {o['all_in_ms']:.3f} ({_fmt_list(o['all_in_all'])}) | "
           f"{o['metrics_ms']:.3f} | <= 2 ms: {'met' if o['marginal_ms'] <= 2 else 'NOT met'} |"
-          for name, o in (("serial (in-process)", ov_serial), ("loky -j 1 (one worker process)", ov_loky))],
+          for name, o in (("serial (in-process)", ov_serial), ("process -j 1 (one worker process)", ov_process))],
         "",
         "## -j 2 against -j 1", "",
-        f"`bench-spin` (a CPU-bound plan of {spin * 1e3:.0f} ms) on {n_scale} scenarios, loky.", "",
+        f"`bench-spin` (a CPU-bound plan of {spin * 1e3:.0f} ms) on {n_scale} scenarios, process backend.", "",
         "Whole-run wall times (worker start included); the steady-state speed-up is the ratio of jobs/s "
         "between the 10th and 90th percentile of the rows' finishing times; the control is the speed-up "
         "two plain processes running a pure-Python loop got on the machine at the same time (2.0 on an "
@@ -240,7 +240,7 @@ def main(argv: list[str] | None = None) -> int:
         f"{sc['speedup']:.2f}x | {sc['steady']:.2f}x | {sc['control']:.2f}x ({_fmt_list(sc['control_all'])}) | "
         f">= 1.7x: {'met' if sc['speedup'] >= 1.7 else 'NOT met'} |", "",
         "## 10x the scenarios", "",
-        f"`bench-spin` ({spin * 1e3:.0f} ms), loky -j 2: {n_scale // 10} against {n_scale} scenarios.", "",
+        f"`bench-spin` ({spin * 1e3:.0f} ms), process backend -j 2: {n_scale // 10} against {n_scale} scenarios.", "",
         "| n (s) | 10 n (s) | ratio | target |", "|---|---|---|---|",
         f"| {gr['small']:.2f} ({_fmt_list(gr['small_all'])}) | {gr['large']:.2f} ({_fmt_list(gr['large_all'])}) "
         f"| {gr['ratio']:.2f}x | <= 11x: {'met' if gr['ratio'] <= 11 else 'NOT met'} |", "",
