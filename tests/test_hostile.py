@@ -174,6 +174,32 @@ def test_workers_dying_at_start_up_stop_the_run_with_a_clear_error(tmp_path):
     assert rows == [] and pool.started >= 3
 
 
+def test_a_method_a_script_registers_runs_in_the_workers(tmp_path):
+    """As with multiprocessing's spawn, the workers run the runner's main script (as ``__mp_main__``, so its
+    ``if __name__ == "__main__":`` part does not run again) to find the methods it registers."""
+    script = tmp_path / "my_study.py"
+    script.write_text(
+        "import sys\n"
+        "import methods\n"
+        "from methods import Method, PlanResult\n"
+        "from methods.geometry import Path\n"
+        "from benchmark.harness.runner import run\n\n"
+        "@methods.register\n"
+        "class Mine(Method):\n"
+        "    name = 'script-polyline'\n\n"
+        "    def _plan(self, scenario):\n"
+        "        return PlanResult('ok', Path.from_polyline(scenario.waypoints), 'from a script')\n\n"
+        "if __name__ == '__main__':\n"
+        "    s = run({'methods': ['script-polyline'], 'families': {'single': {'n': 3}}, 'jobs': 2,\n"
+        "             'backend': 'process'}, sys.argv[1], progress=False)\n"
+        "    sys.exit(s.exit_code)\n")
+    r = subprocess.run([sys.executable, str(script), str(tmp_path / "run")], cwd=tmp_path, env=ENV,
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    df = pd.read_parquet(tmp_path / "run" / "runs.parquet")
+    assert len(df) == 3 and (df["status"] == "ok").all() and (df["message"] == "from a script").all()
+
+
 # -- processes that outlive the run -----------------------------------------------------------------------------
 def _descendants(pid: int) -> set[int]:
     """Every live (not zombie) descendant of ``pid``, from /proc."""

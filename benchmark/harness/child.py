@@ -3,7 +3,8 @@
 Started by ``benchmark.harness.pool``, which holds the other ends of the two pipes. The messages (frames of
 ``benchmark.harness.channel``):
 
-* runner -> worker: ``("init", sys_path, WorkerSettings)`` first, then ``("chunk", [Job, ...])`` whenever the
+* runner -> worker: ``("init", sys_path, WorkerSettings, main_ref)`` first (``main_ref``: the runner's main
+  module, run here when jobs need it, see ``_run_parent_main``), then ``("chunk", [Job, ...])`` whenever the
   worker has no job left, and ``("stop",)``;
 * worker -> runner: ``("ready", pid)``; per job ``("start", job_id)``, then ``("arm", job_id, phase, limit)``
   before each time-limited call (phase ``setup``, ``plan`` or ``metrics``; limit in s) and
@@ -56,13 +57,29 @@ def die_with_parent(parent_pid: int, poll: float = 0.5) -> None:
     threading.Thread(target=watch, daemon=True, name="uuvbench-parent-watch").start()
 
 
+def _run_parent_main(main_ref: tuple[str, str] | None) -> None:
+    """Run the runner's main module (``("name", module)`` or ``("path", file)``) as ``__mp_main__``, as
+    multiprocessing's spawn does, so that methods a script registers at import exist here too (jobs whose
+    ``module`` is ``__main__``). Code under ``if __name__ == "__main__":`` does not run."""
+    if main_ref is None:
+        return
+    import runpy
+
+    how, where = main_ref
+    if how == "name":
+        runpy.run_module(where, run_name="__mp_main__", alter_sys=False)
+    else:
+        runpy.run_path(where, run_name="__mp_main__")
+
+
 def _serve(in_fd: int, out_fd: int) -> None:
     from benchmark.harness import channel
 
-    kind, sys_path, settings = channel.recv(in_fd)
+    kind, sys_path, settings, main_ref = channel.recv(in_fd)
     if kind != "init":
         raise RuntimeError(f"the first message must be 'init', got {kind!r}")
     sys.path[:] = list(dict.fromkeys([*sys_path, *sys.path]))
+    _run_parent_main(main_ref)
 
     from benchmark.harness import worker
 

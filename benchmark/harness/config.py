@@ -121,8 +121,8 @@ def _cross(cfg: dict) -> None:
 
 def _methods(cfg: dict) -> None:
     names = cfg["methods"]
-    if not names:
-        raise key("methods").fail(names, 'must name at least one method (or "*" for all)')
+    if not names and not cfg["variants"]:
+        raise key("methods").fail(names, 'must name at least one method (or "*" for all), unless variants do')
     known = methods.available()
     unknown = [m for m in names if m != "*" and m not in known]
     if unknown:

@@ -45,6 +45,17 @@ _ROOT = str(FsPath(__file__).resolve().parents[2])
 _MAX_FRUITLESS = 3
 
 
+def _main_ref() -> tuple[str, str] | None:
+    """How a worker finds this process's main module (for methods a script registers): its module name when
+    run with ``-m``, else its file; None for a package's ``__main__`` (e.g. ``python -m pytest``) or none."""
+    main = sys.modules.get("__main__")
+    name = getattr(getattr(main, "__spec__", None), "name", None)
+    if name:
+        return None if name == "__main__" or name.endswith(".__main__") else ("name", name)
+    path = getattr(main, "__file__", None)
+    return ("path", os.path.abspath(path)) if path and path.endswith(".py") else None
+
+
 class WorkerStartError(RuntimeError):
     """Worker processes keep dying without finishing a job (a harness or environment fault, not a job's)."""
 
@@ -91,6 +102,7 @@ class ProcessPool:
         self._workers: list[_Worker] = []
         self._queue: deque[list[Job]] = deque()
         self._fruitless = 0
+        self._main: tuple[str, str] | None = None
         t = settings.timing
         self._limit = t.time_limit if t.time_limit else None
         self._job_budget = None if self._limit is None else (t.warmup + t.repeats + 3) * (self._limit + t.grace)
@@ -103,6 +115,7 @@ class ProcessPool:
         """Run every job of ``chunks``; returns when each has a row. On any exception (KeyboardInterrupt
         included) the workers are killed before it propagates."""
         self._queue = deque(list(c) for c in chunks if c)
+        self._main = _main_ref() if any(j.module == "__main__" for c in self._queue for j in c) else None
         try:
             while self._queue or self._workers:
                 self._fill()
@@ -214,7 +227,7 @@ class ProcessPool:
         w = _Worker(proc, w_job, r_msg)
         self._workers.append(w)
         self.started += 1
-        self._send(w, ("init", list(sys.path), self.settings))
+        self._send(w, ("init", list(sys.path), self.settings, self._main))
         return w
 
     def _send(self, w: _Worker, msg: tuple) -> None:

@@ -76,8 +76,8 @@ def _methods_md(mt: pd.DataFrame) -> list[str]:
              "A number in parentheses is how many rows of the group the statistic could not use "
              "(rows not ok, or no obstacle for the clearance).", ""]
     hdr = ["method", "family", "κmax", "n", "ok %", "valid %", "infeas. %", "failed %", "error %", "timeout %",
-           "crashed %", "plan median (ms)", "plan p95 (ms)", "length ratio", "worst κ/κmax", "κ violations", "collisions",
-           "in safety circle", "folds", f"min clearance ({_unit('clearance_safety')})"]
+           "crashed %", "plan median (ms)", "plan p95 (ms)", "length ratio", "worst κ/κmax", "κ violations",
+           "collisions", "in safety circle", "folds", f"min clearance ({_unit('clearance_safety')})"]
     rows = []
     for _, r in mt.iterrows():
         rows.append([r["method"], r["family"], fmt(r["kappa_max"]), r["n"], fmt(r["ok_pct"]),
