@@ -108,6 +108,16 @@ def _get(cfg, name):
     return cfg
 
 
+@pytest.mark.parametrize("family", ["single", "paper"])
+def test_the_keys_of_a_family_table_refuse_a_bad_value_of_each_kind(family):
+    size = 5 if family == "paper" else 1_000_000
+    for n in (1.5, "3", True, math.nan, -1, size + 1, [2]):
+        _refused(_with("families", {family: {"n": n}}), f"families.{family}.n (-n) = ", "must be an integer in [0, ")
+    for params in (5, [1], "x", True):
+        _refused(_with("families", {family: {"n": 1, "params": params}}), f"families.{family}.params = ",
+                 "must be a table")
+
+
 def test_the_reported_corrupting_configs_are_refused_at_once():
     """The six of issue 17 (each used to corrupt results, write nothing or hang), each refused in < 1 s."""
     cases = [({"metrics": {"kappa_rtol": math.nan}}, "metrics.kappa_rtol = nan: must be a finite number"),

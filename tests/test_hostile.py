@@ -132,7 +132,8 @@ def test_fault_plugins_beside_g2cbs_and_dubins_leave_their_rows_unchanged(tmp_pa
               "fault-systemexit": ("error", "SystemExit: 3"),
               "fault-keyboard": ("error", "KeyboardInterrupt: raised by the method"),
               "fault-generatorexit": ("error", "GeneratorExit"),
-              "fault-gil": ("timeout", "plan exceeded the 1.0 s limit (held in native code; worker replaced")}
+              "fault-gil": ("timeout", "plan exceeded the 1.0 s limit (the in-process limit could not stop it; "
+                                       "worker replaced, killed after")}
     for name, (status, text) in expect.items():
         assert (by.loc[name, "status"] == status).all(), (name, by.loc[name, ["status", "message"]])
         assert by.loc[name, "message"].str.contains(text, regex=False).all(), (name, by.loc[name, "message"])

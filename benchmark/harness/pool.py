@@ -197,7 +197,7 @@ class ProcessPool:
         whole = w.armed is None or now <= w.armed + (w.limit or 0.0) + self.settings.timing.grace
         held = now - (w.started if whole else w.armed)
         self._kill(w)
-        how = f"held in native code; worker replaced, killed after {held:.2f} s"
+        how = f"the in-process limit could not stop it; worker replaced, killed after {held:.2f} s"
         if whole:
             status, msg = "timeout", f"the job ran past {self._job_budget:g} s in all ({how})"
         elif w.phase == "metrics":
