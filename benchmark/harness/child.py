@@ -6,9 +6,10 @@ Started by ``benchmark.harness.pool``, which holds the other ends of the two pip
 * runner -> worker: ``("init", sys_path, WorkerSettings, main_ref)`` first (``main_ref``: the runner's main
   module, run here when jobs need it, see ``_run_parent_main``), then ``("chunk", [Job, ...])`` whenever the
   worker has no job left, and ``("stop",)``;
-* worker -> runner: ``("ready", pid)``; per job ``("start", job_id)``, then ``("arm", job_id, phase, limit)``
-  before each time-limited call (phase ``setup``, ``plan`` or ``metrics``; limit in s) and
-  ``("arm", job_id, "", None)`` after the last one, then ``("row", row)``.
+* worker -> runner: ``("ready", pid)``; per job ``("start", job_id, t)``, then ``("arm", job_id, phase, limit,
+  t)`` before each time-limited call (phase ``setup``, ``plan`` or ``metrics``; limit in s) and
+  ``("arm", job_id, "", None, t)`` after the last one, then ``("row", row)``; ``t`` is the worker's
+  ``time.monotonic()`` (s; the system-wide monotonic clock, the runner's too).
 
 The runner owns the hard time limit (a call still running ``grace`` s past its limit has this process killed),
 so the limit holds even when a method spins in native code that keeps the GIL. The worker ignores SIGINT (the
@@ -84,7 +85,7 @@ def _serve(in_fd: int, out_fd: int) -> None:
     from benchmark.harness import worker
 
     def monitor(job_id: str, phase: str, limit: float | None) -> None:
-        channel.send(out_fd, ("arm", job_id, phase, limit))
+        channel.send(out_fd, ("arm", job_id, phase, limit, time.monotonic()))
 
     worker.set_monitor(monitor)
     channel.send(out_fd, ("ready", os.getpid()))
@@ -96,7 +97,7 @@ def _serve(in_fd: int, out_fd: int) -> None:
         if msg[0] == "stop":
             return
         for job in msg[1]:
-            channel.send(out_fd, ("start", job.job_id))
+            channel.send(out_fd, ("start", job.job_id, time.monotonic()))
             # a method that blocked SIGALRM and returned must not disable the next job's time limit
             signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGALRM})
             row = worker.run_job(job, settings)

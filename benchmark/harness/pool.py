@@ -160,10 +160,11 @@ class ProcessPool:
             w.ready = True
         elif kind == "start":
             w.current = next((j for j in w.jobs if j.job_id == msg[1]), None)
-            w.started, w.armed = now, None
+            w.started, w.armed = min(now, msg[2]), None
         elif kind == "arm":
-            _, _, phase, limit = msg
-            w.phase, w.limit, w.armed = (phase, limit, now) if phase else (w.phase, w.limit, None)
+            _, _, phase, limit, t = msg
+            # the worker's clock: when the call began, however late the message is read (never in the future)
+            w.phase, w.limit, w.armed = (phase, limit, min(now, t)) if phase else (w.phase, w.limit, None)
         elif kind == "row":
             row = msg[1]
             for j in w.jobs:

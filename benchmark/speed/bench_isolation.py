@@ -4,8 +4,8 @@
 
 * Hard time limit: one job of ``iso-gil`` (spins forever in C code holding the GIL, so neither the worker's
   SIGALRM nor any of its threads can stop it) under ``time_limit`` 2 s with ``grace`` 0.5 s and 5 s: the time
-  from the worker's announcement of the call to the kill (the runner's measure, in the row's message) and the
-  run's wall time.
+  from the start of the call (the worker's monotonic clock, sent with its announcement) to the kill (the
+  runner's), as the row's message gives it, and the run's wall time.
 * A crash: ``iso-exit`` (``os._exit(3)``) on n scenarios with one worker: each job is a ``crashed`` row and a
   fresh worker; the wall time per job is what a crash costs (a worker start: interpreter, numpy, the method
   registry).
@@ -99,9 +99,9 @@ def main(argv: list[str] | None = None) -> int:
              f" / {load0[2]:.2f} (1/5/15 min) before, {load1[0]:.2f} / {load1[1]:.2f} / {load1[2]:.2f} after; "
              f"{total:.0f} s in all. Medians of {args.repeats} runs (all runs listed).", "",
              "## Hard time limit on native code holding the GIL", "",
-             "One job spinning in C with the GIL held, one worker. *Held*: from the worker's announcement of the "
-             "plan call to the kill, measured by the runner (target: limit + grace, plus at most the runner's "
-             "0.5 s poll). *Run*: the whole run's wall time (worker start, the kill, the table).", "",
+             "One job spinning in C with the GIL held, one worker. *Held*: from the start of the plan call (the "
+             "worker's monotonic clock) to the kill (the runner's), from the row's message (target: limit + grace, "
+             "plus at most 0.5 s). *Run*: the whole run's wall time (worker start, the kill, the table).", "",
              "| limit (s) | grace (s) | held (s), runs | run (s), runs | target |", "|---|---|---|---|---|"]
     for r in limits:
         h = statistics.median(r["held"])
