@@ -142,7 +142,7 @@ def _closing_lines(s) -> list[tuple[str, bool]]:
                   False)]
         if s.n_missing:
             lines.append((f"uuvbench: {s.n_missing} of {s.n_jobs} jobs have no row", True))
-    if s.n_missing and s.resume_command:
+    if s.resume_command:
         lines.append((f"uuvbench: continue with: {s.resume_command}", True))
     if s.exit_code == 2:
         lines.append(("uuvbench: some jobs ended in error or timeout, or crashed (exit 2); see the message column",

@@ -53,7 +53,7 @@ class RunDirError(ValueError):
 class RunSummary:
     """What a run did. n_jobs: jobs of the config; n_run: jobs dispatched by this call; n_rows: rows in the run
     directory (one per job at most); n_missing: jobs without a row; resume_command: the command line that
-    continues the run (set when rows are missing and the command line is known)."""
+    continues the run (set when it was interrupted or rows are missing, and the command line is known)."""
 
     out_dir: str
     n_jobs: int
@@ -264,4 +264,4 @@ def run(cfg: dict, out_dir: str | os.PathLike, resume: bool = False, retry: tupl
         code = 1 if missing else (2 if any(counts.get(s, 0) for s in NOT_OK) else 0)
     return RunSummary(str(out), len(jobs), len(todo) + len(pre), counts, wall, code, n_rows=len(df),
                       n_missing=missing, interrupted=interrupted,
-                      resume_command=resume_command(argv) if missing else "")
+                      resume_command=resume_command(argv) if (missing or interrupted) else "")
