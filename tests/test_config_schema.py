@@ -124,7 +124,7 @@ def test_the_reported_corrupting_configs_are_refused_at_once():
              ({"metrics": {"step": -1}}, "metrics.step = -1: must be a finite number in (0, 10] m"),
              ({"metrics": {"step": 0}}, "metrics.step = 0:"),
              ({"chunk": -1}, "chunk = -1: must be an integer in [0, 10,000]"),
-             ({"jobs": 1_000_000}, "jobs (-j/--jobs) = 1000000: must be an integer in [1, 256]"),
+             ({"jobs": 1_000_000}, "jobs (-j/--jobs) = 1000000: at most "),
              ({"replicates": 1e9}, "replicates = 1000000000.0: must be an integer in [1, 1,000] (not a float)"),
              ({"replicates": 1000, "families": {"single": {"n": 1_000_000}}},
               "the config makes 1,000,000,000 jobs (1 methods x 1,000,000 scenarios x 1000 replicates)")]
@@ -150,7 +150,8 @@ def test_jobs_are_bounded_by_the_available_cores_unless_forced():
              "force_jobs = true (--force-jobs)")
     forced = normalise(merge(BASE, {"jobs": cores + 1, "force_jobs": True}))
     assert forced["jobs"] == cores + 1
-    _refused(merge(BASE, {"jobs": 257, "force_jobs": True}), "jobs (-j/--jobs) = 257: must be an integer in [1, 256]")
+    _refused(merge(BASE, {"jobs": 257, "force_jobs": True}), "jobs (-j/--jobs) = 257: at most 256, even with "
+             "force_jobs")
     assert schema.DEFAULT_CONFIG["jobs"] == min(2, cores)
 
 
@@ -251,7 +252,7 @@ def _cli(capsys, *args) -> tuple[int, str]:
 
 @pytest.mark.parametrize("args, text", [
     (["--methods", "g2cbs", "nope"], "methods (--methods) = ['nope']: unknown method name(s); available: ["),
-    (["-j", "1000000"], "jobs (-j/--jobs) = 1000000: must be an integer in [1, 256]"),
+    (["-j", "1000000"], "jobs (-j/--jobs) = 1000000: at most "),
     (["--time-limit", "nan"], "time_limit (--time-limit) = nan: must be a finite number in (0, 86,400] s"),
     (["--time-limit", "-1"], "time_limit (--time-limit) = -1.0:"),
     (["-n", "-3"], "families.single.n (-n) = -3"),

@@ -1,1 +1,2 @@
-"""The run harness: config, jobs, dispatch, workers, timing, shards and the manifest."""
+"""The run harness: config and its schema, jobs, dispatch (the process pool and its workers, dask, serial),
+timing limits, shards and the manifest."""

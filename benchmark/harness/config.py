@@ -111,6 +111,8 @@ def _cross(cfg: dict) -> None:
     if cfg["jobs"] > cores and not cfg["force_jobs"]:
         raise key("jobs").fail(cfg["jobs"], f"at most {cores} (the cores available to this run) unless force_jobs "
                                             f"= true (--force-jobs), which allows up to {MAX_FORCED_WORKERS}")
+    if cfg["jobs"] > MAX_FORCED_WORKERS:
+        raise key("jobs").fail(cfg["jobs"], f"at most {MAX_FORCED_WORKERS}, even with force_jobs")
     t = cfg["timing"]
     if t["min_repeats"] > t["repeats"]:
         raise key("timing.min_repeats").fail(t["min_repeats"], f"must be <= timing.repeats ({t['repeats']})")

@@ -158,7 +158,7 @@ SCHEMA: tuple[Key, ...] = (
         "each parameter checked against the method's declaration"),
     Key("jobs", "int", 2, "worker processes; at most the cores available to the run (fewer than 2 on a smaller "
         f"machine by default) unless `force_jobs`; never more than {MAX_FORCED_WORKERS}", low=1,
-        high=MAX_FORCED_WORKERS, flag="-j/--jobs"),
+        flag="-j/--jobs"),
     Key("force_jobs", "bool", False, "allow `jobs` above the available cores (e.g. for a dask cluster elsewhere)",
         flag="--force-jobs"),
     Key("backend", "str", "process", "`process`: the harness's own worker processes (crash isolation, hard time "
