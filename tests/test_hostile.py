@@ -230,8 +230,8 @@ def _alive(pid: int) -> bool:
 
 
 def _start_cli(out: FsPath, methods: list[str], *extra: str) -> subprocess.Popen:
-    args = ["run", "--methods", *methods, "--import", "helpers_methods", "plugins_faults", "--family", "single",
-            "-j", "2", "--seed", "3", "--out", str(out), "--no-progress", *extra]
+    args = ["run", *(["--methods", *methods] if methods else []), "--import", "helpers_methods", "plugins_faults",
+            "--family", "single", "-j", "2", "--seed", "3", "--out", str(out), "--no-progress", *extra]
     return subprocess.Popen([sys.executable, "-m", "benchmark.cli", *args], cwd=ROOT, env=ENV, text=True,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
 
@@ -260,8 +260,10 @@ def test_kill_9_of_the_main_process_leaves_no_worker_behind(tmp_path):
 
 
 def test_sigint_closes_the_run_honestly_and_its_resume_command_finishes_it(tmp_path):
-    out = tmp_path / "run"
-    proc = _start_cli(out, [hm.SLOW], "-n", "60")
+    out, cfg = tmp_path / "run", tmp_path / "slow.toml"
+    # 60 jobs of 0.1 s on 2 workers: about 3 s of work, the first shard written after 2 s
+    cfg.write_text(f'methods = []\n[[variants]]\nmethod = "{hm.SLOW}"\nparams = {{ delay = 0.1 }}\n')
+    proc = _start_cli(out, [], "--config", str(cfg), "-n", "60")
     try:
         deadline = time.monotonic() + 60
         while not list((out / "shards").glob("shard-*.parquet")) and time.monotonic() < deadline:
