@@ -73,14 +73,14 @@ def test_the_native_spin_really_holds_the_gil_and_defers_sigalrm():
     try:
         signal.setitimer(signal.ITIMER_REAL, 0.02)
         t0 = time.monotonic()
-        pf.spin_holding_gil(40_000_000)
+        pf.spin_holding_gil(120_000_000)
         t1 = time.monotonic()
     finally:
         signal.setitimer(signal.ITIMER_REAL, 0.0)
         signal.signal(signal.SIGALRM, old)
         stop.set()
         th.join()
-    assert t1 - t0 > 0.15, "the spin is too short to show anything"
+    assert t1 - t0 > 0.1, "the spin is too short to show anything"
     # the thread's tick in flight may land just after t0 (it held the GIL when the spin was called)
     assert [t for t in ticks if t0 + 0.05 < t < t1 - 0.01] == []
     assert len(fired) == 1 and fired[0] >= t1 - 1e-3

@@ -85,7 +85,9 @@ def _prepare(settings: WorkerSettings) -> None:
             _IMPORTED.add(m)
 
 
-def _method(job: Job, settings: WorkerSettings):
+def _method(job: Job, settings: WorkerSettings, guard: Callable[[float | None], None] | None = None):
+    """The (instance, setup time, error) of the job's method in this process: imported, built and set up on its
+    first job here (``guard(limit)`` is told just before ``setup()``, the call the time limit applies to)."""
     key = (job.method, job.params_json)
     if key not in _METHODS:
         try:
@@ -93,6 +95,8 @@ def _method(job: Job, settings: WorkerSettings):
                 importlib.import_module(job.module)
                 _IMPORTED.add(job.module)
             inst = methods.get_method(job.method, **json.loads(job.params_json))
+            if guard is not None:
+                guard(settings.timing.time_limit)
             t0 = time.perf_counter()
             call_with_limit(inst._ensure_setup, settings.timing.time_limit)
             _METHODS[key] = (inst, time.perf_counter() - t0, "")
@@ -202,11 +206,9 @@ def _disarm(job: Job) -> None:
 
 def _instance(job: Job, settings: WorkerSettings):
     """``_method``, with the runner told when this process sets the method up (a first setup held in native
-    code is ended like a held plan)."""
+    code is ended like a held plan; the import before it is bounded by the pool's budget of the whole job)."""
     guard = None if (job.method, job.params_json) in _METHODS else _guard(job, settings, "setup")
-    if guard is not None:
-        guard(settings.timing.time_limit)
-    return _method(job, settings)
+    return _method(job, settings, guard)
 
 
 def _grade(row: dict[str, Any], job: Job, settings: WorkerSettings, sc: Scenario, result) -> None:
