@@ -4,13 +4,17 @@
     uuvbench run [--config FILE] [--methods M ...] [--family F ...] [-n N] [--seed S] [-j J] [--force-jobs]
                  [--backend process|dask|serial] [--scheduler ADDRESS] [--out DIR] [--resume] [--retry-failed]
                  [--track/--no-track] [--time-limit S] [--import MODULE ...]
-    uuvbench report RUN_DIR
+                 [--force]
+    uuvbench report RUN_DIR [--no-figures] [--no-html] [--no-replan]
+    uuvbench show RUN_DIR SCENARIO [--replicate R] [--no-replan]
+    uuvbench compare RUN_A RUN_B [--out DIR] [--valid-drop PTS] [--time-increase FRAC] [...]
     uuvbench case NAME --plot FILE [--method M ...]
 
-Exit codes: 0 all fine; 2 some jobs ended in error, timeout or crashed (rows in the table); 1 a user error
-(one line on stderr: a bad config key, an unknown method or family, an unwritable --out, a missing run) or a
-failure of the harness itself (with its traceback); 130 the run was interrupted (SIGINT/SIGTERM: the closing
-line counts the rows written and missing and gives the --resume command).
+Exit codes: 0 all fine; 2 some jobs ended in error, timeout or crashed (rows in the table); 3 ``compare``'s
+gate failed; 1 a user error (one line on stderr: a bad config key, an unknown method or family, an unwritable
+--out or one that holds a run, a missing run) or a failure of the harness itself (with its traceback); 130 the
+run was interrupted (SIGINT/SIGTERM: the closing line counts the rows written and missing and gives the
+--resume command).
 """
 
 from __future__ import annotations
@@ -42,16 +46,41 @@ def build_parser() -> argparse.ArgumentParser:
                    help="process (default; loky is its former name), dask, serial")
     r.add_argument("--scheduler", help="dask scheduler address (default: a local cluster)")
     r.add_argument("--out", default="results/run", help="run directory (default results/run)")
-    r.add_argument("--resume", action="store_true", help="skip jobs that already have a row in --out")
+    r.add_argument("--resume", action="store_true", help="continue the run in --out: skip jobs that have a row")
+    r.add_argument("--force", action="store_true", help="delete the run already in --out (and its report) first")
     r.add_argument("--retry-failed", action="store_true", help="with --resume: run error/timeout jobs again")
     r.add_argument("--track", action=argparse.BooleanOptionalAction, default=None,
                    help="tracking metrics on the tracking subset")
     r.add_argument("--time-limit", type=float, help="seconds per plan call")
     r.add_argument("--import", dest="imports", nargs="+", help="modules to import (test-only methods)")
     r.add_argument("--no-progress", action="store_true")
-    rep = sub.add_parser("report", help="summary.md, CSV tables and figures of a run")
+    rep = sub.add_parser("report", help="summary.md, summary.html, CSV tables, figures and scenario pages of a run")
     rep.add_argument("run_dir")
-    rep.add_argument("--no-figures", action="store_true")
+    rep.add_argument("--no-figures", action="store_true", help="no PNG figures")
+    rep.add_argument("--no-html", action="store_true", help="no summary.html and no scenario pages")
+    rep.add_argument("--no-replan", action="store_true",
+                     help="never plan again a sample row whose path the run did not keep (draw no path for it)")
+    rep.add_argument("--no-progress", action="store_true", help="do not print the stages")
+    sh = sub.add_parser("show", help="write the page of one scenario of a run (RUN_DIR/scenarios/NAME.html)")
+    sh.add_argument("run_dir")
+    sh.add_argument("scenario", help="scenario name (as in the run's `scenario` column) or family:index")
+    sh.add_argument("--replicate", type=int, help="replicate to show (default: the first)")
+    sh.add_argument("--no-replan", action="store_true",
+                    help="never plan again a row whose path the run did not keep (draw no path for it)")
+    cmp_ = sub.add_parser("compare", help="run B against the baseline run A: verdicts per method and family, "
+                                          "compare.md and compare.html; exit 3 when the gate fails")
+    cmp_.add_argument("run_a", help="the baseline run directory")
+    cmp_.add_argument("run_b", help="the candidate run directory")
+    cmp_.add_argument("--out", help="where to write compare.md and compare.html (default: RUN_B)")
+    cmp_.add_argument("--valid-drop", type=float, default=0.0,
+                      help="gate: percentage points the valid %% may fall beyond its interval (default 0)")
+    cmp_.add_argument("--time-increase", type=float, default=0.20,
+                      help="gate: fraction the paired plan time may rise beyond its interval (default 0.20)")
+    cmp_.add_argument("--length-tol", type=float, default=1e-3, help="m: a length change within it is 'same'")
+    cmp_.add_argument("--clearance-tol", type=float, default=1e-3, help="m: a clearance change within it is 'same'")
+    cmp_.add_argument("--time-tol", type=float, default=0.05, help="a plan-time ratio within 1 +- it is 'same'")
+    cmp_.add_argument("--resamples", type=int, default=2000, help="bootstrap resamples (default 2000)")
+    cmp_.add_argument("--seed", type=int, default=0, help="bootstrap seed (default 0)")
     c = sub.add_parser("case", help="draw a paper case with the methods' paths")
     c.add_argument("name")
     c.add_argument("--plot", required=True, help="output image file")
@@ -155,7 +184,8 @@ def _run(args, argv: list[str]) -> int:
 
     cfg = config_from_args(args)
     retry = ("error", "timeout", "crashed") if args.retry_failed else ()
-    s = run(cfg, args.out, resume=args.resume, retry=retry, progress=not args.no_progress, argv=argv)
+    s = run(cfg, args.out, resume=args.resume, retry=retry, progress=not args.no_progress, argv=argv,
+            force=args.force)
     for text, err in _closing_lines(s):
         print(text, file=sys.stderr if err else sys.stdout)
     return s.exit_code
@@ -170,9 +200,38 @@ def _report(args) -> int:
     if not (run_dir / "runs.parquet").is_file():
         why = "is not a directory" if not run_dir.is_dir() else "has no runs.parquet (an unfinished run? resume it)"
         raise _UserError(f"report: {str(run_dir)!r} {why}; give the --out directory of a finished uuvbench run")
-    path = write_report(run_dir, figures=not args.no_figures)
-    print(f"uuvbench: report written to {path}")
+    path = write_report(run_dir, figures=not args.no_figures, html=not args.no_html,
+                        progress=not args.no_progress, replan=not args.no_replan)
+    html = path.with_name("summary.html")
+    print(f"uuvbench: report written to {path}" + (f" and {html}" if not args.no_html and html.exists() else ""))
     return 0
+
+
+def _show(args) -> int:
+    from .report.pages import show
+
+    path = show(args.run_dir, args.scenario, replicate=args.replicate, replan=not args.no_replan)
+    print(f"uuvbench: {args.scenario} written to {path}")
+    return 0
+
+
+def _compare(args) -> int:
+    from .report.compare import Thresholds, write_compare
+
+    th = Thresholds(valid_drop=args.valid_drop, time_increase=args.time_increase, length_tol=args.length_tol,
+                    clearance_tol=args.clearance_tol, time_tol=args.time_tol, resamples=args.resamples,
+                    seed=args.seed)
+    res, files = write_compare(args.run_a, args.run_b, args.out, th)
+    t = res.table
+    for verdict_col, what in (("valid_verdict", "valid %"), ("length_verdict", "length"),
+                              ("time_verdict", "plan time")):
+        counts = t[verdict_col].value_counts()
+        print(f"uuvbench compare: {what}: " + ", ".join(f"{k} {counts.get(k, 0)}" for k in ("better", "same", "worse")))
+    for f in res.failures:
+        print(f"uuvbench compare: gate: {f}", file=sys.stderr)
+    print(f"uuvbench compare: {res.n_pairs} paired jobs; gate {'FAILED' if res.failures else 'passed'}; "
+          f"written {', '.join(map(str, files))}")
+    return 3 if res.failures else 0
 
 
 def _case(args) -> int:
@@ -194,7 +253,8 @@ def main(argv: list[str] | None = None) -> int:
     from .harness.runner import EXIT_INTERRUPTED
 
     command = list(sys.argv) if argv is None else ["uuvbench", *argv]
-    verbs = {"list": _list, "run": lambda a: _run(a, command), "report": _report, "case": _case}
+    verbs = {"list": _list, "run": lambda a: _run(a, command), "report": _report, "show": _show,
+             "compare": _compare, "case": _case}
     try:
         return verbs[args.verb](args)
     except KeyboardInterrupt:  # outside the dispatch (which closes the run itself): nothing was running

@@ -273,7 +273,7 @@ def test_cli_unwritable_out_and_missing_run_end_in_one_line(tmp_path, capsys):
     code, err = _cli(capsys, "run", "--methods", hm.POLYLINE, "--import", "helpers_methods", "--family", "single",
                      "-n", "1", "--backend", "serial", "--no-progress", "--out", "/proc/uuvbench-x")
     assert code == 1 and len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
-    assert "RunDirError: --out '/proc/uuvbench-x': cannot create or write the run directory" in err
+    assert "RunDirError: --out /proc/uuvbench-x: cannot write there" in err
     for missing, why in ((tmp_path / "nothing", "is not a directory"), (tmp_path, "has no runs.parquet")):
         code, err = _cli(capsys, "report", str(missing))
         assert code == 1 and len(err.strip().splitlines()) == 1 and "Traceback" not in err, err

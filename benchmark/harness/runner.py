@@ -17,7 +17,6 @@ import json
 import math
 import os
 import shlex
-import shutil
 import signal
 import sys
 import threading
@@ -30,9 +29,12 @@ import numpy as np
 import pandas as pd
 
 from . import manifest as mf
+from . import rundir
 from .config import ConfigError, normalise
 from .dispatch import DISPATCH, chunked
 from .jobs import Job, MethodSpec, build_jobs, resolve_methods
+from .progress import Progress
+from .rundir import RunDirError, RunLock
 from .shards import ShardWriter, assemble, finished_ids
 from .timing import INTERRUPT, TimingSettings
 from .worker import WorkerSettings, error_row
@@ -43,10 +45,6 @@ __all__ = ["RunSummary", "RunDirError", "run", "chunked", "NOT_OK", "EXIT_INTERR
 NOT_OK = ("error", "timeout", "crashed")
 #: the exit code of an interrupted run (128 + SIGINT, as a shell reports it)
 EXIT_INTERRUPTED = 130
-
-
-class RunDirError(ValueError):
-    """The run directory (``--out``) cannot be created or written."""
 
 
 @dataclass
@@ -102,23 +100,6 @@ def _check_resumable(manifest_path, cfg) -> None:
     if diff:
         raise ConfigError(f"--resume: the config differs from the run being resumed in {diff}; rows would "
                           "mix; resume with the same config or write to a new --out directory")
-
-
-def _fresh(out: FsPath, resume: bool) -> None:
-    """Without ``resume``, remove an earlier run's rows and manifest from ``out``; create ``out`` and check that
-    it can be written (RunDirError saying why not)."""
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        probe = out / f".uuvbench-write-test-{os.getpid()}"
-        probe.write_bytes(b"")
-        probe.unlink()
-    except OSError as e:
-        raise RunDirError(f"--out {str(out)!r}: cannot create or write the run directory ({e.strerror or e}); "
-                          "choose a directory you can write") from None
-    if not resume:
-        shutil.rmtree(out / "shards", ignore_errors=True)
-        for f in ("runs.parquet", "manifest.json"):
-            (out / f).unlink(missing_ok=True)
 
 
 def _specs_and_jobs(cfg: dict) -> tuple[list[MethodSpec], list[Job]]:
@@ -177,16 +158,11 @@ def _chunk_size(cfg: dict, n_todo: int) -> int:
 def _dispatch(cfg: dict, todo: list[Job], settings: WorkerSettings, writer: ShardWriter, progress: bool) -> bool:
     """Run ``todo`` on the config's backend, writing rows as they come; returns whether it was interrupted."""
     chunk = _chunk_size(cfg, len(todo))
-    bar = None
-    if progress:
-        from tqdm import tqdm
-        bar = tqdm(total=len(todo), unit="job", desc="uuvbench run", file=sys.stderr, mininterval=0.5,
-                   disable=None)
+    bar = Progress(len(todo), "uuvbench run", enabled=progress)
 
     def on_rows(rows):
         writer.add(rows)
-        if bar is not None:
-            bar.update(len(rows))
+        bar.update(len(rows))
 
     try:
         with _Interrupts():
@@ -199,8 +175,7 @@ def _dispatch(cfg: dict, todo: list[Job], settings: WorkerSettings, writer: Shar
             finally:
                 writer.close()
     finally:
-        if bar is not None:
-            bar.close()
+        bar.close()
     return False
 
 
@@ -209,28 +184,35 @@ def resume_command(argv: list[str] | None) -> str:
     is not a ``uuvbench run`` command line."""
     if not argv or "run" not in argv[1:]:
         return ""
-    args = list(argv[1:])
+    args = [a for a in argv[1:] if a != "--force"]  # --force would delete what is to be continued
     if "--resume" not in args:
         args.append("--resume")
     return shlex.join(["uuvbench", *args])
 
 
 def run(cfg: dict, out_dir: str | os.PathLike, resume: bool = False, retry: tuple[str, ...] = (),
-        progress: bool = True, argv: list[str] | None = None) -> RunSummary:
-    """Run ``cfg`` into ``out_dir``. Without ``resume`` an earlier run there is removed first; with it,
-    jobs that already have a row are skipped (``retry`` statuses are run again). The config is validated
-    whole before anything is written (ConfigError); an unwritable ``out_dir`` is a RunDirError. Returns a
-    summary whose ``exit_code`` is 0 (all rows fine), 2 (some rows error, timeout or crashed), 1 (rows
-    missing) or ``EXIT_INTERRUPTED`` (130: SIGINT/SIGTERM; ``runs.parquet`` is not written)."""
+        progress: bool = True, argv: list[str] | None = None, force: bool = False) -> RunSummary:
+    """Run ``cfg`` into ``out_dir``. The config is validated whole first (ConfigError). A directory holding an
+    earlier run needs ``resume`` (jobs that already have a row are skipped; ``retry`` statuses are run again)
+    or ``force`` (the earlier run and its report are deleted first), else ``RunDirError``; a directory another
+    live run is writing into, or one that cannot be written, is refused too (``benchmark.harness.rundir``).
+    Returns a summary whose ``exit_code`` is 0 (all rows fine), 2 (some rows error, timeout or crashed), 1
+    (rows missing) or ``EXIT_INTERRUPTED`` (130: SIGINT/SIGTERM; ``runs.parquet`` is not written)."""
     t_start = time.perf_counter()
     cfg = normalise(cfg)
     out = FsPath(out_dir)
+    with RunLock(out):
+        rundir.prepare(out, resume=resume, force=force)
+        return _run_in(cfg, out, resume, retry, progress, argv, t_start)
+
+
+def _run_in(cfg: dict, out: FsPath, resume: bool, retry: tuple[str, ...], progress: bool, argv, t_start: float
+            ) -> RunSummary:
     shard_dir = out / "shards"
     specs, jobs = _specs_and_jobs(cfg)
+    all_ids = {j.job_id for j in jobs}
     if resume:
         _check_resumable(out / "manifest.json", cfg)
-    _fresh(out, resume)
-    all_ids = {j.job_id for j in jobs}
     done = finished_ids(shard_dir, retry) if resume else set()
     writer = ShardWriter(shard_dir)
     settings = _settings(cfg, cfg["backend"])
