@@ -4,7 +4,7 @@ NAME is a scenario of a registered family: a paper case (``paper-I`` ... ``paper
 vehicle, as the run's encounter families fly it; the scaled name ``paper-I-x9.49`` works too), or a random
 family's scenario by its name (``encounter-00003``) or as ``FAMILY:INDEX``, drawn under ``--seed`` (default:
 the run configs' seed, so the scenario is the one of a default run's row). The encounter settings are the run
-defaults (``[encounter]`` of ``benchmark/configs/base.toml``) or those of ``--config``, with the flags on top.
+defaults (the ``[encounter]`` section's defaults) or those of ``--config``, with the flags on top.
 """
 
 from __future__ import annotations

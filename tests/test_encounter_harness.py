@@ -202,6 +202,20 @@ def test_a_hanging_plan_is_a_timeout_row_and_a_raising_one_holds_course(tmp_path
     assert boom["n_replans"] == 0 and boom["n_plans"] >= 1
 
 
+def test_a_plan_held_in_native_code_is_ended_by_the_runner(tmp_path):
+    """The process backend: a replan that blocks SIGALRM (held like native code) is ended by the runner at
+    its limit plus grace; the encounter job's row is ``timeout`` with its encounter columns."""
+    hm.register_all()
+    cfg = {"imports": ["helpers_methods"], "python_path": [TESTS], "methods": [hm.STUCK], "backend": "process",
+           "jobs": 1, "time_limit": 0.5, "timing": {"grace": 0.5}, "seed": SEED, "encounter": {"ranges": [60]},
+           "families": {"encounter": {"n": 1}}}
+    from benchmark.harness.runner import run
+
+    run(cfg, tmp_path, progress=False)
+    r = _rows(tmp_path).iloc[0]
+    assert r["status"] == "timeout" and r["row_kind"] == "encounter" and r["sonar_range"] == 60.0, r["message"]
+
+
 # -- the report --------------------------------------------------------------------------------------------------
 
 def _required_by_definition(g: pd.DataFrame, column: str) -> float:

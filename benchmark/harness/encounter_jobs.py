@@ -17,9 +17,9 @@ Job ids: the id of the job it expands (method, parameters, family, seed, index, 
 with the job's encounter parameters (D among them): stable across runs, distinct per D and per setting.
 
 Time limit: the run's ``time_limit`` (s) bounds each plan call of an encounter (the initial route plan and
-every replan), as it bounds a plan call of a plan job; a call past it makes the row ``timeout``. The flight
-itself is bounded by its own simulated time limit. A call stuck in C code is not ended by the watchdog
-inside an encounter (only a method's setup is watched there).
+every replan), as it bounds a plan call of a plan job; a call past it makes the row ``timeout``, and one held
+in native code is ended by the runner as in a plan job (process backend). The flight itself is bounded by
+its own simulated time limit; the whole job by the pool's budget of a job.
 
 Row statuses: ``ok`` (flown; ``success`` says how it went), ``skipped`` (the method declines the scenario,
 ``Method.skip``), ``failed`` (no initial path could be made: the simulation's ``no-route``), ``timeout``,
@@ -164,15 +164,27 @@ def encounter_identity(job) -> dict[str, Any]:
 
 
 @contextmanager
-def _plan_limit(inst, seconds: float | None) -> Iterator[None]:
-    """Within the block, every ``inst.plan`` call is limited to ``seconds`` (``JobTimeout`` past it)."""
+def _plan_limit(inst, seconds: float | None, guard=None, disarm=None) -> Iterator[None]:
+    """Within the block, every ``inst.plan`` call is limited to ``seconds`` (``JobTimeout`` past it); ``guard``
+    (seconds) and ``disarm()``, when given, tell the runner that such a call starts and ends (a call held in
+    native code past the limit is then ended by the runner as in a plan job)."""
     from .timing import call_with_limit
 
     if not seconds:
         yield
         return
     bound = inst.plan
-    inst.plan = lambda scenario: call_with_limit(lambda: bound(scenario), seconds)
+
+    def limited(scenario):
+        if guard is not None:
+            guard(seconds)
+        try:
+            return call_with_limit(lambda: bound(scenario), seconds)
+        finally:
+            if disarm is not None:
+                disarm()
+
+    inst.plan = limited
     try:
         yield
     finally:
@@ -197,13 +209,13 @@ def encounter_job_row(job, settings, scenario, inst, setup_time: float) -> dict[
     from benchmark.sim.encounter import simulate_encounter
 
     from .timing import JobTimeout
-    from .worker import _identity, _provenance, _short, error_row, scenario_columns
+    from .worker import _disarm, _guard, _identity, _provenance, _short, error_row, scenario_columns
 
     limit = settings.timing.time_limit
     t0, c0 = time.perf_counter(), time.process_time()
     try:
         params = EncounterParams.from_params(json.loads(job.encounter))
-        with _plan_limit(inst, limit):
+        with _plan_limit(inst, limit, _guard(job, settings, "plan"), lambda: _disarm(job)):
             res = simulate_encounter(inst, scenario, params)
     except JobTimeout:
         row = error_row(job, "timeout", f"a plan call of the encounter exceeded the {limit} s limit", settings,
