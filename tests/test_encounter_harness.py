@@ -213,7 +213,8 @@ def test_a_plan_held_in_native_code_is_ended_by_the_runner(tmp_path):
 
     run(cfg, tmp_path, progress=False)
     r = _rows(tmp_path).iloc[0]
-    assert r["status"] == "timeout" and r["row_kind"] == "encounter" and r["sonar_range"] == 60.0, r["message"]
+    assert r["status"] == "timeout" and "worker replaced" in r["message"], r["message"]
+    assert r["row_kind"] == "encounter" and r["sonar_range"] == 60.0
 
 
 # -- the report --------------------------------------------------------------------------------------------------
