@@ -93,10 +93,13 @@ def test_curvature_heading_and_speed(pr):
     d = (c.point_at(sm + h) - c.point_at(sm - h)) / (2 * h)
     np.testing.assert_allclose(np.hypot(*d.T), 1.0, atol=1e-6)  # unit speed: s is arc length
     np.testing.assert_allclose(np.cos(np.arctan2(d[:, 1], d[:, 0]) - c.heading_at(sm)), 1.0, atol=1e-10)
-    # length: the polyline through dense points approaches L from below
+    # length: the polyline through dense points approaches L from below, short by about step^2/24 times the
+    # integral of kappa^2 (a chord of length step on a curve of curvature kappa misses step^3 kappa^2 / 24)
     pts = c.point_at(np.linspace(0, L, 4001))
     chord = float(np.sum(np.hypot(*np.diff(pts, axis=0).T)))
-    assert L - 1e-5 * L <= chord <= L + 1e-9
+    step = L / 4000
+    deficit = step * step / 24 * (k0 * k0 * L + k0 * dk * L * L + dk * dk * L ** 3 / 3)
+    assert L - 1.05 * deficit - 1e-9 * L <= chord <= L + 1e-9
     assert c.max_abs_curvature() == pytest.approx(max(abs(k0), abs(k0 + dk * L)), abs=1e-15)
     assert c.max_abs_curvature_rate() == abs(dk)
     assert c.max_abs_curvature() >= np.abs(c.curvature_at(s)).max() - 1e-15
