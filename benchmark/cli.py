@@ -9,6 +9,7 @@
     uuvbench show RUN_DIR SCENARIO [--replicate R] [--no-replan]
     uuvbench compare RUN_A RUN_B [--out DIR] [--valid-drop PTS] [--time-increase FRAC] [...]
     uuvbench case NAME --plot FILE [--method M ...]
+    uuvbench encounter NAME [--method M] [--range D] [--plot FILE] [--half-angle DEG] [--latency S] [--sigma M]
 
 Exit codes: 0 all fine; 2 some jobs ended in error, timeout or crashed (rows in the table); 3 ``compare``'s
 gate failed; 1 a user error (one line on stderr: a bad config key, an unknown method or family, an unwritable
@@ -85,6 +86,9 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("name")
     c.add_argument("--plot", required=True, help="output image file")
     c.add_argument("--method", nargs="+", dest="methods", help="methods to draw (default: casefig's default)")
+    from .cli_encounter import add_parser as add_encounter  # issue 16: one sonar encounter
+
+    add_encounter(sub)
     return p
 
 
@@ -151,8 +155,9 @@ def _list(args=None) -> int:
     print("families:")
     for f in family_names():
         fam = get_family(f)
-        print(f"  {f}: {fam.doc}; " + (f"{fam.size} fixed scenarios" if not fam.random else "random; parameters "
-                                        + ", ".join(f"{k}={v}" for k, v in fam.defaults.items())))
+        kind = " [flown through the sonar encounter, one row per range]" if fam.kind == "encounter" else ""
+        print(f"  {f}{kind}: {fam.doc}; " + (f"{fam.size} fixed scenarios" if not fam.random else "random; parameters "
+                                               + ", ".join(f"{k}={v}" for k, v in fam.defaults.items())))
     print("metric groups (columns of every row; [decides validity: label]):")
     for g in registry.groups():
         verdict = f" [decides validity: {g.invalid_reason}]" if g.decides_validity else ""
@@ -245,6 +250,12 @@ def _case(args) -> int:
     return 0
 
 
+def _encounter(args) -> int:
+    from .cli_encounter import run_verb
+
+    return run_verb(args)
+
+
 def main(argv: list[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
@@ -254,7 +265,7 @@ def main(argv: list[str] | None = None) -> int:
 
     command = list(sys.argv) if argv is None else ["uuvbench", *argv]
     verbs = {"list": _list, "run": lambda a: _run(a, command), "report": _report, "show": _show,
-             "compare": _compare, "case": _case}
+             "compare": _compare, "case": _case, "encounter": _encounter}
     try:
         return verbs[args.verb](args)
     except KeyboardInterrupt:  # outside the dispatch (which closes the run itself): nothing was running

@@ -4,7 +4,8 @@ One method instance per (method, parameters) per worker process: ``setup()`` run
 is the row's ``setup_time`` (the same value on every row that worker produced for the method). Warm-up:
 ``timing.warmup`` untimed calls on the method's first job in the process; on later jobs only when the
 method's previous call took less than ``timing.budget`` (column ``n_warmup`` says what was done). Nothing a
-method reports is graded: the metrics come from ``benchmark.metrics`` on the returned ``Path``.
+method reports is graded: the metrics come from ``benchmark.metrics`` on the returned ``Path``. A job of an
+encounter family (``job.encounter`` set) flies the sonar encounter instead (``benchmark.harness.encounter_jobs``).
 """
 
 from __future__ import annotations
@@ -127,9 +128,12 @@ def scenario_columns(sc: Scenario) -> dict[str, Any]:
 
 
 def _identity(job: Job, settings: WorkerSettings) -> dict[str, Any]:
+    from .encounter_jobs import encounter_identity
+
     return {"job_id": job.job_id, "method": job.method, "method_label": job.label,
             "method_params": job.params_json, "family": job.family, "index": job.index, "seed": job.seed,
-            "replicate": job.replicate, "overrides": job.overrides_json, "tracked": job.track}
+            "replicate": job.replicate, "overrides": job.overrides_json, "tracked": job.track,
+            **encounter_identity(job)}
 
 
 def _provenance(settings: WorkerSettings) -> dict[str, Any]:
@@ -248,6 +252,10 @@ def _planned(job: Job, settings: WorkerSettings, sc: Scenario) -> dict[str, Any]
     inst, setup_time, err = _instance(job, settings)
     if inst is None:
         return error_row(job, "timeout" if "exceeded" in err else "error", err, settings, sc)
+    if job.encounter:  # issue 16: an encounter family's job flies the encounter instead of plan + metrics
+        from .encounter_jobs import encounter_job_row
+
+        return encounter_job_row(job, settings, sc, inst, setup_time)
 
     def failed(status: str, message: str) -> dict[str, Any]:
         r = error_row(job, status, message, settings, sc)

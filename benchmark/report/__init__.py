@@ -7,6 +7,8 @@ curvature profiles): ``benchmark.report.figures``; the tracking section: ``bench
 Column names, units and validity: the metric registry (``benchmark.metrics.registry``). HTML:
 ``summary.html`` (``benchmark.report.html``) and the scenario pages (``benchmark.report.scenario_page``),
 written by ``benchmark.report.pages``.
+The encounter section (rows of kind ``encounter``, issue 16; the plan tables, figures and HTML pages leave
+them out): ``benchmark.report.encounter``.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ import pandas as pd
 from benchmark.harness.progress import stage
 from benchmark.plugins import import_modules
 
+from .encounter import encounter_section, split_rows
 from .markdown import summary_md
 from .tables import degenerate_table, load_runs, method_table, paired_table, strata_table
 
@@ -67,7 +70,7 @@ def write_report(run_dir: str | FsPath, figures: bool = True, html: bool = True,
     did not keep); returns the path of ``summary.md``. ``progress`` prints each stage and its time."""
     out = FsPath(run_dir)
     with stage("reading the run", enabled=progress):
-        df = load_runs(out)
+        df, enc = split_rows(load_runs(out))  # encounter rows (issue 16) have their own section
         try:
             man = json.loads((out / "manifest.json").read_text())
         except (OSError, ValueError):
@@ -86,8 +89,10 @@ def write_report(run_dir: str | FsPath, figures: bool = True, html: bool = True,
     with stage("tracking section", enabled=progress):
         track_note = _tracking_section(df, out)
     p = out / "summary.md"
+    with stage("encounter section", enabled=progress):
+        enc_md = encounter_section(enc, out, man, figures)
     with stage("summary.md", enabled=progress):
-        p.write_text(summary_md(df, tables, man, figs, track_note, _strata_labels), encoding="utf-8")
+        p.write_text(summary_md(df, tables, man, figs, track_note, _strata_labels) + enc_md, encoding="utf-8")
     if html:
         from .pages import write_html
         write_html(out, df, tables, man, figs, progress=progress, replan=replan)

@@ -10,6 +10,7 @@ import pandas as pd
 
 from benchmark.harness.progress import Progress, stage
 
+from .encounter import split_rows
 from .html import summary_html
 from .htmlkit import write_plotly
 from .scenario_page import PAGE_DIR, find_scenario, page_slugs, sample, stored_paths, write_scenario_page
@@ -48,7 +49,7 @@ def write_html(out: str | FsPath, df: pd.DataFrame, tables: Mapping[str, pd.Data
 def show(run_dir: str | FsPath, scenario: str, replicate: int | None = None, replan: bool = True) -> FsPath:
     """``uuvbench show RUN SCENARIO``: write the scenario's page into ``RUN/scenarios/``; returns its path."""
     run_dir = FsPath(run_dir)
-    df = load_runs(run_dir)
+    df = split_rows(load_runs(run_dir))[0]  # a scenario page shows plans; encounter rows have their own section
     fam, idx = find_scenario(df, scenario)
     return write_scenario_page(run_dir, df, fam, idx, replicate=replicate, replan=replan,
                                why=["made by uuvbench show"])
