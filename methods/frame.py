@@ -8,11 +8,13 @@ and moves the returned path back by ``O`` (``Path.translated``): the planning ar
 near the origin, whatever the route's position, and the only rounding is the final one of the path's
 position floats into world coordinates.
 
-``O`` is the route's bounding-box centre rounded to a multiple of G, the power of two at least 4 x the
-route's extent (and at least 4 m). Two consequences: (1) a route that starts at, or passes near, the origin
-(every generated family) gets O = (0, 0) and is planned as given, bit for bit; (2) every coordinate minus O
-is computed exactly (O is a multiple of the coordinates' float spacing below 2^52 m and the difference is
-smaller than the coordinate), so the translated scenario is the same problem.
+The frame is the world's when the route lies near the origin: when its bounding-box centre rounded to a
+multiple of G, the power of two at least 4 x the route's extent (and at least 4 m), is (0, 0). Every
+generated family's route starts at the origin and is planned as given, bit for bit. Otherwise ``O`` is the
+route's first waypoint: a translated copy of a scenario (by an offset its floats represent exactly) is then
+the same local problem, so every method returns the same path moved by the offset, and a far route's
+differences x - x0 are exact (Sterbenz: x within a factor 2 of x0) or within half a float spacing of the
+local coordinate, its full relative precision.
 
 Units: metres; the scenario's frame.
 """
@@ -39,15 +41,14 @@ def frame_origin(scenario: Scenario) -> np.ndarray | None:
         (xlo, ylo), (xhi, yhi) = W.min(axis=0).tolist(), W.max(axis=0).tolist()
     extent = max(xhi - xlo, yhi - ylo, 1.0)
     grid = 2.0 ** math.ceil(math.log2(4.0 * extent))
-    ox, oy = round(0.5 * (xlo + xhi) / grid) * grid, round(0.5 * (ylo + yhi) / grid) * grid
-    if ox == 0.0 and oy == 0.0:
+    if round(0.5 * (xlo + xhi) / grid) == 0 and round(0.5 * (ylo + yhi) / grid) == 0:
         return None
-    return np.array([float(ox), float(oy)])
+    return np.array(W[0], dtype=float)
 
 
 def to_local(scenario: Scenario, origin: np.ndarray) -> Scenario:
     """``scenario`` with every waypoint and obstacle centre moved by -``origin`` (m): the same problem in the
-    frame at ``origin`` (exact for the origins of ``frame_origin``)."""
+    frame at ``origin``."""
     o = np.asarray(origin, dtype=float)
     obstacles = [Obstacle(ob.center - o, ob.radius, ob.margin) for ob in scenario.obstacles]
     return Scenario(scenario.waypoints - o, obstacles, scenario.kappa_max, name=scenario.name, speed=scenario.speed,

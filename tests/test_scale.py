@@ -4,10 +4,7 @@ all-pairs forms."""
 
 from __future__ import annotations
 
-import json
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -15,22 +12,19 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import methods.geometry.polyline as pl
+from benchmark.speed.bench_scale import big_survey, lawnmower, measure
 from methods import STATUSES, get_method
 from methods.frame import frame_origin, to_local
 from methods.g2cbs import corner_spirals, smooth, spiral_pieces
 from methods.geometry import Arc, Bezier, Line
 from methods.geometry.piece import Shifted
+from methods.holding import held_waypoints
 from methods.registry import REGISTRY
 from scenarios import Obstacle, Scenario
 from scenarios.families import family_names, generate
 from scenarios.model import COORD_LIMIT
 
 BUILTIN = sorted(n for n, target in REGISTRY.items() if target.startswith("methods."))
-#: analytic methods reproduce their path under translation to round-off (the local frame differs only by a
-#: sub-grid shift); optimisers to their tolerances (casadi and convex measured within 7e-6 relative); any other
-#: registered method within 1e-3
-ANALYTIC = ("g2cbs", "g2cbs-paper", "dubins", "dubins-fillet")
-LENGTH_RTOL = {"casadi-bspline": 1e-4, "convex-bspline": 1e-4}
 
 
 # -- projection and crossings of long polylines: the indexed forms give the all-pairs answers ---------------
@@ -74,7 +68,7 @@ def test_sweep_crossing_equals_all_pairs(seed, n, walk, block):
 
 
 def test_crossing_of_a_long_survey_route():
-    W = _lawnmower(400)
+    W = lawnmower(400)
     assert pl.first_crossing(W.tolist()) is None
     X = W.copy()
     X[300] = [X[10][0] + 0.5, 15.0]  # a waypoint pulled back across the early lanes
@@ -88,48 +82,17 @@ def test_crossing_of_a_long_survey_route():
     assert hit is not None and hit[1] in (299, 300)
 
 
-# -- a 10,000-waypoint route: every method, bounded memory --------------------------------------------------
-def _lawnmower(n: int, lane: float = 30.0, spacing: float = 10.0) -> np.ndarray:
-    pts = []
-    for k in range((n + 1) // 2):
-        x = k * spacing
-        pts += [[x, 0.0], [x, lane]] if k % 2 == 0 else [[x, lane], [x, 0.0]]
-    return np.array(pts[:n])
+# -- a 10,000-waypoint route, bounded memory ---------------------------------------------------------------
+#: the 10,000-waypoint plan in the test suite: the analytic methods and convex-bspline (whose window choice,
+#: reference projection and assembly casadi-bspline shares); every registered method, with times, in
+#: ``python -m benchmark.speed.bench_scale`` (results/route-fidelity-methods.md)
+SCALE_METHODS = ("g2cbs", "g2cbs-paper", "dubins", "dubins-fillet", "convex-bspline")
 
 
-_BIG = """
-import json, resource, sys
-import numpy as np
-sys.path.insert(0, {tests!r})
-from test_scale import _lawnmower
-from methods import get_method
-from scenarios import Obstacle, Scenario
-W = _lawnmower(10_000)
-sc = Scenario(W, [Obstacle([W[5001][0] + 0.5, 15.0], 2.0, 1.0), Obstacle([W[2001][0] - 0.3, 12.0], 2.0, 1.0)], 1.0)
-m = get_method({name!r})
-m.setup()
-before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-r = m.plan(sc)
-after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-out = dict(status=r.status, message=r.message, grew_mb=(after - before) / 1024.0)
-if r.path is not None:
-    # the lane ends around the obstacles (those a window could swallow): the path passes each within the
-    # corner cut of a 90-degree G2CBS corner (0.51 / kappa) plus the corridor (the safety radius, 3 m)
-    near = [k for k in range(1, len(W) - 1) if min(np.hypot(*(W[k] - o.center)) for o in sc.obstacles) < 60.0]
-    out.update(start=np.hypot(*(r.path.start - W[0])), end=np.hypot(*(r.path.end - W[-1])), n_near=len(near),
-               miss=max(r.path.min_distance(W[k]) for k in near), n_pieces=len(r.path))
-print(json.dumps(out))
-"""
-
-
-@pytest.mark.parametrize("name", BUILTIN)
+@pytest.mark.parametrize("name", SCALE_METHODS)
 def test_a_10000_waypoint_route_in_bounded_memory(name):
-    import os
-
-    code = _BIG.format(tests=os.path.dirname(__file__), name=name)
-    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
-    assert res.returncode == 0, res.stderr[-2000:]
-    out = json.loads(res.stdout.strip().splitlines()[-1])
+    out = measure(name, 10_000, timeout=600.0)
+    assert out["status"] != "crashed", out["message"]
     # the peak resident memory grew by less than 500 MB while planning (points x legs would be 49 GiB)
     assert out["grew_mb"] < 500.0, out
     if name == "g2cbs-paper":  # the printed strategy avoids one obstacle
@@ -141,46 +104,73 @@ def test_a_10000_waypoint_route_in_bounded_memory(name):
     assert out["n_near"] >= 20 and out["miss"] <= 0.51 + 3.0 + 1e-6, out  # no lane end skipped
 
 
+def test_windows_and_projection_of_a_10000_waypoint_route_in_bounded_memory():
+    import tracemalloc
+
+    from methods.spline.window import choose_windows
+
+    sc = big_survey(10_000)
+    ref = get_method("g2cbs").plan(sc).path
+    tracemalloc.start()
+    try:
+        wins = choose_windows(sc, ref)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert len(wins) == 2 and peak < 500e6  # the reference's 320,000 points projected through the k-d tree
+    held = np.nonzero(held_waypoints(sc.waypoints, sc.obstacles, sc.kappa_max))[0]
+    for w in wins:
+        assert not set(w.dropped) & set(held.tolist())
+
+
 # -- far from the origin ------------------------------------------------------------------------------------
 def _far(offset: float) -> Scenario:
-    o = np.array([offset, -0.7 * offset])
+    o = np.array([offset, -0.5 * offset])  # offsets the floats hold exactly: a translated copy of one problem
     route = np.array([[0.0, 0.0], [40.0, 0.0], [40.0, 40.0]]) + o
     return Scenario(route, [Obstacle(np.array([20.0, 1.0]) + o, 3.0, 1.0)], 0.5)
 
 
 @pytest.mark.parametrize("name", BUILTIN)
-def test_translation_far_from_the_origin_keeps_status_and_length(name):
+def test_translation_far_from_the_origin_gives_the_same_path_moved(name):
+    """Every method plans a far route in the frame at its first waypoint: the translated copies at 1e3, 1e6
+    and 1e9 m are one local problem, so the status and the length are the same to the bit and the path is the
+    same moved by the offset, to the float spacing there (the world path's resolution)."""
     m = get_method(name)
     base = m.plan(_far(0.0))
-    rtol = 1e-12 if name in ANALYTIC else LENGTH_RTOL.get(name, 1e-3)
+    s = np.linspace(0.0, base.path.length, 101) if base.path is not None else None
     for offset in (1e3, 1e6, COORD_LIMIT - 100.0):
         sc = _far(offset)
         r = m.plan(sc)
         assert r.status == base.status, (offset, r.message)
         if r.path is None:
             continue
-        assert r.info["frame_origin"] == frame_origin(sc).tolist()
-        assert r.path.length == pytest.approx(base.path.length, rel=rtol, abs=1e-9)
-        spacing = np.spacing(abs(offset))  # the float spacing there: the world path's resolution
-        assert np.hypot(*(r.path.start - sc.waypoints[0])) <= 4 * spacing + 1e-12
-        assert np.hypot(*(r.path.end - sc.waypoints[-1])) <= 4 * spacing + 1e-12
+        o = np.array([offset, -0.5 * offset])
+        assert r.info["frame_origin"] == sc.waypoints[0].tolist()
+        assert r.path.length == base.path.length
+        spacing = np.spacing(abs(offset))
+        assert np.max(np.abs(r.path.point_at(s) - o - base.path.point_at(s))) <= 4 * spacing + 1e-12
+        assert np.hypot(*(r.path.start - sc.waypoints[0])) <= 4 * spacing
+        assert np.hypot(*(r.path.end - sc.waypoints[-1])) <= 4 * spacing
         assert r.path.max_curvature() <= sc.kappa_max * (1 + 1e-6)
         assert r.path.clearance(sc.obstacles) >= -1e-6 - 4 * spacing
         for j in r.path.joints():
             assert j.position_gap <= 4 * spacing + 1e-9 and abs(j.heading_jump) <= 1e-9
 
 
-def test_frame_origin_is_the_world_for_every_generated_family_and_exact_elsewhere():
+def test_frame_origin_is_the_world_for_every_generated_family_and_the_first_waypoint_far_out():
     for fam in family_names():
         for sc in generate(fam, 3, seed=5):
             assert frame_origin(sc) is None, (fam, sc.name)
+    here = _far(0.0)
+    assert frame_origin(here) is None
     for offset in (1e3, 1e6, 1e9 - 100.0, -3.3e8):
         sc = _far(offset)
         o = frame_origin(sc)
-        assert o is not None and np.all(np.abs(to_local(sc, o).waypoints) < 200.0)
-        # the translation is exact: moving back gives the scenario's own floats
-        assert np.array_equal(to_local(sc, o).waypoints + o, sc.waypoints)
-        assert np.array_equal(to_local(sc, o).obstacles[0].center + o, sc.obstacles[0].center)
+        assert o is not None and np.array_equal(o, sc.waypoints[0])
+        local = to_local(sc, o)
+        # the same local problem as the scenario at the origin, to the bit
+        assert np.array_equal(local.waypoints, here.waypoints)
+        assert np.array_equal(local.obstacles[0].center, here.obstacles[0].center)
 
 
 def test_translated_pieces_and_paths():

@@ -18,7 +18,7 @@ from scenarios import Scenario
 from ..base import ParameterError, PlanResult
 from ..g2cbs import SmoothingError, smooth
 from ..geometry import Path
-from ..holding import held_excess
+from ..holding import held_excess, held_flags
 
 if TYPE_CHECKING:
     from .window import Window
@@ -90,12 +90,14 @@ def no_obstacle_result(scenario: Scenario, c2: str = "exact") -> PlanResult:
 def held_fallback(scenario: Scenario, local: PlanResult, local_windows: list | None,
                   free_windows: Callable[[], list], plan: Callable[[list], PlanResult]) -> PlanResult:
     """The fallback of both optimisers when the windows that keep the held waypoints (``locality="local"``)
-    give no path: the windows that may contain them (``free_windows()``; skipped when they are the same
-    spans, or none), planned by ``plan``, kept when the path passes every held waypoint within its tolerance
-    (``methods.holding.held_excess``; ``info["held_fallback"]``); otherwise the local result, its message
-    saying what the fallback gave."""
+    give no path: the windows that may contain them (``free_windows()``; skipped when no waypoint is held,
+    or they are the same spans, or none), planned by ``plan``, kept when the path passes every held
+    waypoint within its tolerance (``methods.holding.held_excess``; ``info["held_fallback"]``); otherwise
+    the local result, its message saying what the fallback gave."""
     from .window import WindowError
 
+    if not any(held_flags(scenario.waypoints, scenario.obstacles, scenario.kappa_max)):
+        return local  # nothing held: the local windows are the only ones meant (a U-turn stays infeasible)
     try:
         wins = free_windows()
     except WindowError:
