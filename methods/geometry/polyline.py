@@ -85,13 +85,18 @@ def _indexed_projection(W: np.ndarray, legs: np.ndarray, P: np.ndarray) -> tuple
     half = 0.5 * float(np.max(legs[owner] / n_piece[owner])) * (1.0 + 1e-9)
     k_out = np.empty(len(P), dtype=np.int64)
     t_out, d_out = np.empty(len(P)), np.empty(len(P))
-    # pass 1: the legs of the K nearest midpoints
+    # pass 1, by blocks of points: the legs of the K nearest midpoints
     K = min(8, len(owner))
-    dk, ik = cKDTree(mids).query(P, k=K)
-    dk, ik = dk.reshape(len(P), K), ik.reshape(len(P), K)
-    row = np.repeat(np.arange(len(P)), K)
-    _best(P, A, AB, L2, row, owner[ik.ravel()], k_out, t_out, d_out)
-    doubt = np.nonzero(~(dk[:, -1] - half > d_out * (1.0 + 1e-9)))[0] if K < len(owner) else np.zeros(0, int)
+    mid_tree = cKDTree(mids)
+    doubts = []
+    for b0 in range(0, len(P), _BLOCK):
+        rows = np.arange(b0, min(b0 + _BLOCK, len(P)))
+        dk, ik = mid_tree.query(P[rows], k=K)
+        dk, ik = dk.reshape(len(rows), K), ik.reshape(len(rows), K)
+        _best(P, A, AB, L2, np.repeat(rows, K), owner[ik.ravel()], k_out, t_out, d_out)
+        if K < len(owner):
+            doubts.append(rows[~(dk[:, -1] - half > d_out[rows] * (1.0 + 1e-9))])
+    doubt = np.concatenate(doubts) if doubts else np.zeros(0, dtype=np.int64)
     if len(doubt):  # pass 2: every piece in the ball of the points in doubt (and the legs of vertices)
         tree = cKDTree(np.vstack([mids, W]))
         for b0 in range(0, len(doubt), _BLOCK):
