@@ -1,4 +1,4 @@
-"""The local frame every method plans in: routes far from the origin are planned near it, exactly.
+"""The local frame every method plans in: a route far from the origin is planned as a copy near it.
 
 A scenario's coordinates may lie anywhere within +-``scenarios.model.COORD_LIMIT`` (1e9 m), but geometry built
 there from world coordinates loses relative precision (the float spacing is 1.2e-7 m at 1e9 m, 1.2e-10 m at

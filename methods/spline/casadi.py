@@ -383,7 +383,8 @@ class CasadiBSpline(Method):
             info["attempts"].append(att)
             info["ipopt_status"] = sol["status"]
             if sol["status"] not in _SOLVED:
-                return f"IPOPT {sol['status']} after {sol['iterations']} iterations ({sol['time']:.3g} s)"
+                # (no time in the message: a row's text must not depend on the clock; info has the times)
+                return f"IPOPT {sol['status']} after {sol['iterations']} iterations"
             ctrl = org + L * nlp.ctrl(sol["z"], e_n, te, x_n, tx)
             spline = bspline_to_path(nlp.knots, nlp.degree, ctrl)
             kmax = spline.max_curvature()
