@@ -246,7 +246,7 @@ def test_joints_and_samples_are_computed_once_per_path():
         m = path_metrics(path, sc)
     finally:
         context.sample_points = sample
-    # three groups read the joints (joints, route turning, folds) and two the samples (route, folds)
+    # three groups read the joints (continuity, route turning, folds) and two the samples (route, folds)
     assert calls == {"joints": 1, "samples": 1}
     assert m["max_heading_jump"] == 0.0 and m["max_route_deviation"] == pytest.approx(0.0, abs=1e-12)
 
@@ -350,8 +350,8 @@ def test_results_readme_documents_every_registered_column():
     for c in registry.columns():
         assert f"| `{c.name}` | {c.unit} | {c.dtype} |" in section
     for g in registry.groups():
-        if g.decides_validity:
-            assert f"- `{g.invalid_reason}`: " in section
+        for reason, _ in g.verdicts:
+            assert f"- `{reason}`: " in section
 
 
 def test_metrics_import_neither_the_harness_nor_the_report_nor_the_simulation():

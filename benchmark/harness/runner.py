@@ -26,6 +26,7 @@ from . import manifest as mf
 from .config import ConfigError, normalise
 from .dispatch import DISPATCH, chunked, collect_orphans
 from .jobs import Job, MethodSpec, build_jobs, resolve_methods
+from .pathstore import PATHS_FILE, write_paths_file
 from .shards import ShardWriter, assemble, finished_ids
 from .timing import TimingSettings
 from .worker import WorkerSettings, error_row
@@ -89,7 +90,7 @@ def _fresh(out: FsPath, resume: bool) -> None:
     if not resume:
         for p in (out / "shards", out / "orphans"):
             shutil.rmtree(p, ignore_errors=True)
-        for f in ("runs.parquet", "manifest.json"):
+        for f in ("runs.parquet", PATHS_FILE, "manifest.json"):
             (out / f).unlink(missing_ok=True)
     out.mkdir(parents=True, exist_ok=True)
 
@@ -177,6 +178,7 @@ def run(cfg: dict, out_dir: str | os.PathLike, resume: bool = False, retry: tupl
     df = _fix_lists(assemble(shard_dir, all_ids))
     counts = {str(k): int(v) for k, v in df["status"].value_counts().items()} if len(df) else {}
     if not interrupted:
+        write_paths_file(out, all_ids)
         df.to_parquet(out / "runs.parquet", index=False)
     wall = time.perf_counter() - t_start
     missing = len(all_ids) - len(df)

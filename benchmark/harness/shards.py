@@ -3,6 +3,10 @@
 Each shard is written to a temporary name and renamed, so a killed run leaves only whole shards. Shard
 names sort in writing order; when a job has rows in several shards (a resumed run that retried it), the
 last one wins, so the assembled table has exactly one row per job.
+
+A row may carry its exact paths under the key ``PATHS_KEY`` (a list of (role, encoded path), see
+``benchmark.harness.pathstore``): they are written to ``paths-<name>.parquet`` beside ``shard-<name>.parquet``,
+before it, and never into the rows table.
 """
 
 from __future__ import annotations
@@ -15,7 +19,12 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-__all__ = ["ShardWriter", "read_shards", "finished_ids", "assemble"]
+from .pathstore import records, write_paths_shard
+
+__all__ = ["ShardWriter", "read_shards", "finished_ids", "assemble", "PATHS_KEY"]
+
+#: the row key under which a worker hands its job's exact paths to the writer
+PATHS_KEY = "_paths"
 
 
 class ShardWriter:
@@ -38,8 +47,15 @@ class ShardWriter:
         self._last = time.monotonic()
         if not self._rows:
             return
+        recs = []
+        for r in self._rows:
+            for role, encoded in r.pop(PATHS_KEY, None) or ():
+                recs += records(r["job_id"], role, encoded)
         table = pa.Table.from_pandas(pd.DataFrame(self._rows), preserve_index=False)
-        name = f"shard-{time.time_ns():020d}-{os.getpid()}"
+        stem = f"{time.time_ns():020d}-{os.getpid()}"
+        name = f"shard-{stem}"
+        if recs:  # the paths first: a crash between the two files leaves paths without rows, which are ignored
+            write_paths_shard(self.dir / f"paths-{stem}.parquet", recs)
         tmp = self.dir / f".{name}.tmp"
         pq.write_table(table, tmp)
         os.replace(tmp, self.dir / f"{name}.parquet")

@@ -158,8 +158,9 @@ def time_plan(plan: Callable[[], Any], settings: TimingSettings,
     timed result, timings).
 
     ``guard(limit)`` (optional) is called before each call with the call's limit, for the watchdog.
-    timings: plan_time (median, s), plan_time_min (s), plan_time_warmup (s, first warm-up call, NaN when
-    none), n_warmup, n_timed. Each call is subject to ``settings.time_limit`` (``JobTimeout``).
+    timings: plan_time (median, s), plan_time_min (s), plan_time_first (s, the first call, warm-up or timed:
+    the plan of a scenario the caller has not planned before), plan_time_warmup (s, first warm-up call, NaN
+    when none), n_warmup, n_timed. Each call is subject to ``settings.time_limit`` (``JobTimeout``).
     """
     warmup = settings.warmup if warmup is None else warmup
     limit = settings.time_limit
@@ -178,7 +179,8 @@ def time_plan(plan: Callable[[], Any], settings: TimingSettings,
             t_warm = dt
     result, dt = one()
     times = [dt]
+    t_first = t_warm if warmup > 0 else dt
     while len(times) < settings.repeats and (len(times) < settings.min_repeats or sum(times) < settings.budget):
         times.append(one()[1])
-    return result, {"plan_time": statistics.median(times), "plan_time_min": min(times),
+    return result, {"plan_time": statistics.median(times), "plan_time_min": min(times), "plan_time_first": t_first,
                     "plan_time_warmup": t_warm, "n_warmup": max(warmup, 0), "n_timed": len(times)}

@@ -3,8 +3,11 @@
 One method instance per (method, parameters) per worker process: ``setup()`` runs once there and its time
 is the row's ``setup_time`` (the same value on every row that worker produced for the method). Warm-up:
 ``timing.warmup`` untimed calls on the method's first job in the process; on later jobs only when the
-method's previous call took less than ``timing.budget`` (column ``n_warmup`` says what was done). Nothing a
-method reports is graded: the metrics come from ``benchmark.metrics`` on the returned ``Path``.
+method's previous call took less than ``timing.budget`` (column ``n_warmup`` says what was done);
+``plan_time_first`` is the job's first call, on a scenario the method instance has not planned before.
+Nothing a method reports is graded: the metrics come from ``benchmark.metrics`` on the returned ``Path``, and
+the verdict (``valid``, ``invalid_reason``) from the registry's checks on them, the same rule for every method.
+Every ok path is handed to the shard writer exactly (``benchmark.harness.pathstore``; column ``exact_path``).
 """
 
 from __future__ import annotations
@@ -24,11 +27,14 @@ import numpy as np
 
 import methods
 from benchmark.metrics import empty_metrics, path_metrics
+from benchmark.metrics.validity import row_verdict
 from methods.base import PlanResult
 from scenarios import Scenario
 from scenarios.families import make_scenario
 
 from .jobs import Job
+from .pathstore import PathStoreError, encode_path
+from .shards import PATHS_KEY
 from .timing import JobTimeout, TimingSettings, Watchdog, call_with_limit, pin_threads, time_plan
 
 __all__ = ["WorkerSettings", "run_job", "run_batch", "scenario_columns", "error_row"]
@@ -119,7 +125,11 @@ def _provenance(settings: WorkerSettings) -> dict[str, Any]:
 
 
 _TIMING_NAN = {"setup_time": math.nan, "plan_time": math.nan, "plan_time_min": math.nan,
-               "plan_time_warmup": math.nan, "n_warmup": 0, "n_timed": 0, "metrics_time": math.nan}
+               "plan_time_first": math.nan, "plan_time_warmup": math.nan, "n_warmup": 0, "n_timed": 0,
+               "metrics_time": math.nan}
+
+#: the columns of a row without a graded path
+_NO_VERDICT = {"valid": False, "invalid_reason": "", "exact_path": False}
 
 
 def error_row(job: Job, status: str, message: str, settings: WorkerSettings,
@@ -135,7 +145,7 @@ def error_row(job: Job, status: str, message: str, settings: WorkerSettings,
         row.update(scenario_columns(scenario))
     else:
         row["scenario"] = f"{job.family}-{job.index:05d}"
-    row.update(status=status, message=_short(message), **_TIMING_NAN, **empty_metrics())
+    row.update(status=status, message=_short(message), **_TIMING_NAN, **empty_metrics(), **_NO_VERDICT)
     row.update(_provenance(settings))
     return row
 
@@ -192,29 +202,44 @@ def _instance(job: Job, settings: WorkerSettings, guard, dead):
         dead["message"] = f"plan exceeded the {limit} s limit (stuck; worker replaced)"
 
 
+def _store(row: dict[str, Any], job: Job, path) -> None:
+    """Hand the ok path to the shard writer exactly (``exact_path`` says whether its pieces have a stored
+    form)."""
+    try:
+        row[PATHS_KEY] = [("method", encode_path(path))]
+        row["exact_path"] = True
+    except PathStoreError:
+        row["exact_path"] = False
+
+
 def _grade(row: dict[str, Any], job: Job, settings: WorkerSettings, sc: Scenario, result, guard) -> None:
-    """The outcome columns of a planned job: status and message, the metrics of an ok path (an error row when
-    they fail or run past the limit), its stored samples and tracking metrics when the job asks for them."""
+    """The outcome columns of a planned job: status and message, the metrics and the verdict of an ok path (an
+    error row when they fail or run past the limit), its exact pieces for the path store, its stored samples
+    and tracking metrics when the job asks for them."""
     limit = settings.timing.time_limit
     if not isinstance(result, PlanResult):
         row.update(status="error", message=f"plan returned {type(result).__name__}, not a PlanResult",
-                   metrics_time=math.nan, **empty_metrics())
+                   metrics_time=math.nan, **empty_metrics(), **_NO_VERDICT)
         return
     if result.status != "ok":
-        row.update(status=result.status, message=_short(result.message), metrics_time=math.nan, **empty_metrics())
+        row.update(status=result.status, message=_short(result.message), metrics_time=math.nan, **empty_metrics(),
+                   **_NO_VERDICT)
         return
     t0 = time.perf_counter()
     try:
         if guard is not None:
             guard(limit)
         m = call_with_limit(lambda: path_metrics(result.path, sc, **settings.metrics), limit)
-        row.update(status="ok", message=_short(result.message), **m)
+        row.update(status="ok", message=_short(result.message), **m, **row_verdict("ok", m))
     except JobTimeout:
-        row.update(status="error", message=f"harness: metrics exceeded the {limit} s limit", **empty_metrics())
+        row.update(status="error", message=f"harness: metrics exceeded the {limit} s limit", **empty_metrics(),
+                   **_NO_VERDICT)
     except Exception as e:  # noqa: BLE001 - e.g. a path with NaN pieces
-        row.update(status="error", message="harness: metrics failed on the path: " + _short(e), **empty_metrics())
+        row.update(status="error", message="harness: metrics failed on the path: " + _short(e), **empty_metrics(),
+                   **_NO_VERDICT)
     row["metrics_time"] = time.perf_counter() - t0
     if row["status"] == "ok":
+        _store(row, job, result.path)
         if job.keep_path:
             row.update(_keep_path(result.path, settings.max_path_points))
         if job.track:

@@ -1,12 +1,12 @@
 """Metrics the harness computes from a returned ``Path`` (never taken from the method).
 
 Every column comes from a registered metric group (``benchmark.metrics.registry``; one module per group:
-``size``, ``curvature``, ``joints``, ``clearance``, ``ends``, ``route``, ``folds``). Exact over the continuous
-curve (through ``methods.geometry``): max |kappa|, max |dkappa/ds|, joint gaps and jumps, clearance to each
-safety circle and physical obstacle, end-point errors, and the arc length where |kappa| exceeds kappa_max
-(root-bracketed on each Bézier's parameter). Sampled (every ``step`` m of arc length, default 0.25 m): max
-deviation from the route (error <= kappa * step^2 / 8) and the fold test. Which groups decide a path's
-validity, and how: ``benchmark.metrics.validity``.
+``size``, ``curvature``, ``continuity``, ``clearance``, ``ends``, ``route``, ``folds``). Exact over the
+continuous curve (through ``methods.geometry``): max |kappa|, max |dkappa/ds|, joint gaps and jumps and the
+continuity class, clearance to each safety circle and physical obstacle, end-point errors, and the arc length
+where |kappa| exceeds kappa_max (root-bracketed on each Bézier's parameter). Sampled (every ``step`` m of arc
+length, default 0.25 m): max deviation from the route (error <= kappa * step^2 / 8) and the fold test. Which
+groups decide a path's validity, and how: ``benchmark.metrics.validity``.
 
 Units: metres, radians, 1/m; headings CCW from +x, in the scenario's frame.
 

@@ -4,8 +4,11 @@ A *metric group* declares its columns (name, unit, dtype, one-line meaning), the
 section ``[metrics]``, with defaults), whether it decides a path's validity (its ``invalid_reason`` label and
 the ``Check`` a valid row passes) and a ``compute(ctx)`` over a shared ``MetricContext`` (path, scenario,
 settings; joints and samples computed once, on first use). The harness calls every registered group on
-every ok path (``benchmark.metrics.path_metrics``); the report reads column names, units and validity from
-here only.
+every ok path (``benchmark.metrics.path_metrics``) and gives the row its verdict from the groups' checks
+(``benchmark.metrics.validity``); the report reads column names, units and validity from here only.
+
+A group may decide validity on several grounds, each with its own label (``MetricGroup.checks``: e.g. the
+continuity group rejects a path for a ``gap`` and, separately, for a ``corner``).
 
 Adding a metric group to the package: one module under ``benchmark/metrics/`` defining ``GROUP =
 MetricGroup(...)``, and its name in ``MODULES`` below. From outside the package (a plugin): a module that calls
@@ -30,7 +33,7 @@ __all__ = ["MetricError", "Column", "Check", "MetricGroup", "MODULES", "CORE_SET
            "groups", "group", "columns", "column", "setting_defaults", "DTYPES"]
 
 #: the groups shipped with the package, in column order (modules of ``benchmark.metrics``)
-MODULES: tuple[str, ...] = ("size", "curvature", "joints", "clearance", "ends", "route", "folds")
+MODULES: tuple[str, ...] = ("size", "curvature", "continuity", "clearance", "ends", "route", "folds")
 
 #: settings every group may read through the context: ``step`` (m), the largest arc-length spacing of
 #: ``MetricContext.samples``
@@ -72,6 +75,21 @@ class Column:
         return None if self.dtype == "bool" else "" if self.dtype == "str" else math.nan
 
 
+def _number(v: Any) -> float:
+    """A row value as a float (NaN for None, text or anything else that is not a real number)."""
+    if v is None or isinstance(v, str):
+        return math.nan
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def _is(v: Any, target: float) -> bool:
+    """A flag's value equals ``target`` (0.0 = False, 1.0 = True); None and NaN equal nothing."""
+    return _number(v) == target
+
+
 @dataclass(frozen=True)
 class Check:
     """What an ok row must satisfy to pass a validity-deciding group: every column of ``false`` is False,
@@ -94,6 +112,22 @@ class Check:
     @property
     def names(self) -> tuple[str, ...]:
         return (*self.false, *self.true, *self.at_most)
+
+    def row_passes(self, row: Mapping[str, Any]) -> bool:
+        """Whether one row (column name -> value) passes: the same rule as ``passes`` on a one-row table
+        (a missing value fails; an absent column is not checked)."""
+        for col in self.false:
+            if col in row and not _is(row[col], 0.0):
+                return False
+        for col in self.true:
+            if col in row and not _is(row[col], 1.0):
+                return False
+        for col, lim in self.at_most.items():
+            if col in row:
+                v = _number(row[col])
+                if not v <= lim:  # NaN fails
+                    return False
+        return True
 
     def passes(self, df: pd.DataFrame) -> pd.Series:
         """Boolean Series over the rows of ``df``: True where every condition holds."""
@@ -133,7 +167,9 @@ class MetricGroup:
     with a ``MetricContext``, returns a mapping with exactly the columns' names; settings: the settings this
     group reads (name -> default), beside ``CORE_SETTINGS``; invalid_reason: the label this group gives an ok
     path it rejects ("" = the group reports, never decides); check: what a valid row satisfies (required
-    exactly when ``invalid_reason`` is set; its columns must be the group's own).
+    exactly when ``invalid_reason`` is set; its columns must be the group's own); checks: further grounds of
+    rejection, label -> Check (a group that rejects for several distinct reasons). ``verdicts`` lists them
+    all, ``(invalid_reason, check)`` first.
     """
 
     name: str
@@ -143,10 +179,12 @@ class MetricGroup:
     settings: Mapping[str, Any] = field(default_factory=dict)
     invalid_reason: str = ""
     check: Check | None = None
+    checks: Mapping[str, Check] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "columns", tuple(self.columns))
         object.__setattr__(self, "settings", MappingProxyType(dict(self.settings)))
+        object.__setattr__(self, "checks", MappingProxyType(dict(self.checks)))
         if not (isinstance(self.name, str) and self.name):
             raise MetricError(f"a metric group needs a name, got {self.name!r}")
         if not self.columns or not all(isinstance(c, Column) for c in self.columns):
@@ -159,15 +197,27 @@ class MetricGroup:
         if bool(self.invalid_reason) != (self.check is not None):
             raise MetricError(f"metric group {self.name!r}: a group decides validity with both an invalid_reason "
                               "and a check, or with neither")
-        if self.check is not None:
-            foreign = set(self.check.names) - set(names)
+        for reason, check in self.checks.items():
+            if not (isinstance(reason, str) and reason.isidentifier()) or not isinstance(check, Check):
+                raise MetricError(f"metric group {self.name!r}: checks map a label (an identifier) to a Check, "
+                                  f"got {reason!r}: {check!r}")
+        if self.invalid_reason in self.checks:
+            raise MetricError(f"metric group {self.name!r}: label {self.invalid_reason!r} is given twice")
+        for reason, check in self.verdicts:
+            foreign = set(check.names) - set(names)
             if foreign:
-                raise MetricError(f"metric group {self.name!r}: its check reads {sorted(foreign)}, which are not "
-                                  f"its columns {names}")
+                raise MetricError(f"metric group {self.name!r}: its check {reason!r} reads {sorted(foreign)}, "
+                                  f"which are not its columns {names}")
+
+    @property
+    def verdicts(self) -> tuple[tuple[str, Check], ...]:
+        """Every (invalid_reason label, Check) of the group, in order; empty when it never decides."""
+        first = ((self.invalid_reason, self.check),) if self.check is not None else ()
+        return first + tuple(self.checks.items())
 
     @property
     def decides_validity(self) -> bool:
-        return self.check is not None
+        return bool(self.verdicts)
 
 
 _GROUPS: list[MetricGroup] = []
@@ -194,6 +244,11 @@ def _add(g: MetricGroup) -> None:
     if clash:
         raise MetricError(f"metric group {g.name!r}: column(s) {clash} already belong to "
                           f"{sorted({taken[c] for c in clash})}")
+    labels = {r: x.name for x in _GROUPS for r, _ in x.verdicts}
+    dup = [r for r, _ in g.verdicts if r in labels]
+    if dup:
+        raise MetricError(f"metric group {g.name!r}: invalid_reason label(s) {dup} already belong to "
+                          f"{sorted({labels[r] for r in dup})}")
     known = dict(CORE_SETTINGS)
     for x in _GROUPS:
         known.update(x.settings)
