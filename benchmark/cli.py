@@ -134,10 +134,20 @@ def _run(args) -> int:
 
 
 def _report(args) -> int:
-    from .report import write_report
+    from .report import load_runs, reference_check, write_report
+    from .report.stats import REFERENCE_TOL
 
     path = write_report(args.run_dir, figures=not args.no_figures)
     print(f"uuvbench: report written to {path}")
+    df = load_runs(args.run_dir)
+    if "length_ref" not in df:
+        return 0
+    n, bad = reference_check(df)
+    print(f"uuvbench: reference check: {len(bad)} of {n} valid paths are shorter than the physical reference "
+          f"(by more than {REFERENCE_TOL:g} m)")
+    if len(bad):
+        print("uuvbench: the reference must be a lower bound on every valid path: see the summary", file=sys.stderr)
+        return 1
     return 0
 
 

@@ -1,10 +1,14 @@
-"""``uuvbench report RUN_DIR``: ``summary.md``, CSV tables and PNG figures from ``runs.parquet``.
+"""``uuvbench report RUN_DIR``: ``summary.md``, CSV tables and PNG figures from the run directory only:
+``runs.parquet``, the exact paths of ``paths.parquet`` (``benchmark.load_paths``) and ``manifest.json``. Nothing
+is re-planned, so the report of a run is the same every time it is written.
 
-Tables: ``benchmark.report.tables`` (``table_methods.csv``, ``table_paired.csv``, ``table_degenerate.csv``,
-``table_strata.csv``); Markdown: ``benchmark.report.markdown``; figures (PNG: plan-time box plot (log),
-length-ratio and clearance distributions, every method's path on six representative scenarios, their
-curvature profiles): ``benchmark.report.figures``; the tracking section: ``benchmark.report.tracking``.
-Column names, units and validity: the metric registry (``benchmark.metrics.registry``).
+Leaderboard: ``benchmark.report.leaderboard`` (``table_leaderboard.csv``, the top of the summary); detailed
+tables: ``benchmark.report.tables`` (``table_methods.csv``, ``table_reasons.csv``, ``table_paired.csv``,
+``table_degenerate.csv``, ``table_strata.csv``); Markdown: ``benchmark.report.markdown``; figures:
+``benchmark.report.figures``; the tracking section: ``benchmark.report.tracking``; one colour per method:
+``benchmark.report.palette``. Column names, units and validity: the metric registry
+(``benchmark.metrics.registry``). Statistics: ``benchmark.report.stats`` (success = valid; lengths, times and
+clearances over valid rows; skipped rows in no share).
 """
 
 from __future__ import annotations
@@ -17,13 +21,19 @@ import pandas as pd
 
 from benchmark.plugins import import_modules
 
+from .leaderboard import leaderboard
 from .markdown import summary_md
-from .tables import degenerate_table, load_runs, method_table, paired_table, strata_table
+from .stats import REFERENCE_TOL, shorter_than_reference
+from .tables import degenerate_table, load_runs, method_table, paired_table, reasons_table, strata_table
 
-__all__ = ["write_report", "method_table", "paired_table", "degenerate_table", "strata_table", "load_runs"]
+__all__ = ["write_report", "method_table", "paired_table", "degenerate_table", "strata_table", "reasons_table",
+           "leaderboard", "load_runs", "reference_check", "TABLES"]
+
+#: the CSV tables ``write_report`` writes (``table_<name>.csv``), in order
+TABLES = ("leaderboard", "methods", "reasons", "paired", "degenerate", "strata")
 
 
-def _tracking_section(df: pd.DataFrame, out: FsPath) -> str:
+def _tracking_section(df: pd.DataFrame, out: FsPath, paths: dict) -> str:
     track_cols = [c for c in df.columns if c.startswith("track_") and c not in ("track_error", "track_time")]
     if not track_cols:
         if "track_error" in df and df["track_error"].notna().any():
@@ -35,7 +45,7 @@ def _tracking_section(df: pd.DataFrame, out: FsPath) -> str:
     from .tracking import report_section
 
     try:
-        return str(report_section(df, out))
+        return str(report_section(df, out, paths))
     except Exception as e:  # noqa: BLE001 - a failing section must not lose the rest of the report
         return f"The tracking section failed: {type(e).__name__}: {e}"
 
@@ -57,8 +67,38 @@ def _plugins(man: dict) -> None:
               "their families are left out of the figures", file=sys.stderr)
 
 
+def _paths(out: FsPath, role: str) -> dict:
+    from benchmark.harness.pathstore import load_paths
+
+    try:
+        return load_paths(out, role)
+    except FileNotFoundError:
+        return {}  # a run made before the path store existed: figures that need paths are left out
+
+
+def reference_check(df: pd.DataFrame) -> tuple[int, pd.DataFrame]:
+    """(valid rows with a finite reference, those of them shorter than the reference by more than
+    ``REFERENCE_TOL`` m): the reference is a lower bound on every valid path, so the second must be empty."""
+    return shorter_than_reference(df)
+
+
+def _reference_note(df: pd.DataFrame) -> str:
+    if "length_ref" not in df:
+        return ""
+    n, bad = reference_check(df)
+    text = (f"Physical reference: {len(bad)} of the {n} valid paths with a finite reference are shorter than it "
+            f"(by more than {REFERENCE_TOL:g} m); the reference is a lower bound on every valid path, so this "
+            "must be 0.")
+    if len(bad):
+        worst = bad.assign(_d=bad["length_ref"] - bad["length"]).sort_values("_d", ascending=False).iloc[0]
+        text += (f" **Check failed**: e.g. `{worst['method_label']}` on `{worst['scenario']}`, "
+                 f"{worst['length']:.6f} m against {worst['length_ref']:.6f} m.")
+    return text
+
+
 def write_report(run_dir: str | FsPath, figures: bool = True) -> FsPath:
-    """Write the tables, figures and ``summary.md`` of a run; returns the summary's path."""
+    """Write the tables, figures and ``summary.md`` of a run from its directory only; returns the summary's
+    path."""
     out = FsPath(run_dir)
     df = load_runs(out)
     try:
@@ -66,15 +106,17 @@ def write_report(run_dir: str | FsPath, figures: bool = True) -> FsPath:
     except (OSError, ValueError):
         man = {}
     _plugins(man)
-    tables = {"methods": method_table(df), "paired": paired_table(df), "degenerate": degenerate_table(df),
-              "strata": strata_table(df)}
-    for name, t in tables.items():
-        t.to_csv(out / f"table_{name}.csv", index=False)
+    tables = {"leaderboard": leaderboard(df), "methods": method_table(df), "reasons": reasons_table(df),
+              "paired": paired_table(df), "degenerate": degenerate_table(df), "strata": strata_table(df)}
+    for name in TABLES:
+        tables[name].to_csv(out / f"table_{name}.csv", index=False)
+    paths = _paths(out, "method")
     figs = []
     if figures:
         from .figures import write_figures
-        figs = write_figures(df, out)
-    track_note = _tracking_section(df, out)
+        figs = write_figures(df, out, paths, _paths(out, "reference"), _strata_labels)
+    track_note = _tracking_section(df, out, paths)
     p = out / "summary.md"
-    p.write_text(summary_md(df, tables, man, figs, track_note, _strata_labels), encoding="utf-8")
+    p.write_text(summary_md(df, tables, man, figs, track_note, _strata_labels, _reference_note(df)),
+                 encoding="utf-8")
     return p

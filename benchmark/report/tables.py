@@ -1,16 +1,19 @@
-"""The report's tables (pandas frames; ``write_report`` saves them as CSV in the run directory).
+"""The report's detailed tables (pandas frames; ``write_report`` saves them as CSV in the run directory).
 
-* ``method_table`` -> ``table_methods.csv``: per method x family x kappa_max: status shares, valid share,
-  plan time (median, p95), median length ratio, worst max kappa/kappa_max, counts of the flag columns
-  (curvature violations, collisions, safety-circle entries, folds), min clearance; every statistic has a
-  ``<name>_missing`` column counting the rows of the group it could not use (non-ok rows, scenarios
-  without obstacles, ...). Skipped rows are counted apart (``skipped``), in no share.
-* ``paired_table`` -> ``table_paired.csv``: on identical scenarios (same family, index, replicate) where
-  both are ok, the share where method A's path is shorter than B's (ties within 1e-9 relative apart).
+Every share is of the rows a method attempted (``skipped`` rows are counted apart, in no share); success is
+``valid``; every length, clearance and time statistic is over valid rows and says how many it used
+(``benchmark.report.stats``).
+
+* ``method_table`` -> ``table_methods.csv``: per method x family x kappa_max: status shares, valid share with
+  its 95 % Wilson interval, the count of ok rows rejected for each reason (``invalid_<reason>``; collisions
+  apart), and over the valid rows: plan time (median, p95; first plan median), length ratio and length excess
+  over the reference (medians), clearance to the safety circles (median, min), G2 share.
+* ``paired_table`` -> ``table_paired.csv``: on identical scenarios (same family, index, replicate) valid for
+  both, the share where method A's path is shorter than B's (ties within 1e-9 relative apart).
 * ``degenerate_table`` -> ``table_degenerate.csv``: each method's outcome on each degenerate scenario.
-* ``strata_table`` -> ``table_strata.csv``: success share per method over the strata of the random families.
-
-Column names, units, flags and validity come from the metric registry (``benchmark.metrics.registry``).
+* ``strata_table`` -> ``table_strata.csv``: valid share (Wilson interval, n) per method over the strata of the
+  random families.
+* ``reasons_table`` -> ``table_reasons.csv``: per method and family, why ok paths were rejected.
 """
 
 from __future__ import annotations
@@ -21,18 +24,19 @@ from pathlib import Path as FsPath
 import numpy as np
 import pandas as pd
 
-from benchmark.metrics import registry
-from benchmark.metrics.validity import valid_mask
+from benchmark.metrics.validity import invalid_reasons, reasons
 
-__all__ = ["STATUSES", "FLAG_COUNTS", "method_table", "paired_table", "degenerate_table", "strata_table", "load_runs"]
+from .stats import SCENARIO_KEY, attempted, quantile, valid_of, wilson
+
+__all__ = ["STATUSES", "method_table", "paired_table", "degenerate_table", "strata_table", "reasons_table",
+           "load_runs", "reason_lists"]
 
 #: the statuses whose shares the method table gives (``skipped`` rows, declined by the method's declared
 #: scope, are counted apart and are in no share)
-STATUSES = ("ok", "infeasible", "failed", "error", "timeout")
+STATUSES = ("ok", "infeasible", "failed", "error", "timeout", "crashed")
 
-#: flag columns of the registry counted over ok rows in the method table, and the table's column for each
-FLAG_COUNTS = (("kappa_violation", "curvature_violations"), ("collision", "collisions"),
-               ("safety_violation", "safety_violations"), ("folds", "folds"))
+#: the strata columns the random families write, in the order the report shows them
+STRATA = ("meta_stratum_offset", "meta_stratum_end", "meta_stratum_kr")
 
 
 def load_runs(run_dir: str | FsPath) -> pd.DataFrame:
@@ -42,64 +46,84 @@ def load_runs(run_dir: str | FsPath) -> pd.DataFrame:
     return pd.read_parquet(p)
 
 
-def _stat(values: pd.Series, fn) -> tuple[float, int]:
-    v = pd.to_numeric(values, errors="coerce")
-    miss = int(v.isna().sum())
-    v = v.dropna()
-    return (float(fn(v)) if len(v) else math.nan), miss
+def reason_lists(df: pd.DataFrame) -> pd.Series:
+    """Per row, the list of invalid_reason labels (empty for valid rows and rows that are not ok): the
+    harness's column, else recomputed from the metric columns."""
+    col = df["invalid_reason"] if "invalid_reason" in df.columns else invalid_reasons(df)
+    return col.fillna("").astype(str).map(lambda s: [r for r in s.split(",") if r])
+
+
+def _valid_stats(v: pd.DataFrame, r: dict) -> None:
+    """The statistics of a group's valid rows ``v`` into the table row ``r``."""
+    r["n_valid"] = len(v)
+    r["plan_time_median"], _ = quantile(v["plan_time"], 0.5)
+    r["plan_time_p95"], _ = quantile(v["plan_time"], 0.95)
+    r["plan_time_first_median"], _ = quantile(v["plan_time_first"] if "plan_time_first" in v else v["plan_time"],
+                                              0.5)
+    r["length_ratio_median"], _ = quantile(v["length_ratio"], 0.5)
+    if "length_excess" in v:
+        r["length_excess_median"], r["length_excess_n"] = quantile(v["length_excess"], 0.5)
+    r["clearance_median"], r["clearance_n"] = quantile(v["clearance_safety"], 0.5)
+    c = pd.to_numeric(v["clearance_safety"], errors="coerce").dropna()
+    r["clearance_min"] = float(c.min()) if len(c) else math.nan
+    r["g2_pct"] = 100.0 * float((v["continuity"] == "G2").mean()) if len(v) and "continuity" in v else math.nan
 
 
 def method_table(df: pd.DataFrame) -> pd.DataFrame:
+    labels = reasons()
+    rl = reason_lists(df)
+    valid = valid_of(df)
     rows = []
     for (label, fam, k), g_all in df.groupby(["method_label", "family", "kappa_max"], sort=True):
         skipped = g_all["status"] == "skipped"
         g = g_all[~skipped]
         if g.empty:
             continue
-        ok = g[g["status"] == "ok"]
-        r = {"method": label, "family": fam, "kappa_max": k, "n": len(g), "skipped": int(skipped.sum())}
+        n = len(g)
+        nv = int(valid[g.index].sum())
+        lo, hi = wilson(nv, n)
+        r = {"method": label, "family": fam, "kappa_max": k, "n": n, "skipped": int(skipped.sum())}
         for s in STATUSES:
             r[f"{s}_pct"] = 100.0 * float((g["status"] == s).mean())
-        r["valid_pct"] = 100.0 * float(valid_mask(g).mean())
-        r["plan_time_median"], r["plan_time_median_missing"] = _stat(g["plan_time"], np.median)
-        r["plan_time_p95"], r["plan_time_p95_missing"] = _stat(g["plan_time"], lambda v: np.percentile(v, 95))
-        miss_ok = len(g) - len(ok)
-        r["length_ratio_median"], m = _stat(ok["length_ratio"], np.median)
-        r["length_ratio_median_missing"] = m + miss_ok
-        r["worst_kappa_ratio"], m = _stat(ok["kappa_ratio"], np.max)
-        r["worst_kappa_ratio_missing"] = m + miss_ok
-        for col, name in FLAG_COUNTS:
-            v = ok[registry.column(col).name].astype("float")
-            r[name] = int(v.fillna(0).sum())
-            r[f"{name}_missing"] = int(v.isna().sum()) + miss_ok
-        r["min_clearance"], m = _stat(ok["clearance_safety"], np.min)
-        r["min_clearance_missing"] = m + miss_ok
+        r.update(valid_pct=100.0 * nv / n, valid_lo=100.0 * lo, valid_hi=100.0 * hi)
+        ok = g["status"] == "ok"
+        for lab in labels:
+            r[f"invalid_{lab}"] = int(sum(lab in x for x in rl[g.index[ok]]))
+        r["collisions"] = int(g.loc[ok, "collision"].astype(float).fillna(0).sum()) if "collision" in g else 0
+        if "false_infeasible" in g:
+            r["false_infeasible"] = int(g["false_infeasible"].astype("boolean").fillna(False).sum())
+        _valid_stats(g[valid[g.index]], r)
         rows.append(r)
     return pd.DataFrame(rows)
 
 
 def paired_table(df: pd.DataFrame) -> pd.DataFrame:
-    key = ["family", "index", "replicate"]
-    labels = sorted(df["method_label"].unique())
-    st = df.pivot_table(index=key, columns="method_label", values="status", aggfunc="first")
-    wide = df.pivot_table(index=key, columns="method_label", values="length", aggfunc="first")
-    wide = wide.reindex(index=st.index, columns=st.columns)
+    """Pairs of methods on identical scenarios valid for both (n_both_valid; n_one_valid: attempted by both,
+    valid for one only; n_neither: attempted by both, valid for neither)."""
+    d = attempted(df).assign(_valid=valid_of(df))
+    v = d.pivot_table(index=SCENARIO_KEY, columns="method_label", values="_valid", aggfunc="first")
+    wide = d.pivot_table(index=SCENARIO_KEY, columns="method_label", values="length", aggfunc="first")
+    wide = wide.reindex(index=v.index, columns=v.columns)
+    labels = sorted(v.columns)
     rows = []
-    for fam in sorted(df["family"].unique()):
-        in_fam = st.index.get_level_values("family") == fam
+    for fam in sorted(d["family"].unique()):
+        in_fam = v.index.get_level_values("family") == fam
         for i, a in enumerate(labels):
             for b in labels[i + 1:]:
-                if a not in wide or b not in wide:
+                va, vb = v.loc[in_fam, a], v.loc[in_fam, b]
+                run_both = va.notna() & vb.notna()
+                if not run_both.any():
                     continue
-                sa, sb = st.loc[in_fam, a], st.loc[in_fam, b]
-                both = (sa == "ok") & (sb == "ok")
+                va, vb = va.fillna(False).astype(bool), vb.fillna(False).astype(bool)
+                both = run_both & va & vb
                 la, lb = wide.loc[in_fam, a][both], wide.loc[in_fam, b][both]
-                n_sc = int((sa.notna() & sb.notna()).sum())
-                if n_sc == 0:
-                    continue
                 n = int(both.sum())
                 tie = np.isclose(la, lb, rtol=1e-9, atol=0.0)
-                rows.append({"family": fam, "A": a, "B": b, "n_both_ok": n, "n_missing": n_sc - n,
+                rows.append({"family": fam, "A": a, "B": b, "n_both_valid": n,
+                             "n_one_valid": int((run_both & (va ^ vb)).sum()),
+                             "n_neither": int((run_both & ~va & ~vb).sum()),
+                             "A_only_valid": int((run_both & va & ~vb).sum()),
+                             "B_only_valid": int((run_both & vb & ~va).sum()),
                              "A_shorter_pct": 100.0 * float(((la < lb) & ~tie).mean()) if n else math.nan,
                              "B_shorter_pct": 100.0 * float(((lb < la) & ~tie).mean()) if n else math.nan,
                              "tie_pct": 100.0 * float(tie.mean()) if n else math.nan,
@@ -107,40 +131,57 @@ def paired_table(df: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def _outcome(r) -> str:
+def _outcome(r, rl: list[str]) -> str:
     msg = str(r["message"] or "")
     msg = msg if len(msg) <= 60 else msg[:57] + "..."
-    flags = []
     if r["status"] == "ok":
-        for c in registry.columns():
-            if c.flag and bool(r.get(c.name)) and not pd.isna(r.get(c.name)):
-                flags.append(c.flag)
-    s = r["status"] + (f" ({', '.join(flags)})" if flags else "")
-    return s if not msg or r["status"] == "ok" else f"{s}: {msg}"
+        return "ok, valid" if not rl else f"ok, invalid: {', '.join(rl)}"
+    return f"{r['status']}: {msg}" if msg else r["status"]
 
 
 def degenerate_table(df: pd.DataFrame) -> pd.DataFrame:
-    """Each method's outcome (status, flags or message) on each scenario of the families whose scenarios say
-    what edge case they test (scenario meta ``what``: the degenerate family): one row per scenario."""
+    """Each method's outcome (status and verdict, or the method's message) on each scenario of the families
+    whose scenarios say what edge case they test (scenario meta ``what``: the degenerate family)."""
     if "meta_what" not in df:
         return pd.DataFrame()
     d = df[df["family"].isin(df.loc[df["meta_what"].notna(), "family"].unique())]
     if d.empty:
         return pd.DataFrame()
-    d = d.assign(outcome=[_outcome(r) for _, r in d.iterrows()])
+    rl = reason_lists(d)
+    d = d.assign(outcome=[_outcome(r, rl[i]) for i, r in d.iterrows()])
     t = d.pivot_table(index=["family", "index", "scenario"], columns="method_label", values="outcome",
                       aggfunc="first")
     return t.reset_index().drop(columns=["family", "index"])
 
 
 def strata_table(df: pd.DataFrame) -> pd.DataFrame:
+    """Valid share per method over each stratum's bins (rows the method attempted)."""
+    d_all = attempted(df)
+    valid = valid_of(df)
     rows = []
-    for col in ("meta_stratum_offset", "meta_stratum_end", "meta_stratum_kr"):
-        if col not in df:
+    for col in STRATA:
+        if col not in d_all:
             continue
-        d = df[df[col].notna()]
+        d = d_all[d_all[col].notna()]
         for (label, val), g in d.groupby(["method_label", col]):
-            rows.append({"method": label, "stratum": col[len("meta_stratum_"):], "value": val, "n": len(g),
-                         "ok_pct": 100.0 * float((g["status"] == "ok").mean()),
-                         "safety_violations": int(g["safety_violation"].astype(float).fillna(0).sum())})
+            k, n = int(valid[g.index].sum()), len(g)
+            lo, hi = wilson(k, n)
+            rows.append({"method": label, "stratum": col[len("meta_stratum_"):], "value": val, "n": n, "valid": k,
+                         "valid_pct": 100.0 * k / n, "valid_lo": 100.0 * lo, "valid_hi": 100.0 * hi,
+                         "ok_pct": 100.0 * float((g["status"] == "ok").mean())})
+    return pd.DataFrame(rows)
+
+
+def reasons_table(df: pd.DataFrame) -> pd.DataFrame:
+    """Per method and family: ok rows, valid rows, and how many ok rows each check rejected (a row may fail
+    several)."""
+    rl = reason_lists(df)
+    valid = valid_of(df)
+    rows = []
+    for (label, fam), g in attempted(df).groupby(["method_label", "family"], sort=True):
+        ok = g.index[g["status"] == "ok"]
+        r = {"method": label, "family": fam, "n": len(g), "ok": len(ok), "valid": int(valid[g.index].sum())}
+        for lab in reasons():
+            r[lab] = int(sum(lab in x for x in rl[ok]))
+        rows.append(r)
     return pd.DataFrame(rows)
