@@ -55,7 +55,8 @@ def _try_method(name: str):
 def _time_convex(m, scenarios, repeats: int) -> dict:
     """Each scenario: one warm-up plan (also builds any other shape, e.g. a retry's), then ``repeats`` timed
     plans; the per-scenario medians, the solver's own times, statuses, lengths and the re-verified violations."""
-    from methods.convex_bspline import CLEARANCE_ATOL, KAPPA_RTOL
+    from methods.spline.common import CLEARANCE_TOL as CLEARANCE_ATOL
+    from methods.spline.common import KAPPA_RTOL
 
     r = {"plan_ms": [], "solve_ms": [], "n_solves": [], "status": collections.Counter(), "lengths": {},
          "violations": 0, "n_ctrl": [], "ref_ms": [], "messages": collections.Counter()}
