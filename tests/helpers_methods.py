@@ -13,10 +13,12 @@ import methods
 from methods import Capabilities, Method, Param, PlanResult
 from methods.geometry import Path
 
-__all__ = ["POLYLINE", "RAISES", "HANGS", "STUCK", "SLOW", "STUCK_SETUP", "NAMES", "register_all", "unregister_all"]
+__all__ = ["POLYLINE", "RAISES", "HANGS", "STUCK", "SLOW", "STUCK_SETUP", "FIRST_SLOW", "NAMES", "register_all",
+           "unregister_all"]
 
 POLYLINE, RAISES, HANGS, STUCK, SLOW = "test-polyline", "test-raises", "test-hangs", "test-stuck", "test-slow"
 STUCK_SETUP = "test-stuck-setup"
+FIRST_SLOW = "test-first-slow"
 
 
 class Polyline(Method):
@@ -88,8 +90,26 @@ class StuckSetup(Polyline):
         time.sleep(1e6)
 
 
-NAMES = (POLYLINE, RAISES, HANGS, STUCK, SLOW, STUCK_SETUP)
-_CLASSES = (Polyline, Raises, Hangs, Stuck, Slow, StuckSetup)
+class FirstSlow(Polyline):
+    """Straight lines; sleeps ``delay`` s the first time it plans a scenario (a cache that later plans hit)."""
+
+    name = FIRST_SLOW
+    parameters = {"delay": Param(0.05, "sleep on a scenario not planned before (s)", low=0.0, high=10.0)}
+    capabilities = Capabilities(multiple_obstacles=True, continuity="G0")
+
+    def setup(self):
+        self._seen = set()
+
+    def _plan(self, scenario):
+        key = scenario.waypoints.tobytes()
+        if key not in self._seen:
+            self._seen.add(key)
+            time.sleep(self.params["delay"])
+        return PlanResult("ok", Path.from_polyline(scenario.waypoints))
+
+
+NAMES = (POLYLINE, RAISES, HANGS, STUCK, SLOW, STUCK_SETUP, FIRST_SLOW)
+_CLASSES = (Polyline, Raises, Hangs, Stuck, Slow, StuckSetup, FirstSlow)
 
 
 def register_all() -> None:

@@ -254,7 +254,8 @@ def test_joints_and_samples_are_computed_once_per_path():
 def test_settings_reach_their_groups_and_unknown_ones_are_refused():
     from benchmark.metrics import MetricError, metric_settings
 
-    assert metric_settings() == {"step": 0.25, "kappa_rtol": 1e-6, "clearance_tol": 1e-6}
+    assert metric_settings() == {"step": 0.25, "kappa_rtol": 1e-6, "clearance_tol": 1e-6, "corridor": None,
+                                 "departure_step": 0.05}
     r = 4.0
     p = Path([Arc.from_pose((0.0, 0.0), 0.0, 1.0 / r, 2.0)])
     sc = Scenario([[0.0, 0.0], p.end.tolist()], [Obstacle((1.0, 1.5), 1.0, 0.0)], kappa_max=0.249)

@@ -26,7 +26,8 @@ from scenarios.families import degenerate_names
 TESTS = str(FsPath(__file__).resolve().parent)
 ROOT = FsPath(TESTS).parent
 #: columns that depend on the clock, the process or the dispatch, not on the computation
-CLOCK = {"setup_time", "plan_time", "plan_time_min", "plan_time_warmup", "n_warmup", "n_timed", "metrics_time",
+CLOCK = {"setup_time", "plan_time", "plan_time_min", "plan_time_first", "plan_time_warmup", "n_warmup", "n_timed",
+         "metrics_time",
          "track_time", "host", "pid", "finished_at", "backend"}
 
 
@@ -206,11 +207,12 @@ def test_report_writes_tables_figures_and_degenerate_outcomes(tmp_path):
     run(cfg, tmp_path, progress=False)
     p = write_report(tmp_path)
     text = p.read_text()
-    for section in ("Methods by family", "Paired comparisons", "Degenerate scenarios", "## Tracking",
-                    "Success by stratum"):
+    for section in ("## Leaderboard", "Methods by family", "Paired comparisons", "Degenerate scenarios",
+                    "## Tracking", "Valid share by stratum", "Why ok paths were rejected"):
         assert section in text
-    for f in ("table_methods.csv", "table_paired.csv", "table_degenerate.csv", "plan_time_box.png",
-              "paths_overlay.png", "curvature_profiles.png", "length_ratio.png", "clearance.png"):
+    for f in ("table_leaderboard.csv", "table_methods.csv", "table_reasons.csv", "table_paired.csv",
+              "table_degenerate.csv", "plan_time_box.png", "paths_overlay.png", "curvature_profiles.png",
+              "length_ratio.png", "clearance.png"):
         assert (tmp_path / f).stat().st_size > 0
     deg = pd.read_csv(tmp_path / "table_degenerate.csv")
     assert list(deg["scenario"]) == degenerate_names()
@@ -220,11 +222,12 @@ def test_report_writes_tables_figures_and_degenerate_outcomes(tmp_path):
     assert deg.loc[~np.array(has_obstacle), hm.RAISES].str.startswith("ok").all()
     mt = pd.read_csv(tmp_path / "table_methods.csv")
     raises = mt[(mt["method"] == hm.RAISES) & (mt["family"] == "single")]
-    assert (raises["error_pct"] == 100).all() and (raises["length_ratio_median_missing"] == raises["n"]).all()
+    assert (raises["error_pct"] == 100).all() and (raises["n_valid"] == 0).all()
+    assert raises["length_ratio_median"].isna().all()
     pt = pd.read_csv(tmp_path / "table_paired.csv")
     both = pt[(pt["family"] == "single") & (pt["A"] == "g2cbs-paper") & (pt["B"] == hm.POLYLINE)]
     assert len(both) == 1
-    assert both["n_both_ok"].iloc[0] + both["n_missing"].iloc[0] == 5
+    assert both["n_both_valid"].iloc[0] + both["n_one_valid"].iloc[0] + both["n_neither"].iloc[0] == 5
 
 
 def test_resume_refuses_a_different_row_config(tmp_path):
@@ -264,10 +267,12 @@ def test_a_plugin_metric_group_is_a_column_of_every_row_and_decides_validity(tmp
         few = df["n_pieces"] - 1 <= 2
         assert (df.loc[ok, "toy_few_joints"] == few[ok]).all()
         # the toy check decides validity beside the shipped ones, recomputed here from the flags
+        ends = ["start_pos_error", "end_pos_error", "start_heading_error", "end_heading_error"]
         shipped = ok & ~df["kappa_violation"].astype(bool) & ~df["safety_violation"].astype(bool) & \
-            ~df["collision"].astype(bool) & ~df["folds"].astype(bool) & \
-            (df[["start_pos_error", "end_pos_error", "start_heading_error", "end_heading_error"]] <= 1e-3).all(axis=1)
-        assert (valid_mask(df) == (shipped & few)).all()
+            ~df["collision"].astype(bool) & ~df["folds"].astype(bool) & df["route_following"].astype(bool) & \
+            (df[ends] <= 1e-3).all(axis=1) & (df[["max_position_gap", "max_heading_jump"]] <= 1e-6).all(axis=1) & \
+            (df["singular_points"] == 0)
+        assert (valid_mask(df) == (shipped & few)).all() and (df["valid"] == (shipped & few)).all()
         assert ((invalid_reasons(df).str.contains("toy")) == (ok & ~few)).all() and (ok & ~few).any()
         write_report(tmp_path, figures=False)
         mt = pd.read_csv(tmp_path / "table_methods.csv")
@@ -276,7 +281,7 @@ def test_a_plugin_metric_group_is_a_column_of_every_row_and_decides_validity(tmp
         for (label, fam, k), g in groups:
             row = mt[(mt["method"] == label) & (mt["family"] == fam) & (mt["kappa_max"] == k)]
             assert row["valid_pct"].item() == pytest.approx(100.0 * float((shipped & few)[g.index].mean()))
-        assert "`toy_few_joints` true (toy)" in (tmp_path / "summary.md").read_text()
+        assert "`toy`: `toy_few_joints` true" in (tmp_path / "summary.md").read_text()
     finally:
         plugins_bench.unregister_all()
 

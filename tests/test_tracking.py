@@ -433,21 +433,35 @@ def test_report_section_table_and_figures(tmp_path):
     res = get_method("g2cbs").plan(sc)
     assert res.status == "ok"
     m = track_metrics(res.path, sc)
-    rows = [dict(method="g2cbs", family="paper", scenario="paper-I", status="ok", params=json.dumps({}),
-                 **{f"track_{k}": v for k, v in m.items()}),
-            dict(method="g2cbs", family="random", scenario="r-1", status="infeasible", params="{}",
-                 **{f"track_{k}": math.nan for k in METRIC_KEYS})]
-    md = report_section(pd.DataFrame(rows), tmp_path)
-    assert "| g2cbs | 1 | 1 | 1/1 |" in md
+    rows = [dict(job_id="a", method="g2cbs", family="paper", scenario="paper-I", status="ok", valid=True,
+                 kappa_max=sc.kappa_max, params=json.dumps({}), **{f"track_{k}": v for k, v in m.items()}),
+            dict(job_id="b", method="g2cbs", family="random", scenario="r-1", status="infeasible", valid=False,
+                 kappa_max=0.01, params="{}", **{f"track_{k}": math.nan for k in METRIC_KEYS})]
+    md = report_section(pd.DataFrame(rows), tmp_path, paths={"a": res.path})
+    assert "| g2cbs | 1 | 1/1 |" in md and "**0 have κmax within what the vehicle can fly**" in md
+    assert md.index("### Paths beyond the vehicle") < md.index("Vehicle `remus100`")
     assert f"{m['max_cte']:.2f}" in md
     assert "tracking-paper-I.png" in md
     assert (tmp_path / "tracking-paper-I.png").stat().st_size > 10_000
-    assert (tmp_path / "tracking-paper-I-flyable.png").exists()
-    assert "curvature the vehicle can fly" in md and "| paper-I |" in md
+    # the same row at a curvature the vehicle can fly comes first, under its own heading
+    rows[0]["kappa_max"] = 0.05
+    md_fly = report_section(pd.DataFrame(rows), tmp_path, paths={"a": res.path})
+    assert md_fly.index("### Paths the vehicle can fly") < md_fly.index("Vehicle `remus100`")
+    assert "### Paths beyond" not in md_fly
     # without tracking columns the section says so instead of inventing numbers
     md2 = report_section(pd.DataFrame([dict(method="g2cbs", family="paper", scenario="paper-I", status="ok")]),
-                         tmp_path, flyable=False)
+                         tmp_path)
     assert "tracking was off" in md2
+
+
+def test_the_flyable_study_replans_the_scaled_cases(tmp_path):
+    from benchmark.report.flyable import flyable_md, flyable_rows
+
+    rows = flyable_rows([("g2cbs", "g2cbs", {})], tmp_path)
+    assert [r[0] for r in rows] == ["paper-I", "paper-II", "paper-III", "paper-IV", "paper-V"]
+    assert (tmp_path / "tracking-paper-I-flyable.png").stat().st_size > 10_000
+    md = "\n".join(flyable_md(rows, TrackConfig()))
+    assert "curvature the vehicle can fly" in md and "| paper-I |" in md
 
 
 def test_the_simulation_never_imports_the_report_or_the_harness():

@@ -18,7 +18,7 @@ from benchmark.plugins import import_modules
 from scenarios import ScenarioError
 from scenarios.families import family_names, get_family
 
-__all__ = ["DEFAULT_CONFIG", "ConfigError", "load_config", "merge", "normalise"]
+__all__ = ["DEFAULT_CONFIG", "ConfigError", "load_config", "merge", "normalise", "metric_settings_of"]
 
 
 class ConfigError(ValueError):
@@ -49,6 +49,8 @@ def _metrics(cfg: dict) -> None:
     given = cfg["metrics"]
     if not isinstance(given, dict):
         raise ConfigError(f"[metrics] must be a table, got {given!r}")
+    if given.get("corridor") is not None:  # (a normalised config holds the setting's default, None)
+        raise ConfigError("the route corridor is set as [route] corridor, not in [metrics]")
     try:
         cfg["metrics"] = metric_settings(**given)
     except ValueError as e:
@@ -119,6 +121,9 @@ def normalise(cfg: dict) -> dict:
     for v in cfg["variants"]:
         if not isinstance(v, dict) or "method" not in v or set(v) - {"method", "params"}:
             raise ConfigError(f"a variant is {{method = NAME, params = {{...}}}}, got {v!r}")
+    w = cfg["route"]["corridor"]
+    if w != "auto" and (isinstance(w, bool) or not isinstance(w, (int, float)) or not (0.0 <= w < float("inf"))):
+        raise ConfigError(f"route.corridor must be \"auto\" or a finite number >= 0 (m), got {w!r}")
     tl = cfg["time_limit"]
     if tl is not None and not (isinstance(tl, (int, float)) and tl > 0):
         raise ConfigError(f"time_limit must be a number > 0 (s), got {tl!r}")
@@ -136,3 +141,10 @@ def load_config(path: str | FsPath | None = None) -> dict:
     except tomllib.TOMLDecodeError as e:
         raise ConfigError(f"config file {str(path)!r} is not valid TOML: {e}") from None
     return normalise(data)
+
+
+def metric_settings_of(cfg: dict) -> dict:
+    """The metric settings a worker grades with: ``[metrics]``, and the corridor of ``[route]`` (None for
+    "auto")."""
+    w = cfg["route"]["corridor"]
+    return dict(cfg["metrics"], corridor=None if w == "auto" else float(w))

@@ -21,7 +21,6 @@ per job, the records written with the job's last row.
 
 from __future__ import annotations
 
-import math
 import os
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
@@ -65,14 +64,11 @@ def _line_floats(p: Line) -> list[float]:
 
 
 def _line(f: list[float]) -> Line:
-    # the state the constructor leaves, set from the stored floats (the constructor would recompute the
-    # direction or the end point, and a segment built along a known direction keeps both as given)
+    # the Line's one state layout (``Line._assign``) set from the stored floats: the constructor would recompute
+    # the direction or the end point, and a segment built along a known direction keeps both as given
     x0, y0, x1, y1, ux, uy, length = (float(v) for v in f)
     p = Line.__new__(Line)
-    p._f = (x0, y0, x1, y1, ux, uy)
-    p._arr = None
-    p._length = length
-    p._heading = math.atan2(uy, ux)
+    p._assign(x0, y0, x1, y1, ux, uy, length)
     return p
 
 

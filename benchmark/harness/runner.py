@@ -23,7 +23,7 @@ import numpy as np
 import pandas as pd
 
 from . import manifest as mf
-from .config import ConfigError, normalise
+from .config import ConfigError, metric_settings_of, normalise
 from .dispatch import DISPATCH, chunked, collect_orphans
 from .jobs import Job, MethodSpec, build_jobs, resolve_methods
 from .pathstore import PATHS_FILE, write_paths_file
@@ -51,7 +51,8 @@ def _settings(cfg: dict, orphan_dir: str, backend: str) -> WorkerSettings:
     t = cfg["timing"]
     timing = TimingSettings(warmup=int(t["warmup"]), repeats=int(t["repeats"]), min_repeats=int(t["min_repeats"]),
                             budget=float(t["budget"]), time_limit=cfg["time_limit"], grace=float(t["grace"]))
-    return WorkerSettings(timing=timing, metrics=dict(cfg["metrics"]), max_path_points=int(cfg["paths"]["max_points"]),
+    return WorkerSettings(timing=timing, metrics=metric_settings_of(cfg),
+                          max_path_points=int(cfg["paths"]["max_points"]),
                           orphan_dir=orphan_dir, hard_kill=backend == "loky",
                           python_path=tuple(os.path.abspath(p) for p in cfg["python_path"]),
                           imports=tuple(cfg["imports"]), backend=backend)
@@ -70,7 +71,7 @@ def _fix_lists(df: pd.DataFrame) -> pd.DataFrame:
 
 
 #: config keys that change what a row contains; a resumed run must agree with the first on all of them
-_ROW_KEYS = ("seed", "replicates", "track", "timing", "metrics", "tracking", "paths", "time_limit")
+_ROW_KEYS = ("seed", "replicates", "track", "timing", "metrics", "route", "tracking", "paths", "time_limit")
 
 
 def _check_resumable(manifest_path, cfg) -> None:

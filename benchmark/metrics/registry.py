@@ -33,7 +33,8 @@ __all__ = ["MetricError", "Column", "Check", "MetricGroup", "MODULES", "CORE_SET
            "groups", "group", "columns", "column", "setting_defaults", "DTYPES"]
 
 #: the groups shipped with the package, in column order (modules of ``benchmark.metrics``)
-MODULES: tuple[str, ...] = ("size", "curvature", "continuity", "clearance", "ends", "route", "folds")
+MODULES: tuple[str, ...] = ("size", "curvature", "continuity", "clearance", "route_fidelity", "ends", "route",
+                           "folds")
 
 #: settings every group may read through the context: ``step`` (m), the largest arc-length spacing of
 #: ``MetricContext.samples``

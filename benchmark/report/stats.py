@@ -37,7 +37,10 @@ def wilson(k: int, n: int, z: float = Z95) -> tuple[float, float]:
     z2 = z * z
     centre = (k + z2 / 2.0) / (n + z2)
     half = z * math.sqrt(k * (n - k) / n + z2 / 4.0) / (n + z2)
-    return max(0.0, centre - half), min(1.0, centre + half)
+    # at k = 0 (k = n) the lower (upper) end is exactly 0 (1): centre and half-width cancel in exact arithmetic
+    lo = 0.0 if k == 0 else max(0.0, centre - half)
+    hi = 1.0 if k == n else min(1.0, centre + half)
+    return lo, hi
 
 
 def attempted(df: pd.DataFrame) -> pd.DataFrame:
