@@ -241,14 +241,21 @@ def test_kappa_level_only_where_it_changes_the_ranking():
     same = [(m, "f", i, k, "ok", ok, 1.0) for i in range(4) for k in (0.5, 1.0)
             for m, ok in (("a", True), ("b", i < 2))]
     assert set(leaderboard(_rows(same))["kappa_max"]) == {"all"}
-    # a wins overall, but b wins at kappa 1.0
-    flip = ([("a", "f", i, 0.5, "ok", True, 1.0) for i in range(8)] +
-            [("b", "f", i, 0.5, "ok", False, 1.0) for i in range(8)] +
-            [("a", "f", i, 1.0, "ok", i < 1, 1.0) for i in range(3)] +
-            [("b", "f", i, 1.0, "ok", True, 1.0) for i in range(3)])
+    # a wins overall, but b wins at kappa 1.0, clearly (intervals apart)
+    flip = ([("a", "f", i, 0.5, "ok", True, 1.0) for i in range(40)] +
+            [("b", "f", i, 0.5, "ok", False, 1.0) for i in range(40)] +
+            [("a", "f", i, 1.0, "ok", i < 1, 1.0) for i in range(12)] +
+            [("b", "f", i, 1.0, "ok", True, 1.0) for i in range(12)])
     lb = leaderboard(_rows(flip))
     assert list(lb["kappa_max"]) == ["all", "all", "0.5", "0.5", "1", "1"]
     assert list(lb.loc[lb["kappa_max"] == "1", "method"]) == ["b", "a"]
-    assert lb.loc[lb["kappa_max"] == "1", "small"].all()
-    assert not ranking_changes([{"method": "a", "valid_pct": 50.0}, {"method": "b", "valid_pct": 50.0}],
-                               {1.0: [{"method": "a", "valid_pct": 10.0}, {"method": "b", "valid_pct": 90.0}]})
+    assert not lb.loc[lb["kappa_max"] == "1", "small"].any()
+    # the same reversal on 3 scenarios is within chance: no second level
+    few = flip[:80] + [("a", "f", i, 1.0, "ok", i < 1, 1.0) for i in range(3)] + \
+        [("b", "f", i, 1.0, "ok", True, 1.0) for i in range(3)]
+    assert set(leaderboard(_rows(few))["kappa_max"]) == {"all"}
+
+    def r(m, pct, lo, hi):
+        return {"method": m, "valid_pct": pct, "valid_lo": lo, "valid_hi": hi}
+    assert not ranking_changes([r("a", 50.0, 40, 60), r("b", 50.0, 40, 60)],
+                               {1.0: [r("a", 10.0, 5, 15), r("b", 90.0, 85, 95)]})  # a tie orders nothing

@@ -16,9 +16,9 @@ import numpy as np  # noqa: E402
 from methods import get_method  # noqa: E402
 from scenarios import Scenario, load_case  # noqa: E402
 
-__all__ = ["plot_case", "plot_scenario"]
+from . import palette  # noqa: E402
 
-_COLOURS = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown"]
+__all__ = ["plot_case", "plot_scenario"]
 
 
 def plot_scenario(scenario: Scenario, file: str | FsPath, methods: Sequence[str] = ("g2cbs-paper",),
@@ -28,14 +28,14 @@ def plot_scenario(scenario: Scenario, file: str | FsPath, methods: Sequence[str]
     results = {}
     fig, (ax, axk) = plt.subplots(2, 1, figsize=(8, 8.5), gridspec_kw={"height_ratios": [2.2, 1]})
     W = scenario.waypoints
-    ax.plot(W[:, 0], W[:, 1], "k--", lw=0.9, label="route")
-    ax.plot(W[:, 0], W[:, 1], "ks", ms=4)
+    ax.plot(W[:, 0], W[:, 1], "--", color=palette.ROUTE, lw=0.9, label="route")
+    ax.plot(W[:, 0], W[:, 1], "s", color=palette.ROUTE, ms=4)
     for o in scenario.obstacles:
-        ax.add_patch(plt.Circle(o.center, o.radius, color="0.55", alpha=0.6, lw=0))
-        ax.add_patch(plt.Circle(o.center, o.safety_radius, fill=False, ls="--", color="0.35", lw=0.9))
+        ax.add_patch(plt.Circle(o.center, o.radius, color=palette.OBSTACLE, alpha=0.6, lw=0))
+        ax.add_patch(plt.Circle(o.center, o.safety_radius, fill=False, ls="--", color=palette.SAFETY, lw=0.9))
     kmax = scenario.kappa_max
-    for i, name in enumerate(methods):
-        colour = _COLOURS[i % len(_COLOURS)]
+    for name in methods:
+        colour = palette.colour(name)  # the colour the report gives this method
         res = get_method(name).plan(scenario)
         results[name] = res
         iw = res.info.get("intermediate_waypoints") if res.info else None

@@ -48,7 +48,7 @@ def _save(fig, out: FsPath, name: str) -> str:
     return name
 
 
-def _box(df, col, title, ylabel, fname, out, scale="linear", linthresh=1.0):
+def _box(df, col, title, ylabel, fname, out, scale="linear", linthresh=1.0, bottom=None):
     d = df[valid_of(df)]
     labels = _labels(df)
     data = [pd.to_numeric(d.loc[d["method_label"] == m, col], errors="coerce").dropna().to_numpy() for m in labels]
@@ -65,6 +65,8 @@ def _box(df, col, title, ylabel, fname, out, scale="linear", linthresh=1.0):
         ax.set_yscale("symlog", linthresh=linthresh)
     elif scale == "log":
         ax.set_yscale("log")
+    if bottom is not None:
+        ax.set_ylim(bottom=bottom)
     ax.set_title(title, fontsize=10)
     ax.set_ylabel(ylabel)
     ax.grid(True, alpha=0.3)
@@ -123,12 +125,12 @@ def scenario_of(row):
 
 
 def draw_scene(ax, sc) -> None:
-    """Route (dashed, waypoints marked), obstacles (filled) and safety circles (dotted) on ``ax``."""
+    """Route (dashed, waypoints marked), obstacles (filled) and safety circles (thin outline) on ``ax``."""
     W = sc.waypoints
     ax.plot(W[:, 0], W[:, 1], "--", color=palette.ROUTE, lw=0.8, marker="o", ms=2.5, label="route")
     for o in sc.obstacles:
         ax.add_patch(plt.Circle(o.center, o.radius, color=palette.OBSTACLE, alpha=0.6, lw=0))
-        ax.add_patch(plt.Circle(o.center, o.safety_radius, fill=False, ls=":", color=palette.SAFETY))
+        ax.add_patch(plt.Circle(o.center, o.safety_radius, fill=False, lw=0.8, color=palette.SAFETY))
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
@@ -236,6 +238,7 @@ def _time_vs_excess(df, out):
                         label=f"{m} (n={len(gm)})")
         ax.set_xscale("log")
         ax.set_yscale("symlog", linthresh=0.01)
+        ax.set_ylim(bottom=0.0)  # an excess is never negative
         ax.set_title(fam, fontsize=9)
         ax.set_xlabel(f"{'first' if tcol == 'plan_time_first' else 'repeated'} plan time (ms), median, IQR")
         ax.set_ylabel("excess (m), median, IQR")
@@ -318,7 +321,7 @@ def write_figures(df: pd.DataFrame, out: FsPath, paths: dict, ref_paths: dict | 
         _box(att, "length_ratio", "length ratio (path / route), valid paths", "length / route length",
              "length_ratio.png", out),
         _box(att, "clearance_safety", "clearance to the safety circles, valid paths (symlog scale: linear "
-             "below 1 m)", "clearance (m)", "clearance.png", out, scale="symlog", linthresh=1.0),
+             "below 0.01 m)", "clearance (m)", "clearance.png", out, scale="symlog", linthresh=0.01, bottom=-0.002),
     ]
     names += list(_overlay(att, paths, representative(att, paths), out))
     names += [_strata(att, out, strata_labels), _time_vs_excess(att, out), _excess_ecdf(att, out),

@@ -11,7 +11,8 @@ than ``SMALL`` scenarios is marked ``small``.
 
 kappa_max is a second level only where it changes the ranking: a family gets one row per method and
 kappa_max, below its own rows, when some pair of methods is ordered one way by valid % over the family and
-the other way at some kappa_max.
+the other way at some kappa_max, with their 95 % intervals at that kappa_max apart (a reversal the sample
+shows, not one of a few scenarios that chance gives).
 """
 
 from __future__ import annotations
@@ -68,12 +69,15 @@ def _sorted(rows: list[dict]) -> list[dict]:
 
 def ranking_changes(family_rows: list[dict], kappa_rows: dict[float, list[dict]]) -> bool:
     """Whether some pair of methods is ordered one way by valid % over the family and strictly the other way
-    at some kappa_max (ties order nothing)."""
+    at some kappa_max, where their Wilson intervals (``valid_lo``, ``valid_hi``) do not overlap (ties order
+    nothing)."""
     fam = {r["method"]: r["valid_pct"] for r in family_rows}
     for rows in kappa_rows.values():
-        at = {r["method"]: r["valid_pct"] for r in rows}
+        at = {r["method"]: r for r in rows}
         for a, b in combinations(sorted(set(fam) & set(at)), 2):
-            if (fam[a] - fam[b]) * (at[a] - at[b]) < 0:
+            ra, rb = at[a], at[b]
+            apart = ra["valid_lo"] > rb["valid_hi"] or rb["valid_lo"] > ra["valid_hi"]
+            if apart and (fam[a] - fam[b]) * (ra["valid_pct"] - rb["valid_pct"]) < 0:
                 return True
     return False
 
