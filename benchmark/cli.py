@@ -115,7 +115,7 @@ def _list(args=None) -> int:
                                         + ", ".join(f"{k}={v}" for k, v in fam.defaults.items())))
     print("metric groups (columns of every row; [decides validity: label]):")
     for g in registry.groups():
-        verdict = f" [decides validity: {g.invalid_reason}]" if g.decides_validity else ""
+        verdict = f" [decides validity: {', '.join(r for r, _ in g.verdicts)}]" if g.decides_validity else ""
         print(f"  {g.name}: {g.doc}{verdict}; " + ", ".join(f"{c.name} ({c.unit})" for c in g.columns))
     return 0
 

@@ -31,6 +31,7 @@ def test_list_shows_methods_parameters_and_families(capsys):
     for g in registry.groups():  # every metric group, with what it decides
         assert f"  {g.name}: {g.doc}" in out
     assert "curvature against kappa_max [decides validity: kappa]" in out and "max_kappa (1/m)" in out
+    assert "[decides validity: gap, corner]" in out and "[decides validity: route]" in out
 
 
 def test_flags_override_the_config_file(tmp_path):
