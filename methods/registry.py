@@ -21,6 +21,9 @@ REGISTRY: dict[str, str] = {
     "dubins-fillet": "methods.dubins.fillet:DubinsFillet",
     "casadi-bspline": "methods.spline.casadi:CasadiBSpline",
     "convex-bspline": "methods.spline.convex:ConvexBSpline",
+    "ompl-rrtstar": "methods.peers.ompl:OMPLRRTstar",
+    "ompl-bitstar": "methods.peers.ompl:OMPLBITstar",
+    "clothoid-g2": "methods.peers.clothoid:ClothoidG2",
 }
 _LOADED: dict[str, type[Method]] = {}
 

@@ -1,4 +1,4 @@
-"""A path: consecutive pieces (lines, arcs, Béziers) parametrised by total arc length (metres)."""
+"""A path: consecutive pieces (lines, arcs, Béziers, clothoids) parametrised by total arc length (metres)."""
 
 from __future__ import annotations
 
@@ -11,12 +11,13 @@ import numpy as np
 
 from .arc import Arc
 from .bezier import Bezier, CubicBezier
+from .clothoid import Clothoid
 from .line import Line
 from .piece import GeometryError, Piece, wrap_angle
 
 __all__ = ["Path", "Joint"]
 
-_PIECE_TYPES = frozenset({Line, Arc, Bezier, CubicBezier})
+_PIECE_TYPES = frozenset({Line, Arc, Bezier, CubicBezier, Clothoid})
 
 
 @dataclass(frozen=True)
