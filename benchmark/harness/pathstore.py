@@ -9,7 +9,8 @@ later without re-planning. Kinds (frame and units of ``methods.geometry``: m, ra
 * ``line``: x0, y0, x1, y1, ux, uy, length (end points, unit direction, length as the piece holds them);
 * ``arc``: cx, cy, radius, start_angle, sweep;
 * ``bezier`` / ``cubic`` (a ``CubicBezier``): ox, oy, angle, then the control points in the piece's local
-  frame (world = origin + R(angle) local), x and y alternating.
+  frame (world = origin + R(angle) local), x and y alternating;
+* ``clothoid``: x0, y0, heading, curvature, rate, length (``Clothoid.params``).
 
 Another piece type is stored once its codec is registered (``register_piece_codec``); a path with a piece of
 no known kind is not stored (its row says so: ``exact_path`` False).
@@ -32,6 +33,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from methods.geometry import Arc, Bezier, CubicBezier, Line, Path, Piece
+from methods.geometry.clothoid import Clothoid
 
 __all__ = ["PathStoreError", "PieceCodec", "ROLES", "register_piece_codec", "encode_path", "decode_path",
            "records", "write_paths_shard", "assemble_paths", "write_paths_file", "load_paths", "PATHS_FILE"]
@@ -95,11 +97,17 @@ def _bezier_of(cls: type) -> Callable[[list[float]], Bezier]:
     return decode
 
 
+def _clothoid(f: list[float]) -> Clothoid:
+    x0, y0, heading, k0, dk, length = (float(v) for v in f)
+    return Clothoid((x0, y0), heading, k0, dk, length)
+
+
 _CODECS: list[PieceCodec] = [
     PieceCodec("line", Line, _line_floats, _line),
     PieceCodec("arc", Arc, _arc_floats, _arc),
     PieceCodec("cubic", CubicBezier, _bezier_floats, _bezier_of(CubicBezier)),
     PieceCodec("bezier", Bezier, _bezier_floats, _bezier_of(Bezier)),
+    PieceCodec("clothoid", Clothoid, lambda p: list(p.params), _clothoid),
 ]
 
 

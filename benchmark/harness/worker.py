@@ -19,6 +19,7 @@ import os
 import socket
 import sys
 import time
+from collections import OrderedDict
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from typing import Any
@@ -59,6 +60,9 @@ _METHODS: dict[tuple[str, str], tuple[Any, float, str]] = {}
 _IMPORTED: set[str] = set()
 #: per worker process: (method, params_json) -> duration (s) of its last timed plan call
 _LAST: dict[tuple[str, str], float] = {}
+#: per worker process: scenario identity (family, seed, index, overrides, corridor) -> (Reference | None, error)
+_REFERENCES: OrderedDict[tuple, tuple[Any, str]] = OrderedDict()
+_REFERENCES_MAX = 4096
 
 
 def _short(e: BaseException | str) -> str:
@@ -202,6 +206,48 @@ def _instance(job: Job, settings: WorkerSettings, guard, dead):
         dead["message"] = f"plan exceeded the {limit} s limit (stuck; worker replaced)"
 
 
+def _reference(job: Job, settings: WorkerSettings, sc: Scenario) -> tuple[Any, str]:
+    """The physical reference of the job's scenario (``benchmark.reference``), computed once per scenario per
+    worker process (cached by the scenario's identity: family, seed, index, overrides, corridor), under the
+    job's time limit: (Reference, "") or (None, why there is none)."""
+    corridor = settings.metrics.get("corridor")
+    key = (job.family, int(job.seed), int(job.index), job.overrides_json, corridor)
+    if key in _REFERENCES:
+        _REFERENCES.move_to_end(key)
+        return _REFERENCES[key]
+    from benchmark.reference import reference
+
+    try:
+        out = (call_with_limit(lambda: reference(sc, corridor), settings.timing.time_limit), "")
+    except JobTimeout:
+        out = (None, f"reference exceeded the {settings.timing.time_limit} s limit")
+    except Exception as e:  # noqa: BLE001 - a reference failure must not lose the method's row
+        out = (None, "reference failed: " + _short(e))
+    _REFERENCES[key] = out
+    if len(_REFERENCES) > _REFERENCES_MAX:
+        _REFERENCES.popitem(last=False)
+    return out
+
+
+def _reference_columns(row: dict[str, Any], job: Job, settings: WorkerSettings, sc: Scenario) -> None:
+    """The reference columns of a row (``benchmark.reference.REFERENCE_COLUMNS`` and ``reference_error``), and the
+    reference's witness path handed to the path store beside an ok path."""
+    from benchmark.reference import REFERENCE_COLUMNS, reference_columns
+
+    ref, err = _reference(job, settings, sc)
+    if ref is None:
+        row.update({c: (None if u == "bool" else "" if c == "reference_kind" else math.nan)
+                    for c, u in REFERENCE_COLUMNS.items()}, reference_error=err)
+        return
+    length = row.get("length") if row.get("status") == "ok" else None
+    row.update(reference_columns(sc, ref, row["status"], length), reference_error="")
+    if row.get("status") == "ok" and ref.path is not None and PATHS_KEY in row:
+        try:
+            row[PATHS_KEY].append(("reference", encode_path(ref.path)))
+        except PathStoreError:
+            pass
+
+
 def _store(row: dict[str, Any], job: Job, path) -> None:
     """Hand the ok path to the shard writer exactly (``exact_path`` says whether its pieces have a stored
     form)."""
@@ -269,7 +315,9 @@ def run_job(job: Job, settings: WorkerSettings) -> dict[str, Any]:
     except Exception as e:  # noqa: BLE001 - a broken skip hook is the method's error, not the run's
         return error_row(job, "error", "skip() failed: " + _short(e), settings, sc)
     if reason:
-        return failed("skipped", str(reason))
+        r = failed("skipped", str(reason))
+        _reference_columns(r, job, settings, sc)
+        return r
     row = _identity(job, settings)
     row.update(scenario_columns(sc))
     try:
@@ -285,6 +333,7 @@ def run_job(job: Job, settings: WorkerSettings) -> dict[str, Any]:
             return failed("error", _short(e))
         row.update(setup_time=setup_time, **timing)
         _grade(row, job, settings, sc, result, guard)
+        _reference_columns(row, job, settings, sc)
     finally:
         if guard is not None:
             Watchdog.get().disarm()
