@@ -48,8 +48,9 @@ def route_rule(man: dict) -> str:
     w = ("the scenario's largest safety radius (1/κmax without obstacles)" if corridor in ("auto", None)
          else f"{corridor} m (config `route.corridor`)")
     return ("Route fidelity: every interior route waypoint farther than R + 3/κmax from every safety circle "
-            "(radius R) must be passed within cut(γ, κmax) + w + 1e-6 m, where cut is the exact distance from a "
-            "corner of deflection γ to the G2CBS curve with eq. (19)'s minimum d (≈ 0.5089 tan²(γ/2)/κmax) and "
+            "(radius R) must be passed within cut(γ, κmax) + w + 1e-6 m, in route order, where cut is the exact "
+            "distance from a corner of deflection γ to the G2CBS curve with eq. (19)'s minimum d (≈ 0.5089 "
+            "tan²(γ/2)/κmax) and "
             f"w, the corridor half-width, is {w}. A path that skips a survey lane misses the lane ends by the "
             "lane spacing and is invalid.")
 
