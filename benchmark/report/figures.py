@@ -255,34 +255,45 @@ def _excess_ecdf(df, out, floor: float = 1e-6):
     if "length_excess" not in df:
         return None
     d = df[valid_of(df)]
-    fig, ax = plt.subplots(figsize=(7, 4))
+    kind = d["reference_kind"] if "reference_kind" in d else pd.Series("bound", index=d.index)
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4), sharey=True)
     drawn = False
-    for m, g in d.groupby("method_label"):
-        e = pd.to_numeric(g["length_excess"], errors="coerce").dropna().to_numpy()
-        if not len(e):
-            continue
-        e = np.sort(np.maximum(e, floor))
-        ax.step(e, np.arange(1, len(e) + 1) / len(e), where="post", color=palette.colour(m),
-                label=f"{m} (n={len(e)}, {int(np.sum(e <= floor))} at or below {floor:g} m)")
-        drawn = True
+    for ax, which in zip(axes, ("exact", "bound"), strict=True):
+        for m, g in d[kind == which].groupby("method_label"):
+            e = pd.to_numeric(g["length_excess"], errors="coerce").dropna().to_numpy()
+            if not len(e):
+                continue
+            e = np.sort(np.maximum(e, floor))
+            ax.step(e, np.arange(1, len(e) + 1) / len(e), where="post", color=palette.colour(m),
+                    label=f"{m} (n={len(e)}; {int(np.sum(e <= floor))} ≤ {floor:g} m)")
+            drawn = True
+        ax.set_xscale("log")
+        ax.set_xlabel(f"length − reference length (m; below {floor:g} m drawn at {floor:g})")
+        ax.set_title("reference exact: the excess is the distance from the optimum" if which == "exact" else
+                     "reference a lower bound: the excess over-states the distance from the optimum", fontsize=9)
+        ax.grid(True, alpha=0.3, which="both")
+        ax.legend(fontsize=6, loc="upper left", frameon=False)
+    axes[0].set_ylabel("share of valid paths (ECDF)")
     if not drawn:
         plt.close(fig)
         return None
-    ax.set_xscale("log")
-    ax.set_xlabel(f"length − reference length (m; values below {floor:g} m drawn at {floor:g})")
-    ax.set_ylabel("share of valid paths (ECDF)")
-    ax.set_title("length excess over the physical reference", fontsize=10)
-    ax.grid(True, alpha=0.3, which="both")
-    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0), frameon=False)
+    fig.suptitle("length excess over the physical reference, valid paths", fontsize=10)
+    fig.tight_layout()
     return _save(fig, out, "length_excess_ecdf.png")
 
 
 def _worst_excess(df, paths, ref_paths, out):
+    """Each method's valid path of largest excess over an exact reference (over a bound when the method has
+    no valid path with an exact one), beside the reference witness."""
     if "length_excess" not in df:
         return None
     d = df[valid_of(df)].assign(_ex=lambda t: pd.to_numeric(t["length_excess"], errors="coerce"))
     d = d[d["_ex"].notna() & d["job_id"].isin(paths.keys())]
-    worst = d.sort_values("_ex", ascending=False).groupby("method_label", sort=True).head(1)
+    if "reference_kind" in d:
+        d = d.assign(_exact=(d["reference_kind"] == "exact").astype(int))
+    else:
+        d = d.assign(_exact=0)
+    worst = d.sort_values(["_exact", "_ex"], ascending=False).groupby("method_label", sort=True).head(1)
     if worst.empty:
         return None
     worst = worst.sort_values("method_label")
@@ -300,7 +311,8 @@ def _worst_excess(df, paths, ref_paths, out):
         ref = ref_paths.get(r["job_id"])
         if ref is not None:
             q = ref.sample(max(ref.length / 1500.0, 1e-3))
-            ax.plot(q[:, 0], q[:, 1], color=palette.REFERENCE, lw=0.9, ls="-.", label="reference witness")
+            ax.plot(q[:, 0], q[:, 1], color=palette.REFERENCE, lw=0.9, ls="-.",
+                    label=f"reference witness ({ref.length:.2f} m; a feasible path, not the optimum)")
         ax.set_title(f"{m} on {sc.name}: excess {r['_ex']:.3g} m over {r['length_ref']:.2f} m "
                      f"({r.get('reference_kind', '?')})", fontsize=8)
         ax.legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.0, 1.0), frameon=False)

@@ -4,7 +4,8 @@ top of ``summary.md``).
 Per row, over the scenarios the method attempted (skipped ones counted apart): valid % with its 95 % Wilson
 interval; false-infeasible count (the method said infeasible or failed although the physical reference found
 a feasible path; when the run has the reference columns); over its valid paths: length excess over the
-reference (median, p90; m), over the best valid path of the same scenario in the run (median, p90; m),
+reference (median, p90; m; with the share of those references that are exact, the others being lower bounds
+that over-state the excess), over the best valid path of the same scenario in the run (median, p90; m),
 clearance margin to the safety circles (median, m), route departure length (median, max; m), plan time on a
 new scenario (``plan_time_first``, median) and repeated (median, p95), the share that is G2. A group of fewer
 than ``SMALL`` scenarios is marked ``small``.
@@ -45,6 +46,9 @@ def _row(g: pd.DataFrame, valid: pd.Series, excess_best: pd.Series, skipped: int
     if "length_excess" in g:
         r["excess_ref_median"], r["excess_ref_n"] = quantile(v["length_excess"], 0.5)
         r["excess_ref_p90"], _ = quantile(v["length_excess"], 0.9)
+        has = pd.to_numeric(v["length_excess"], errors="coerce").notna()
+        kinds = v.loc[has, "reference_kind"] if "reference_kind" in v else pd.Series(dtype=object)
+        r["excess_ref_exact_pct"] = 100.0 * float((kinds == "exact").mean()) if len(kinds) else math.nan
     r["excess_best_median"], r["excess_best_n"] = quantile(excess_best[v.index], 0.5)
     r["excess_best_p90"], _ = quantile(excess_best[v.index], 0.9)
     r["clearance_median"], r["clearance_n"] = quantile(v["clearance_safety"], 0.5)

@@ -62,7 +62,9 @@ def _leaderboard_md(lb: pd.DataFrame, man: dict, ref_note: str) -> list[str]:
              f"and it passes every check of the harness, the same for every method ({rules}). Shares are of the "
              "scenarios the method attempted (the count `n`; scenarios outside a method's declared scope are "
              "`skipped` and in no share), with their 95 % Wilson interval; every other statistic is over the "
-             f"valid paths (`valid`). † marks a group of fewer than {SMALL} scenarios.", "", route_rule(man), ""]
+             f"valid paths (`valid`). The excess over the physical reference is the distance from the optimum "
+             f"where the reference is exact; where it is a lower bound (marked) it over-states that distance. "
+             f"† marks a group of fewer than {SMALL} scenarios.", "", route_rule(man), ""]
     if ref_note:
         lines += [ref_note, ""]
     if lb.empty:
@@ -85,8 +87,11 @@ def _leaderboard_md(lb: pd.DataFrame, man: dict, ref_note: str) -> list[str]:
             cells += [fmt(r["false_infeasible"])] if has_fi else []
             if has_ref:
                 ref = _pair(r["excess_ref_median"], r["excess_ref_p90"])
-                if r["excess_ref_n"] != r["n_valid"] and ref != "–":
-                    ref += f" (n={int(r['excess_ref_n'])})"
+                if ref != "–":
+                    notes = [] if r["excess_ref_n"] == r["n_valid"] else [f"n={int(r['excess_ref_n'])}"]
+                    ex = r.get("excess_ref_exact_pct", math.nan)
+                    notes += ["bound" if ex == 0 else f"{ex:.3g} % exact"] if ex == ex and ex < 100 else []
+                    ref += f" ({', '.join(notes)})" if notes else ""
                 cells.append(ref)
             cells += [_pair(r["excess_best_median"], r["excess_best_p90"]), fmt(r["clearance_median"])]
             cells += [_pair(r["departure_median"], r["departure_max"])] if has_dep else []
