@@ -151,7 +151,8 @@ def test_a_runs_stored_paths_give_back_every_metric_of_its_rows(tmp_path):
         for c in METRIC_COLUMNS:
             a, b = m[c], r[c]
             assert a == b or (isinstance(a, float) and math.isnan(a) and math.isnan(b)), (r["method"], c, a, b)
-    assert load_paths(tmp_path, role="reference") == {}
+    # the reference witnesses sit beside ok paths only
+    assert set(load_paths(tmp_path, role="reference")) <= set(ok["job_id"])
     with pytest.raises(PathStoreError, match="role"):
         load_paths(tmp_path, role="nope")
     # an interrupted run has no paths.parquet: the paths come from the shards

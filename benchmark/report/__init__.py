@@ -8,7 +8,8 @@ tables: ``benchmark.report.tables`` (``table_methods.csv``, ``table_reasons.csv`
 ``benchmark.report.figures``; the tracking section: ``benchmark.report.tracking``; one colour per method:
 ``benchmark.report.palette``. Column names, units and validity: the metric registry
 (``benchmark.metrics.registry``). Statistics: ``benchmark.report.stats`` (success = valid; lengths, times and
-clearances over valid rows; skipped rows in no share).
+clearances over valid rows; skipped rows in no share). HTML: ``summary.html`` (``benchmark.report.html``) and
+the scenario pages (``benchmark.report.scenario_page``), written by ``benchmark.report.pages``.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from pathlib import Path as FsPath
 
 import pandas as pd
 
+from benchmark.harness.progress import stage
 from benchmark.plugins import import_modules
 
 from .leaderboard import leaderboard
@@ -96,27 +98,38 @@ def _reference_note(df: pd.DataFrame) -> str:
     return text
 
 
-def write_report(run_dir: str | FsPath, figures: bool = True) -> FsPath:
-    """Write the tables, figures and ``summary.md`` of a run from its directory only; returns the summary's
-    path."""
+def write_report(run_dir: str | FsPath, figures: bool = True, html: bool = True, progress: bool = False,
+                 replan: bool = False) -> FsPath:
+    """Write the tables, figures, ``summary.md`` and (``html``) ``summary.html`` with the scenario pages of
+    the report's sample (``benchmark.report.pages``) from the run directory only; returns the path of
+    ``summary.md``. ``replan``: plan again a sample row whose path the run did not store (a run made before
+    the path store; off by default: the report reads the run). ``progress`` prints each stage and its time."""
     out = FsPath(run_dir)
-    df = load_runs(out)
-    try:
-        man = json.loads((out / "manifest.json").read_text())
-    except (OSError, ValueError):
-        man = {}
-    _plugins(man)
-    tables = {"leaderboard": leaderboard(df), "methods": method_table(df), "reasons": reasons_table(df),
-              "paired": paired_table(df), "degenerate": degenerate_table(df), "strata": strata_table(df)}
-    for name in TABLES:
-        tables[name].to_csv(out / f"table_{name}.csv", index=False)
-    paths = _paths(out, "method")
+    with stage("reading the run", enabled=progress):
+        df = load_runs(out)
+        try:
+            man = json.loads((out / "manifest.json").read_text())
+        except (OSError, ValueError):
+            man = {}
+        _plugins(man)
+        paths = _paths(out, "method")
+    with stage("tables", enabled=progress):
+        tables = {"leaderboard": leaderboard(df), "methods": method_table(df), "reasons": reasons_table(df),
+                  "paired": paired_table(df), "degenerate": degenerate_table(df), "strata": strata_table(df)}
+        for name in TABLES:
+            tables[name].to_csv(out / f"table_{name}.csv", index=False)
     figs = []
     if figures:
         from .figures import write_figures
-        figs = write_figures(df, out, paths, _paths(out, "reference"), _strata_labels)
-    track_note = _tracking_section(df, out, paths)
+        with stage("figures", enabled=progress):
+            figs = write_figures(df, out, paths, _paths(out, "reference"), _strata_labels)
+    with stage("tracking section", enabled=progress):
+        track_note = _tracking_section(df, out, paths)
     p = out / "summary.md"
-    p.write_text(summary_md(df, tables, man, figs, track_note, _strata_labels, _reference_note(df)),
-                 encoding="utf-8")
+    with stage("summary.md", enabled=progress):
+        p.write_text(summary_md(df, tables, man, figs, track_note, _strata_labels, _reference_note(df)),
+                     encoding="utf-8")
+    if html:
+        from .pages import write_html
+        write_html(out, df, tables, man, figs, progress=progress, replan=replan)
     return p
