@@ -125,8 +125,8 @@ def _methods_md(mt: pd.DataFrame) -> list[str]:
         return [*lines, "_No rows._", ""]
     inv = [c for c in mt.columns if c.startswith("invalid_")]
     hdr = ["method", "family", "κmax", "n", "ok %", "valid % [95 % CI]", "valid", "infeas. %", "failed %",
-           "error %", "timeout %", "plan median / p95 (ms)", "first plan (ms)", "length ratio", "clearance "
-           "median / min (m)", "G2 %", "rejected", "skipped"]
+           "error %", "timeout %", "crashed %", "plan median / p95 (ms)", "first plan (ms)", "length ratio",
+           "clearance median / min (m)", "G2 %", "rejected", "skipped"]
     rows = []
     for _, r in mt.iterrows():
         rej = ", ".join(f"{c[len('invalid_'):]} {int(r[c])}" for c in inv if r[c])
@@ -136,7 +136,7 @@ def _methods_md(mt: pd.DataFrame) -> list[str]:
         rows.append([r["method"], r["family"], fmt(r["kappa_max"]), r["n"], fmt(r["ok_pct"]),
                      share_cell(int(r["n_valid"]), int(r["n"])).rsplit(" (", 1)[0], r["n_valid"],
                      fmt(r["infeasible_pct"]), fmt(r["failed_pct"]), fmt(r["error_pct"]), fmt(r["timeout_pct"]),
-                     _pair(r["plan_time_median"], r["plan_time_p95"], scale=1e3),
+                     fmt(r.get("crashed_pct", 0.0)), _pair(r["plan_time_median"], r["plan_time_p95"], scale=1e3),
                      fmt(r["plan_time_first_median"] * 1e3), fmt(r["length_ratio_median"], 4), clear,
                      fmt(r["g2_pct"]), rej or "–", r["skipped"]])
     return [*lines, md_table(hdr, rows), ""]
