@@ -29,8 +29,8 @@ from benchmark.harness.worker import WorkerSettings, run_job
 TESTS = str(FsPath(__file__).resolve().parent)
 ROOT = FsPath(TESTS).parent
 #: columns that depend on the clock, the process or the dispatch, not on the computation
-CLOCK = {"setup_time", "plan_time", "plan_time_min", "plan_time_warmup", "n_warmup", "n_timed", "metrics_time",
-         "track_time", "host", "pid", "finished_at", "backend"}
+CLOCK = {"setup_time", "plan_time", "plan_time_min", "plan_time_first", "plan_time_warmup", "n_warmup", "n_timed",
+         "metrics_time", "track_time", "host", "pid", "finished_at", "backend"}
 ENV = dict(os.environ, PYTHONPATH=TESTS + os.pathsep + os.environ.get("PYTHONPATH", ""))
 
 
