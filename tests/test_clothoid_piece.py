@@ -96,7 +96,9 @@ def test_curvature_heading_and_speed(pr):
     # length: the polyline through dense points approaches L from below
     pts = c.point_at(np.linspace(0, L, 4001))
     chord = float(np.sum(np.hypot(*np.diff(pts, axis=0).T)))
-    assert L - 1e-5 * L <= chord <= L + 1e-9
+    # an arc of length h and curvature <= kb has a chord >= (2/kb) sin(kb h/2) >= h (1 - kb^2 h^2 / 24)
+    kb, h = max(abs(k0), abs(k0 + dk * L)), L / 4000
+    assert L * (1.0 - kb * kb * h * h / 24.0) - 1e-9 <= chord <= L + 1e-9
     assert c.max_abs_curvature() == pytest.approx(max(abs(k0), abs(k0 + dk * L)), abs=1e-15)
     assert c.max_abs_curvature_rate() == abs(dk)
     assert c.max_abs_curvature() >= np.abs(c.curvature_at(s)).max() - 1e-15
