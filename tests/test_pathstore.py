@@ -26,6 +26,7 @@ from benchmark.harness.shards import PATHS_KEY, ShardWriter
 from benchmark.metrics import METRIC_COLUMNS, path_metrics
 from methods.geometry import Arc, Bezier, CubicBezier, Line, Path, Piece
 from methods.geometry import unchecked as uc
+from methods.geometry.clothoid import Clothoid
 from scenarios.families import make_scenario
 
 TESTS = str(__import__("pathlib").Path(__file__).resolve().parent)
@@ -51,6 +52,7 @@ def _every_piece_type() -> list[Piece]:
         Bezier(rng.normal(size=(6, 2)), origin=a, angle=0.7),
         CubicBezier([[1.0, 1.0], [2.0, 3.0], [4.0, 3.0], [5.0, 1.0]]),
         uc.bezier(rng.normal(size=(4, 2)), np.array(a), -1.3),
+        Clothoid(a, 0.3, -0.05, 0.0123, 17.5),
     ]
 
 

@@ -272,7 +272,10 @@ def _excess_ecdf(df, out, floor: float = 1e-6):
         ax.set_title("reference exact: the excess is the distance from the optimum" if which == "exact" else
                      "reference a lower bound: the excess over-states the distance from the optimum", fontsize=9)
         ax.grid(True, alpha=0.3, which="both")
-        ax.legend(fontsize=6, loc="upper left", frameon=False)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=6, loc="upper left", frameon=False)
+        else:
+            ax.text(0.5, 0.5, "no valid path with such a reference", transform=ax.transAxes, ha="center")
     axes[0].set_ylabel("share of valid paths (ECDF)")
     if not drawn:
         plt.close(fig)
