@@ -7,8 +7,9 @@ order: the keys are known; every plain key's type and range; the ``python_path``
 checks that follow); the keys that constrain each other (``jobs`` and the cores, ``min_repeats`` and
 ``repeats``, ``scheduler`` and ``backend``); the method names and variants against the method registry; the
 families against the Family registry (each one's ``params`` by drawing its first scenario); ``[metrics]``
-against the metric registry; the run's size (``schema.MAX_JOBS``). Each failure is a one-line ``ConfigError``
-naming the key, its value and what is allowed.
+against the metric registry; ``[encounter]`` (``encounter_jobs.encounter_settings``); the run's size
+(``schema.MAX_JOBS``; an encounter family's scenarios count once per sonar range). Each failure is a one-line
+``ConfigError`` naming the key, its value and what is allowed.
 """
 
 from __future__ import annotations
@@ -214,6 +215,16 @@ def _metrics(cfg: dict) -> None:
     cfg["metrics"] = out
 
 
+def _encounter(cfg: dict) -> None:
+    """The ``[encounter]`` section (issue 16), checked and completed by ``encounter_jobs.encounter_settings``."""
+    from .encounter_jobs import encounter_settings
+
+    try:
+        cfg["encounter"] = encounter_settings(cfg["encounter"])
+    except ValueError as e:
+        raise ConfigError(f"[encounter]: {e}") from None
+
+
 def n_scenarios(cfg: dict, family: str) -> int:
     """Scenarios a normalised config takes of ``family``: ``n`` of a random one, all of a fixed one or its first
     ``n``."""
@@ -226,7 +237,8 @@ def _size(cfg: dict) -> None:
     for m in cfg["methods"]:
         names |= set(methods.available()) if m == "*" else {m}
     n_methods = len(names) + len(cfg["variants"])
-    n_sc = sum(n_scenarios(cfg, f) for f in cfg["families"])
+    n_ranges = len(cfg["encounter"]["ranges"])  # an encounter family's job is flown once per range (issue 16)
+    n_sc = sum(n_scenarios(cfg, f) * (n_ranges if get_family(f).kind == "encounter" else 1) for f in cfg["families"])
     total = n_methods * n_sc * cfg["replicates"]
     if total > MAX_JOBS:
         raise ConfigError(f"the config makes {total:,} jobs ({n_methods} methods x {n_sc:,} scenarios x "
@@ -246,6 +258,7 @@ def normalise(cfg: dict) -> dict:
     _methods(cfg)
     _families(cfg)
     _metrics(cfg)
+    _encounter(cfg)
     _size(cfg)
     return cfg
 

@@ -89,7 +89,8 @@ def _fix_lists(df: pd.DataFrame) -> pd.DataFrame:
 
 
 #: config keys that change what a row contains; a resumed run must agree with the first on all of them
-_ROW_KEYS = ("seed", "replicates", "track", "timing", "metrics", "route", "tracking", "paths", "time_limit")
+_ROW_KEYS = ("seed", "replicates", "track", "timing", "metrics", "route", "tracking", "paths", "time_limit",
+             "encounter")
 
 
 def _check_resumable(manifest_path, cfg) -> None:

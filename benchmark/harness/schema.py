@@ -202,6 +202,10 @@ SCHEMA: tuple[Key, ...] = (
     Key("families", "table", {"paper": {}, "degenerate": {}, "single": {"n": 20}}, "`[families.NAME]` tables: the "
         "scenario families to run (replaced as a whole by a config that gives it); keys below"),
     Key("metrics", "table", {}, "`[metrics]`: settings of the registered metric groups; keys below"),
+    Key("encounter", "table", {}, "`[encounter]`: how the families of kind `encounter` are flown through the sonar "
+        "encounter (issue 16): `ranges` (m), `methods`, the sonar, latency and replanning settings, `track`; every "
+        "key with its default and meaning in docs/encounter.md (`benchmark.harness.encounter_jobs.ENCOUNTER_KEYS`), "
+        "checked there"),
 )
 
 #: the keys of a ``[families.NAME]`` table

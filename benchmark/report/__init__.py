@@ -10,6 +10,8 @@ tables: ``benchmark.report.tables`` (``table_methods.csv``, ``table_reasons.csv`
 (``benchmark.metrics.registry``). Statistics: ``benchmark.report.stats`` (success = valid; lengths, times and
 clearances over valid rows; skipped rows in no share). HTML: ``summary.html`` (``benchmark.report.html``) and
 the scenario pages (``benchmark.report.scenario_page``), written by ``benchmark.report.pages``.
+The encounter section (rows of kind ``encounter``, issue 16; the plan tables, figures and HTML pages leave
+them out): ``benchmark.report.encounter``.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ import pandas as pd
 from benchmark.harness.progress import stage
 from benchmark.plugins import import_modules
 
+from .encounter import encounter_section, split_rows
 from .leaderboard import leaderboard
 from .markdown import summary_md
 from .stats import REFERENCE_TOL, shorter_than_reference
@@ -106,7 +109,7 @@ def write_report(run_dir: str | FsPath, figures: bool = True, html: bool = True,
     the path store; off by default: the report reads the run). ``progress`` prints each stage and its time."""
     out = FsPath(run_dir)
     with stage("reading the run", enabled=progress):
-        df = load_runs(out)
+        df, enc = split_rows(load_runs(out))  # encounter rows (issue 16) have their own section
         try:
             man = json.loads((out / "manifest.json").read_text())
         except (OSError, ValueError):
@@ -126,8 +129,10 @@ def write_report(run_dir: str | FsPath, figures: bool = True, html: bool = True,
     with stage("tracking section", enabled=progress):
         track_note = _tracking_section(df, out, paths)
     p = out / "summary.md"
+    with stage("encounter section", enabled=progress):
+        enc_md = encounter_section(enc, out, man, figures)
     with stage("summary.md", enabled=progress):
-        p.write_text(summary_md(df, tables, man, figs, track_note, _strata_labels, _reference_note(df)),
+        p.write_text(summary_md(df, tables, man, figs, track_note, _strata_labels, _reference_note(df)) + enc_md,
                      encoding="utf-8")
     if html:
         from .pages import write_html

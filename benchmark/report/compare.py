@@ -36,6 +36,7 @@ import pandas as pd
 
 from benchmark.metrics import registry
 
+from .encounter import split_rows
 from .htmlkit import Col, esc, filter_bar, page, table_spec
 from .intervals import Interval, bootstrap_median, paired_share_diff, wilson
 from .markdown import fmt, md_table
@@ -205,8 +206,9 @@ def compare_frames(a: pd.DataFrame, b: pd.DataFrame, th: Thresholds | None = Non
 
 
 def compare_runs(run_a: str | FsPath, run_b: str | FsPath, th: Thresholds | None = None) -> CompareResult:
-    """``compare_frames`` on the ``runs.parquet`` of two run directories."""
-    return compare_frames(load_runs(run_a), load_runs(run_b), th)
+    """``compare_frames`` on the ``runs.parquet`` of two run directories (their plan rows: the encounter rows of
+    issue 16 are not compared here)."""
+    return compare_frames(split_rows(load_runs(run_a))[0], split_rows(load_runs(run_b))[0], th)
 
 
 def _iv(v, lo, hi, digits=3) -> str:
