@@ -202,3 +202,17 @@ def test_bounds_hold_the_section_and_its_circles():
         assert np.all(o.center + o.safety_radius + 8.0 <= hi + 1e-12)
     assert np.all(sec.route >= lo + 8.0 - 1e-9) and np.all(sec.route <= hi - 8.0 + 1e-9)
     assert math.isfinite(float(hi[0] - lo[0]))
+
+
+@pytest.mark.parametrize("name", ["ompl-bitstar", "ompl-rrtstar"])
+def test_a_heading_of_exactly_pi_is_inside_the_state_space(name):
+    # a route along -x starts and ends at heading pi, just outside OMPL's SO(2) range [-pi, pi): BIT* used to
+    # discard such a start state and wait for a valid one until its hang guard (60 s, no CPU)
+    sc = Scenario([[200.0, 0.0], [100.0, 0.0], [0.0, 0.0]], [Obstacle((150.0, 1.0), 5.0, 1.0)], kappa_max=0.5)
+    assert sc.start_heading == math.pi
+    assert peers_ompl._so2(math.pi) == -math.pi and peers_ompl._so2(-math.pi) == -math.pi
+    assert peers_ompl._so2(0.5) == 0.5
+    r = methods.get_method(name, budget=SMALL[name], hang_guard=10.0).plan(sc)
+    assert r.status == "ok", r.message
+    assert all(q["time"] < 5.0 for q in r.info["queries"])
+    assert abs(math.remainder(r.path.start_heading - math.pi, 2 * math.pi)) < 1e-9

@@ -95,6 +95,12 @@ def _validator_class(ob):
     return ExactDubinsValidator
 
 
+def _so2(h: float) -> float:
+    """A heading (rad) in OMPL's SO(2) range [-pi, pi): heading pi exactly is outside it (and a planner given
+    such a start state discards it as out of bounds)."""
+    return (h + math.pi) % (2.0 * math.pi) - math.pi
+
+
 class _Counter:
     """A termination condition's callable: true once more than ``budget`` collision checks (``checks``,
     counted by the state and motion validators) have been made, or, as a hang guard, once ``deadline``
@@ -231,7 +237,10 @@ class OMPLPlanner(Method):
             start, goal = space.allocState(), space.allocState()
             for st, (x, y, h) in ((start, sec.start), (goal, sec.goal)):
                 st.setXY(x, y)
-                st.setYaw(h)
+                st.setYaw(_so2(h))
+                if not space.satisfiesBounds(st):
+                    # BIT* waits for valid start/goal states until its termination condition: never hand it one
+                    return f"query {q}: the pose ({x:.6g}, {y:.6g}, {h:.6g} rad) is outside the state space's bounds"
             ss.setStartAndGoalStates(start, goal)
             ss.getProblemDefinition().setOptimizationObjective(ob.PathLengthOptimizationObjective(si))
             planner = getattr(og, prm["planner"])(si)
