@@ -64,7 +64,7 @@ def test_reference_columns_once_per_scenario_and_the_witness_stored(tmp_path, mo
     # valid paths are never shorter than the reference, and the report says so
     valid = df[df["valid"].astype(bool) & np.isfinite(df["length_ref"])]
     assert len(valid) and (valid["length"] >= valid["length_ref"] - 1e-6).all()
-    write_report(tmp_path, figures=True)
+    write_report(tmp_path, figures=True, html=False)
     text = (tmp_path / "summary.md").read_text()
     assert f"0 of the {len(valid)} valid paths with a finite reference are shorter" in text
     lb = pd.read_csv(tmp_path / "table_leaderboard.csv")

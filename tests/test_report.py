@@ -51,7 +51,7 @@ def test_every_methods_valid_share_is_the_share_of_rows_passing_every_check(smal
     assert (df["valid"].astype(bool) == mine).all()
     # the run has valid rows and rows rejected for several different reasons
     assert mine.sum() >= 10 and {"corner", "route", "fold"} <= set(",".join(df["invalid_reason"]).split(","))
-    write_report(small_run, figures=False)
+    write_report(small_run, figures=False, html=False)
     lb = pd.read_csv(small_run / "table_leaderboard.csv")
     mt = pd.read_csv(small_run / "table_methods.csv")
     att = df[df["status"] != "skipped"]
@@ -84,12 +84,13 @@ def test_the_report_reads_only_the_run_and_writes_identical_tables(small_run, mo
 
     monkeypatch.setattr(methods.Method, "plan", no_planning)
     monkeypatch.setattr(methods, "get_method", no_planning)
-    p = write_report(small_run, figures=True)
+    p = write_report(small_run, figures=True)  # with the HTML pages: they read the stored paths too
     text = p.read_text()
+    assert (small_run / "summary.html").stat().st_size > 10_000
     first = {t: (small_run / f"table_{t}.csv").read_bytes() for t in TABLES}
-    write_report(small_run, figures=False)  # the figures are drawn once: rendering is the slow part
+    write_report(small_run, figures=False, html=False)  # the figures are drawn once: rendering is the slow part
     summary = p.read_text()
-    write_report(small_run, figures=False)
+    write_report(small_run, figures=False, html=False)
     assert {t: (small_run / f"table_{t}.csv").read_bytes() for t in TABLES} == first
     assert p.read_text() == summary
     assert text.index("## Leaderboard") < text.index("## Methods by family")
