@@ -5,7 +5,7 @@
                  [--backend process|dask|serial] [--scheduler ADDRESS] [--out DIR] [--resume] [--retry-failed]
                  [--track/--no-track] [--time-limit S] [--import MODULE ...]
                  [--force]
-    uuvbench report RUN_DIR [--no-figures] [--no-html] [--no-replan]
+    uuvbench report RUN_DIR [--no-figures] [--no-html] [--replan]
     uuvbench show RUN_DIR SCENARIO [--replicate R] [--no-replan]
     uuvbench compare RUN_A RUN_B [--out DIR] [--valid-drop PTS] [--time-increase FRAC] [...]
     uuvbench case NAME --plot FILE [--method M ...]
@@ -59,8 +59,9 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("run_dir")
     rep.add_argument("--no-figures", action="store_true", help="no PNG figures")
     rep.add_argument("--no-html", action="store_true", help="no summary.html and no scenario pages")
-    rep.add_argument("--no-replan", action="store_true",
-                     help="never plan again a sample row whose path the run did not keep (draw no path for it)")
+    rep.add_argument("--replan", action="store_true",
+                     help="plan again a sample row whose path the run did not store (a run made before the path "
+                          "store); by default the report reads the run and never plans")
     rep.add_argument("--no-progress", action="store_true", help="do not print the stages")
     sh = sub.add_parser("show", help="write the page of one scenario of a run (RUN_DIR/scenarios/NAME.html)")
     sh.add_argument("run_dir")
@@ -160,7 +161,7 @@ def _list(args=None) -> int:
                                                + ", ".join(f"{k}={v}" for k, v in fam.defaults.items())))
     print("metric groups (columns of every row; [decides validity: label]):")
     for g in registry.groups():
-        verdict = f" [decides validity: {g.invalid_reason}]" if g.decides_validity else ""
+        verdict = f" [decides validity: {', '.join(r for r, _ in g.verdicts)}]" if g.decides_validity else ""
         print(f"  {g.name}: {g.doc}{verdict}; " + ", ".join(f"{c.name} ({c.unit})" for c in g.columns))
     return 0
 
@@ -199,16 +200,26 @@ def _run(args, argv: list[str]) -> int:
 def _report(args) -> int:
     from pathlib import Path as FsPath
 
-    from .report import write_report
+    from .report import load_runs, reference_check, write_report
+    from .report.stats import REFERENCE_TOL
 
     run_dir = FsPath(args.run_dir)
     if not (run_dir / "runs.parquet").is_file():
         why = "is not a directory" if not run_dir.is_dir() else "has no runs.parquet (an unfinished run? resume it)"
         raise _UserError(f"report: {str(run_dir)!r} {why}; give the --out directory of a finished uuvbench run")
     path = write_report(run_dir, figures=not args.no_figures, html=not args.no_html,
-                        progress=not args.no_progress, replan=not args.no_replan)
+                        progress=not args.no_progress, replan=args.replan)
     html = path.with_name("summary.html")
     print(f"uuvbench: report written to {path}" + (f" and {html}" if not args.no_html and html.exists() else ""))
+    df = load_runs(args.run_dir)
+    if "length_ref" not in df:
+        return 0
+    n, bad = reference_check(df)
+    print(f"uuvbench: reference check: {len(bad)} of {n} valid paths are shorter than the physical reference "
+          f"(by more than {REFERENCE_TOL:g} m)")
+    if len(bad):
+        print("uuvbench: the reference must be a lower bound on every valid path: see the summary", file=sys.stderr)
+        return 1
     return 0
 
 

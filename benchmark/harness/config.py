@@ -41,7 +41,7 @@ from .schema import (
 )
 
 __all__ = ["DEFAULT_CONFIG", "ConfigError", "load_config", "read_config", "merge", "normalise", "import_plugins",
-           "n_scenarios"]
+           "n_scenarios", "metric_settings_of"]
 
 _TOP = {k.name.split(".")[0] for k in SCHEMA}
 _SUB = {s: {k.name.split(".", 1)[1] for k in SCHEMA if k.name.startswith(s + ".")}
@@ -201,6 +201,8 @@ def _families(cfg: dict) -> None:
 
 def _metrics(cfg: dict) -> None:
     given, defaults = cfg["metrics"], metric_settings()
+    if given.get("corridor") is not None:  # (a normalised config holds the setting's default, None)
+        raise ConfigError("metrics.corridor: the route corridor is set as [route] corridor, not in [metrics]")
     unknown = set(given) - set(defaults)
     if unknown:
         raise ConfigError(f"unknown metric setting(s) {sorted(unknown)} in [metrics]; allowed: {sorted(defaults)}")
@@ -276,3 +278,10 @@ def read_config(path: str | FsPath) -> dict:
 def load_config(path: str | FsPath | None = None) -> dict:
     """The normalised config of a TOML file (defaults when ``path`` is None)."""
     return normalise({} if path is None else read_config(path))
+
+
+def metric_settings_of(cfg: dict) -> dict:
+    """The metric settings a worker grades with: ``[metrics]``, and the corridor of ``[route]`` (None for
+    "auto")."""
+    w = cfg["route"]["corridor"]
+    return dict(cfg["metrics"], corridor=None if w == "auto" else float(w))

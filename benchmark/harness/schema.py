@@ -63,8 +63,8 @@ class Key:
     (a list of strings) | ``families`` (a list of registered family names) | ``table`` | ``tables`` (a list
     of tables); [low, high] the allowed
     range of a number (``low_open``: low itself excluded); choices: the allowed strings (``aliases`` map old
-    names onto them); none_ok: None allowed (from Python only: TOML has no null); flag: the ``uuvbench run``
-    option that sets it; unit: of a number."""
+    names onto them; for a number: the words it may be instead, e.g. "auto"); none_ok: None allowed (from
+    Python only: TOML has no null); flag: the ``uuvbench run`` option that sets it; unit: of a number."""
 
     name: str
     kind: str
@@ -95,7 +95,8 @@ class Key:
             lo = "" if self.low is None else f"{'(' if self.low_open else '['}{_fmt(self.low)}"
             hi = "" if self.high is None else f"{_fmt(self.high)}]"
             rng = f" in {lo}, {hi}{unit}" if lo and hi else (f" >= {_fmt(self.low)}{unit}" if lo else "")
-            return what + rng + (" (or None from Python: no limit)" if self.none_ok else "")
+            words = "".join(f" or {c!r}" for c in self.choices)
+            return what + rng + words + (" (or None from Python: no limit)" if self.none_ok else "")
         if self.kind == "str" and self.choices:
             return "one of " + ", ".join(repr(c) for c in self.choices)
         return {"bool": "true or false", "str": "a string", "strings": "a list of strings",
@@ -108,6 +109,8 @@ class Key:
             return None
         k = self.kind
         if k in ("int", "number"):
+            if isinstance(value, str) and value in self.choices:
+                return value
             return self._number(value)
         if k == "bool":
             if not isinstance(value, bool):
@@ -193,6 +196,9 @@ SCHEMA: tuple[Key, ...] = (
         low=0, high=MAX_N),
     Key("paths.all_of", "families", ["paper"], "... and every scenario of these"),
     Key("paths.max_points", "int", 1000, "samples of a kept path", low=2, high=100_000),
+    Key("route.corridor", "number", "auto", "the route-fidelity corridor half-width w a checked waypoint may be "
+        "missed by beyond the G2CBS corner cut (docs/verdicts.md); \"auto\" = the scenario's largest safety radius "
+        "(1/kappa_max without obstacles)", low=0.0, high=1e6, choices=("auto",), unit="m"),
     Key("families", "table", {"paper": {}, "degenerate": {}, "single": {"n": 20}}, "`[families.NAME]` tables: the "
         "scenario families to run (replaced as a whole by a config that gives it); keys below"),
     Key("metrics", "table", {}, "`[metrics]`: settings of the registered metric groups; keys below"),
@@ -219,6 +225,8 @@ METRIC_KEYS: tuple[Key, ...] = (
         "(1 + kappa_rtol) is a violation", low=0.0, high=0.5),
     Key("metrics.clearance_tol", "number", 1e-6, "clearance tolerance of the collision and safety checks",
         low=0.0, high=1.0, unit="m"),
+    Key("metrics.departure_step", "number", 0.05, "route sampling of the route departure length (m of route "
+        "farther than the corridor from the path)", low=0.0, low_open=True, high=10.0, unit="m"),
 )
 
 _BY_NAME = {k.name: k for k in (*SCHEMA, *FAMILY_KEYS, *METRIC_KEYS)}

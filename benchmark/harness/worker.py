@@ -3,9 +3,14 @@
 One method instance per (method, parameters) per worker process: ``setup()`` runs once there and its time
 is the row's ``setup_time`` (the same value on every row that worker produced for the method). Warm-up:
 ``timing.warmup`` untimed calls on the method's first job in the process; on later jobs only when the
-method's previous call took less than ``timing.budget`` (column ``n_warmup`` says what was done). Nothing a
-method reports is graded: the metrics come from ``benchmark.metrics`` on the returned ``Path``. A job of an
-encounter family (``job.encounter`` set) flies the sonar encounter instead (``benchmark.harness.encounter_jobs``).
+method's previous call took less than ``timing.budget`` (column ``n_warmup`` says what was done);
+``plan_time_first`` is the job's first call, on a scenario the method instance has not planned before.
+Nothing a method reports is graded: the metrics come from ``benchmark.metrics`` on the returned ``Path``, and
+the verdict (``valid``, ``invalid_reason``) from the registry's checks on them, the same rule for every method.
+Every ok path is handed to the shard writer exactly (``benchmark.harness.pathstore``; column ``exact_path``),
+and every attempted row gets the physical reference of its scenario (``benchmark.reference``), computed once
+per scenario per worker process. A job of an encounter family (``job.encounter`` set) flies the sonar
+encounter instead (``benchmark.harness.encounter_jobs``).
 """
 
 from __future__ import annotations
@@ -17,6 +22,7 @@ import os
 import socket
 import sys
 import time
+from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
@@ -26,11 +32,14 @@ import numpy as np
 
 import methods
 from benchmark.metrics import empty_metrics, path_metrics
+from benchmark.metrics.validity import row_verdict
 from methods.base import PlanResult
 from scenarios import Scenario
 from scenarios.families import make_scenario
 
 from .jobs import Job
+from .pathstore import PathStoreError, encode_path
+from .shards import PATHS_KEY
 from .timing import JobTimeout, TimingSettings, call_with_limit, method_fault, pin_threads, time_plan
 
 __all__ = ["WorkerSettings", "run_job", "run_batch", "scenario_columns", "error_row", "set_monitor"]
@@ -53,6 +62,9 @@ _METHODS: dict[tuple[str, str], tuple[Any, float, str]] = {}
 _IMPORTED: set[str] = set()
 #: per worker process: (method, params_json) -> duration (s) of its last timed plan call
 _LAST: dict[tuple[str, str], float] = {}
+#: per worker process: scenario identity (family, seed, index, overrides, corridor) -> (Reference | None, error)
+_REFERENCES: OrderedDict[tuple, tuple[Any, str]] = OrderedDict()
+_REFERENCES_MAX = 4096
 #: set in a worker process of the ``process`` backend (``benchmark.harness.child``): called with (job id,
 #: phase, limit s) before each time-limited call and with (job id, "", None) after the job's last one, so that
 #: the runner can end a call held in native code; None elsewhere (serial, dask: the in-process limit only)
@@ -142,7 +154,11 @@ def _provenance(settings: WorkerSettings) -> dict[str, Any]:
 
 
 _TIMING_NAN = {"setup_time": math.nan, "plan_time": math.nan, "plan_time_min": math.nan,
-               "plan_time_warmup": math.nan, "n_warmup": 0, "n_timed": 0, "metrics_time": math.nan}
+               "plan_time_first": math.nan, "plan_time_warmup": math.nan, "n_warmup": 0, "n_timed": 0,
+               "metrics_time": math.nan}
+
+#: the columns of a row without a graded path
+_NO_VERDICT = {"valid": False, "invalid_reason": "", "exact_path": False}
 
 
 def error_row(job: Job, status: str, message: str, settings: WorkerSettings,
@@ -158,7 +174,7 @@ def error_row(job: Job, status: str, message: str, settings: WorkerSettings,
         row.update(scenario_columns(scenario))
     else:
         row["scenario"] = f"{job.family}-{job.index:05d}"
-    row.update(status=status, message=_short(message), **_TIMING_NAN, **empty_metrics())
+    row.update(status=status, message=_short(message), **_TIMING_NAN, **empty_metrics(), **_NO_VERDICT)
     row.update(_provenance(settings))
     return row
 
@@ -215,16 +231,76 @@ def _instance(job: Job, settings: WorkerSettings):
     return _method(job, settings, guard)
 
 
+def _reference(job: Job, settings: WorkerSettings, sc: Scenario) -> tuple[Any, str]:
+    """The physical reference of the job's scenario (``benchmark.reference``), computed once per scenario per
+    worker process (cached by the scenario's identity: family, seed, index, overrides, corridor; never by the
+    object), under the job's time limit: (Reference, "") or (None, why there is none)."""
+    corridor = settings.metrics.get("corridor")
+    key = (job.family, int(job.seed), int(job.index), job.overrides_json, corridor)
+    if key in _REFERENCES:
+        _REFERENCES.move_to_end(key)
+        return _REFERENCES[key]
+    from benchmark.reference import reference
+
+    limit = settings.timing.time_limit
+    guard = _guard(job, settings, "reference")
+    try:
+        if guard is not None:
+            guard(limit)
+        out = (call_with_limit(lambda: reference(sc, corridor), limit), "")
+    except JobTimeout:
+        out = (None, f"reference exceeded the {limit} s limit")
+    except Exception as e:  # noqa: BLE001 - a reference failure must not lose the method's row
+        out = (None, "reference failed: " + _short(e))
+    finally:
+        _disarm(job)
+    _REFERENCES[key] = out
+    if len(_REFERENCES) > _REFERENCES_MAX:
+        _REFERENCES.popitem(last=False)
+    return out
+
+
+def _reference_columns(row: dict[str, Any], job: Job, settings: WorkerSettings, sc: Scenario) -> None:
+    """The reference columns of a row (``benchmark.reference.REFERENCE_COLUMNS`` and ``reference_error``), and the
+    reference's witness path handed to the path store beside an ok path."""
+    from benchmark.reference import REFERENCE_COLUMNS, reference_columns
+
+    ref, err = _reference(job, settings, sc)
+    if ref is None:
+        row.update({c: (None if u == "bool" else "" if c == "reference_kind" else math.nan)
+                    for c, u in REFERENCE_COLUMNS.items()}, reference_error=err)
+        return
+    length = row.get("length") if row.get("status") == "ok" else None
+    row.update(reference_columns(sc, ref, row["status"], length), reference_error="")
+    if row.get("status") == "ok" and ref.path is not None and PATHS_KEY in row:
+        try:
+            row[PATHS_KEY].append(("reference", encode_path(ref.path)))
+        except PathStoreError:
+            pass
+
+
+def _store(row: dict[str, Any], path) -> None:
+    """Hand the ok path to the shard writer exactly (``exact_path`` says whether its pieces have a stored
+    form)."""
+    try:
+        row[PATHS_KEY] = [("method", encode_path(path))]
+        row["exact_path"] = True
+    except PathStoreError:
+        row["exact_path"] = False
+
+
 def _grade(row: dict[str, Any], job: Job, settings: WorkerSettings, sc: Scenario, result) -> None:
-    """The outcome columns of a planned job: status and message, the metrics of an ok path (an error row when
-    they fail or run past the limit), its stored samples and tracking metrics when the job asks for them."""
+    """The outcome columns of a planned job: status and message, the metrics and the verdict of an ok path (an
+    error row when they fail or run past the limit), its exact pieces for the path store, its stored samples
+    and tracking metrics when the job asks for them."""
     limit = settings.timing.time_limit
     if not isinstance(result, PlanResult):
         row.update(status="error", message=f"plan returned {type(result).__name__}, not a PlanResult",
-                   metrics_time=math.nan, **empty_metrics())
+                   metrics_time=math.nan, **empty_metrics(), **_NO_VERDICT)
         return
     if result.status != "ok":
-        row.update(status=result.status, message=_short(result.message), metrics_time=math.nan, **empty_metrics())
+        row.update(status=result.status, message=_short(result.message), metrics_time=math.nan, **empty_metrics(),
+                   **_NO_VERDICT)
         return
     t0 = time.perf_counter()
     guard = _guard(job, settings, "metrics")
@@ -232,15 +308,18 @@ def _grade(row: dict[str, Any], job: Job, settings: WorkerSettings, sc: Scenario
         if guard is not None:
             guard(limit)
         m = call_with_limit(lambda: path_metrics(result.path, sc, **settings.metrics), limit)
-        row.update(status="ok", message=_short(result.message), **m)
+        row.update(status="ok", message=_short(result.message), **m, **row_verdict("ok", m))
     except JobTimeout:
-        row.update(status="error", message=f"harness: metrics exceeded the {limit} s limit", **empty_metrics())
+        row.update(status="error", message=f"harness: metrics exceeded the {limit} s limit", **empty_metrics(),
+                   **_NO_VERDICT)
     except Exception as e:  # noqa: BLE001 - e.g. a path with NaN pieces
-        row.update(status="error", message="harness: metrics failed on the path: " + _short(e), **empty_metrics())
+        row.update(status="error", message="harness: metrics failed on the path: " + _short(e), **empty_metrics(),
+                   **_NO_VERDICT)
     finally:
         _disarm(job)
     row["metrics_time"] = time.perf_counter() - t0
     if row["status"] == "ok":
+        _store(row, result.path)
         if job.keep_path:
             row.update(_keep_path(result.path, settings.max_path_points))
         if job.track:
@@ -269,7 +348,9 @@ def _planned(job: Job, settings: WorkerSettings, sc: Scenario) -> dict[str, Any]
             raise
         return error_row(job, "error", "skip() failed: " + _short(e), settings, sc)
     if reason:
-        return failed("skipped", str(reason))
+        r = failed("skipped", str(reason))
+        _reference_columns(r, job, settings, sc)
+        return r
     row = _identity(job, settings)
     row.update(scenario_columns(sc))
     try:
@@ -287,6 +368,7 @@ def _planned(job: Job, settings: WorkerSettings, sc: Scenario) -> dict[str, Any]
         return failed("error", _short(e))
     row.update(setup_time=setup_time, **timing)
     _grade(row, job, settings, sc, result)
+    _reference_columns(row, job, settings, sc)
     row.update(_provenance(settings))
     return row
 
