@@ -278,3 +278,32 @@ def test_cli_unwritable_out_and_missing_run_end_in_one_line(tmp_path, capsys):
         code, err = _cli(capsys, "report", str(missing))
         assert code == 1 and len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
         assert f"uuvbench: report: {str(missing)!r} {why}" in err
+
+
+def test_subsets_limit_methods_to_families_and_first_scenarios():
+    from benchmark.harness.config import ConfigError, normalise
+    from benchmark.harness.jobs import build_jobs, resolve_methods
+
+    cfg = normalise({"methods": ["g2cbs", "dubins"], "families": {"paper": {}, "single": {"n": 5},
+                                                                  "degenerate": {}},
+                     "subsets": [{"methods": ["dubins"], "families": ["single", "paper"], "first": 2}]})
+    jobs = build_jobs(cfg, resolve_methods(cfg))
+    by = {}
+    for j in jobs:
+        by.setdefault((j.method, j.family), []).append(j.index)
+    assert by[("g2cbs", "single")] == [0, 1, 2, 3, 4] and len(by[("g2cbs", "degenerate")]) > 2
+    assert by[("dubins", "single")] == [0, 1] and by[("dubins", "paper")] == [0, 1]
+    assert ("dubins", "degenerate") not in by
+    # the same jobs keep their ids whether or not a subset cuts the others
+    full = normalise({"methods": ["g2cbs", "dubins"], "families": {"paper": {}, "single": {"n": 5},
+                                                                   "degenerate": {}}})
+    ids = {j.job_id for j in build_jobs(full, resolve_methods(full))}
+    assert {j.job_id for j in jobs} <= ids
+    for bad, match in [([{"families": ["single"]}], "a subset is"),
+                       ([{"methods": ["nope"]}], "not a registered method"),
+                       ([{"methods": ["dubins"], "families": ["lawnmower"]}], "not families of this run"),
+                       ([{"methods": ["dubins"], "first": -1}], "integer >= 0"),
+                       ([{"methods": ["dubins"]}, {"methods": ["dubins"]}], "already in subsets"),
+                       ("x", "list of tables")]:
+        with pytest.raises(ConfigError, match=match):
+            normalise({"methods": ["dubins"], "families": {"single": {"n": 2}}, "subsets": bad})

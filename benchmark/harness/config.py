@@ -152,6 +152,47 @@ def _methods(cfg: dict) -> None:
             raise ConfigError(f"{where}.params = {params!r}: {e}") from None
 
 
+def _subsets(cfg: dict) -> None:
+    """``[[subsets]]``: each table names known methods (registry names or variant labels) and optionally the
+    families (of this run) they are limited to and a first-N cap; a method may be in one subset at most."""
+    subsets = cfg["subsets"]
+    known = set(methods.available())
+    seen: dict[str, int] = {}
+    for i, sub in enumerate(subsets):
+        where = f"subsets[{i}]"
+        if not isinstance(sub, dict) or "methods" not in sub or set(sub) - {"methods", "families", "first"}:
+            raise ConfigError(f"{where} = {sub!r}: a subset is {{methods = [...], families = [...], first = N}} "
+                              "(families and first optional)")
+        names = sub["methods"]
+        if not (isinstance(names, list) and names and all(isinstance(n, str) for n in names)):
+            raise ConfigError(f"{where}.methods = {names!r}: must be a non-empty list of method names or labels")
+        for n in names:
+            if n.split("[", 1)[0] not in known:
+                raise ConfigError(f"{where}.methods: {n!r} is not a registered method; available: {sorted(known)}")
+            if n in seen:
+                raise ConfigError(f"{where}.methods: {n!r} is already in subsets[{seen[n]}]")
+            seen[n] = i
+        fams = sub.get("families")
+        if fams is not None:
+            if not (isinstance(fams, list) and all(isinstance(f, str) for f in fams)):
+                raise ConfigError(f"{where}.families = {fams!r}: must be a list of family names")
+            unknown = [f for f in fams if f not in cfg["families"]]
+            if unknown:
+                raise ConfigError(f"{where}.families: {unknown} are not families of this run; its families: "
+                                  f"{list(cfg['families'])}")
+        first = sub.get("first")
+        if first is not None and (isinstance(first, bool) or not isinstance(first, int) or first < 0):
+            raise ConfigError(f"{where}.first = {first!r}: must be an integer >= 0")
+
+
+def subset_of(cfg: dict, name: str, label: str) -> dict | None:
+    """The ``[[subsets]]`` table that limits the method ``name`` (label ``label``), None when none does."""
+    for sub in cfg.get("subsets", []):
+        if label in sub["methods"] or name in sub["methods"]:
+            return sub
+    return None
+
+
 def _family(name: str, spec: Any, seed: int) -> dict:
     """The checked ``[families.NAME]`` table, ``n`` filled in for a random family."""
     try:
@@ -257,6 +298,7 @@ def normalise(cfg: dict) -> dict:
     _cross(cfg)
     _methods(cfg)
     _families(cfg)
+    _subsets(cfg)
     _metrics(cfg)
     _encounter(cfg)
     _size(cfg)

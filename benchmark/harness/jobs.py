@@ -105,8 +105,11 @@ def build_jobs(cfg: dict, specs: list[MethodSpec]) -> list[Job]:
     """Every job of the config: each method on each scenario of each family, ``replicates`` times.
 
     Whether a method attempts a scenario is its own declared scope (``Method.skip``), asked by the worker
-    per scenario: a declined job is a row with status ``skipped`` and the reason, never a failure. A family of
+    per scenario: a declined job is a row with status ``skipped`` and the reason, never a failure. A method
+    in a ``[[subsets]]`` table gets jobs only on that subset's families and first scenarios (no rows
+    elsewhere: the run's budget, which the summary states). A family of
     kind ``encounter`` gives one job per detection range of ``[encounter]`` instead (``expand_encounter``)."""
+    from .config import subset_of
     from .encounter_jobs import expand_encounter
 
     jobs: list[Job] = []
@@ -120,7 +123,11 @@ def build_jobs(cfg: dict, specs: list[MethodSpec]) -> list[Job]:
         encounter = get_family(family).kind == "encounter"
         for spec in specs:
             pj = _json(spec.params)
-            for i in indices:
+            sub = subset_of(cfg, spec.name, spec.label)
+            if sub is not None and family not in sub.get("families", cfg["families"]):
+                continue
+            first = len(indices) if sub is None or sub.get("first") is None else int(sub["first"])
+            for i in indices[:first]:
                 tracked = bool(cfg["track"]) and family in track_fams and (family in track_all or i < track_first)
                 keep = family in keep_all or i < keep_first
                 for r in range(int(cfg["replicates"])):

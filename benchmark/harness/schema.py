@@ -159,6 +159,10 @@ SCHEMA: tuple[Key, ...] = (
         "method; an unknown name stops the run before any job", flag="--methods"),
     Key("variants", "tables", [], "extra parametrisations: `[[variants]]` tables `method = NAME`, `params = {...}`, "
         "each parameter checked against the method's declaration"),
+    Key("subsets", "tables", [], "run some methods on part of the families only (a run's budget, not the method's "
+        "scope): `[[subsets]]` tables `methods = [NAME or LABEL, ...]`, `families = [...]` (the only families they "
+        "run on; default: all of the run's), `first = N` (at most the first N scenarios of each family; default: "
+        "all). A method in no subset runs on everything; the summary says which ran on what"),
     Key("jobs", "int", 2, "worker processes; at most the cores available to the run (fewer than 2 on a smaller "
         f"machine by default) unless `force_jobs`; never more than {MAX_FORCED_WORKERS}", low=1,
         flag="-j/--jobs"),

@@ -207,6 +207,12 @@ def _notices(df: pd.DataFrame, man: dict) -> list[str]:
     if unavailable:
         lines += ["Methods that could not be loaded (all their rows are `error`): "
                   + "; ".join(f"`{m['label']}`: {m['error']}" for m in unavailable), ""]
+    for sub in man.get("config", {}).get("subsets", []):
+        fams = ", ".join(f"`{f}`" for f in sub.get("families", [])) or "every family of the run"
+        cap = f", the first {sub['first']} scenarios of each" if sub.get("first") is not None else ""
+        lines += ["Run on a subset (config `[[subsets]]`, the run's budget, not the methods' scope): "
+                  + ", ".join(f"`{m}`" for m in sub["methods"]) + f" on {fams}{cap}. Their groups count only "
+                  "the scenarios they ran; paired comparisons use the scenarios both methods ran.", ""]
     if "status" in df and (df["status"] == "skipped").any():
         sk = df[df["status"] == "skipped"].groupby(["method_label", "family"]).size()
         lines += ["Declined by the method's declared scope (status `skipped`, in no share): "
