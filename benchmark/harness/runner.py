@@ -30,9 +30,10 @@ import pandas as pd
 
 from . import manifest as mf
 from . import rundir
-from .config import ConfigError, normalise
+from .config import ConfigError, metric_settings_of, normalise
 from .dispatch import DISPATCH, chunked
 from .jobs import Job, MethodSpec, build_jobs, resolve_methods
+from .pathstore import write_paths_file
 from .progress import Progress
 from .rundir import RunDirError, RunLock
 from .shards import ShardWriter, assemble, finished_ids
@@ -69,7 +70,8 @@ def _settings(cfg: dict, backend: str) -> WorkerSettings:
     t = cfg["timing"]
     timing = TimingSettings(warmup=int(t["warmup"]), repeats=int(t["repeats"]), min_repeats=int(t["min_repeats"]),
                             budget=float(t["budget"]), time_limit=cfg["time_limit"], grace=float(t["grace"]))
-    return WorkerSettings(timing=timing, metrics=dict(cfg["metrics"]), max_path_points=int(cfg["paths"]["max_points"]),
+    return WorkerSettings(timing=timing, metrics=metric_settings_of(cfg),
+                          max_path_points=int(cfg["paths"]["max_points"]),
                           python_path=tuple(os.path.abspath(p) for p in cfg["python_path"]),
                           imports=tuple(cfg["imports"]), backend=backend)
 
@@ -87,7 +89,8 @@ def _fix_lists(df: pd.DataFrame) -> pd.DataFrame:
 
 
 #: config keys that change what a row contains; a resumed run must agree with the first on all of them
-_ROW_KEYS = ("seed", "replicates", "track", "timing", "metrics", "tracking", "paths", "time_limit", "encounter")
+_ROW_KEYS = ("seed", "replicates", "track", "timing", "metrics", "route", "tracking", "paths", "time_limit",
+             "encounter")
 
 
 def _check_resumable(manifest_path, cfg) -> None:
@@ -233,6 +236,7 @@ def _run_in(cfg: dict, out: FsPath, resume: bool, retry: tuple[str, ...], progre
     df = _fix_lists(assemble(shard_dir, all_ids))
     counts = {str(k): int(v) for k, v in df["status"].value_counts().items()} if len(df) else {}
     if not interrupted:
+        write_paths_file(out, all_ids)
         df.to_parquet(out / "runs.parquet", index=False)
     wall = time.perf_counter() - t_start
     missing = len(all_ids) - len(df)

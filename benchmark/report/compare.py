@@ -91,8 +91,8 @@ class CompareResult:
 def _validity_columns(df: pd.DataFrame) -> set[str]:
     cols = set()
     for g in registry.groups():
-        if g.decides_validity:
-            cols |= {c for c in g.check.names if c in df.columns}
+        for _, check in g.verdicts:
+            cols |= {c for c in check.names if c in df.columns}
     return cols
 
 
