@@ -13,12 +13,13 @@ import methods
 from methods import Capabilities, Method, Param, PlanResult
 from methods.geometry import Path
 
-__all__ = ["POLYLINE", "RAISES", "HANGS", "STUCK", "SLOW", "STUCK_SETUP", "FIRST_SLOW", "NAMES", "register_all",
+__all__ = ["POLYLINE", "RAISES", "HANGS", "STUCK", "SLOW", "STUCK_SETUP", "FIRST_SLOW", "LANE_SKIPPER", "NAMES", "register_all",
            "unregister_all"]
 
 POLYLINE, RAISES, HANGS, STUCK, SLOW = "test-polyline", "test-raises", "test-hangs", "test-stuck", "test-slow"
 STUCK_SETUP = "test-stuck-setup"
 FIRST_SLOW = "test-first-slow"
+LANE_SKIPPER = "test-lane-skipper"
 
 
 class Polyline(Method):
@@ -108,8 +109,21 @@ class FirstSlow(Polyline):
         return PlanResult("ok", Path.from_polyline(scenario.waypoints))
 
 
-NAMES = (POLYLINE, RAISES, HANGS, STUCK, SLOW, STUCK_SETUP, FIRST_SLOW)
-_CLASSES = (Polyline, Raises, Hangs, Stuck, Slow, StuckSetup, FirstSlow)
+class LaneSkipper(Method):
+    """g2cbs on the route cut to its first two and last two waypoints: a smooth path with both end poses that,
+    on a lawnmower, skips the survey's lanes between (what the route check must reject)."""
+
+    name = LANE_SKIPPER
+    capabilities = Capabilities(multiple_obstacles=True, continuity="G2")
+
+    def _plan(self, scenario):
+        W = scenario.waypoints
+        short = W if len(W) <= 4 else W[[0, 1, -2, -1]]
+        return methods.get_method("g2cbs").plan(scenario.with_(waypoints=short))
+
+
+NAMES = (POLYLINE, RAISES, HANGS, STUCK, SLOW, STUCK_SETUP, FIRST_SLOW, LANE_SKIPPER)
+_CLASSES = (Polyline, Raises, Hangs, Stuck, Slow, StuckSetup, FirstSlow, LaneSkipper)
 
 
 def register_all() -> None:

@@ -12,7 +12,7 @@ import pytest
 
 import methods
 from methods import ParameterError
-from methods.g2cbs import smooth
+from methods.g2cbs import corner_d, smooth
 from methods.geometry import Arc, Line
 from methods.peers import ompl as peers_ompl
 from methods.peers.route import CHECK_REACH, checked
@@ -98,16 +98,19 @@ def test_every_ok_path_is_exact_safe_and_follows_the_route(planner):
     assert n_ok >= 3
 
 
-def test_checked_waypoint_inside_a_window_keeps_its_g2cbs_corner():
+def test_checked_waypoint_near_a_window_keeps_its_g2cbs_corner():
     # corner at (40, 0); obstacle 15 m before it on the first leg: farther than R + 3/kappa = 12 m (checked),
-    # nearer than the window's lead 2R + 3/kappa = 18 m (inside the window): the window is split at the
-    # corner, which keeps its G2CBS spirals; OMPL plans the stretch before it and the one after it
+    # nearer than the window's lead 2R + 3/kappa = 18 m: the window is clamped to end where the corner's
+    # spirals begin (d of eq. 19 before the corner), so OMPL plans one stretch and the corner keeps its
+    # G2CBS spirals
     sc = Scenario([[0.0, 0.0], [40.0, 0.0], [40.0, 60.0]], [Obstacle((25.0, 0.5), 5.0, 1.0)], kappa_max=0.5,
                   name="corner-in-window")
     assert checked(sc.waypoints[1], sc) and 6.0 + CHECK_REACH / 0.5 < 15.0 < 2 * 6.0 + 3 / 0.5
     r = _plan("ompl-bitstar", sc)
     assert r.status == "ok", r.message
-    assert len(r.info["queries"]) == 2
+    assert len(r.info["queries"]) == 1
+    (entry, exit_), = r.info["windows"]
+    assert exit_[0] <= 40.0 - corner_d(math.pi / 2, 0.5) + 1e-9  # the window stops before the corner's spirals
     # the corner cut of a 90 deg corner at kappa 0.5 with the minimum d: 0.5089 tan^2(45 deg) / 0.5 (errata 6)
     assert r.path.min_distance(sc.waypoints[1]) == pytest.approx(0.5089 / 0.5, abs=2e-4)
     assert sum(not isinstance(p, (Line, Arc)) for p in r.path.pieces) == 2  # the corner's two spirals

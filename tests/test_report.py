@@ -21,7 +21,7 @@ TESTS = str(__import__("pathlib").Path(__file__).resolve().parent)
 def small_run(tmp_path_factory):
     hm.register_all()
     out = tmp_path_factory.mktemp("run")
-    cfg = {"methods": ["g2cbs", "dubins", "g2cbs-paper", hm.POLYLINE], "imports": ["helpers_methods"],
+    cfg = {"methods": ["g2cbs", "dubins", "g2cbs-paper", hm.POLYLINE, hm.LANE_SKIPPER], "imports": ["helpers_methods"],
            "python_path": [TESTS], "backend": "serial", "track": True, "tracking": {"first": 1},
            "families": {"paper": {}, "single": {"n": 4}, "lawnmower": {"n": 2}, "multi": {"n": 1}},
            "timing": {"warmup": 0, "repeats": 1, "budget": 0.0}}
