@@ -13,8 +13,8 @@ import methods
 from methods import Capabilities, Method, Param, PlanResult
 from methods.geometry import Path
 
-__all__ = ["POLYLINE", "RAISES", "HANGS", "STUCK", "SLOW", "STUCK_SETUP", "FIRST_SLOW", "LANE_SKIPPER", "NAMES", "register_all",
-           "unregister_all"]
+__all__ = ["POLYLINE", "RAISES", "HANGS", "STUCK", "SLOW", "STUCK_SETUP", "FIRST_SLOW", "LANE_SKIPPER", "NAMES",
+           "register_all", "unregister_all"]
 
 POLYLINE, RAISES, HANGS, STUCK, SLOW = "test-polyline", "test-raises", "test-hangs", "test-stuck", "test-slow"
 STUCK_SETUP = "test-stuck-setup"
