@@ -200,8 +200,10 @@ def fly(track: PathTrack, st: FlightState, k: int, hist: History, *, v: VehicleP
     one) until the vehicle passes the end of the path it is following or sample ``k_last`` would end after
     the time limit; append every sample to ``hist`` and return it.
 
-    One hot loop: the tracking scalar engine's steps inlined (as there) with the ping and switch tests; split
-    into calls it would run markedly slower, hence its length.
+    One hot loop: the tracking scalar engine's steps (its projection and its RK4 plant, ``_plant``) inlined
+    with the ping and switch tests, hence its length: calling the engine's step closure instead measured 6.5 %
+    more CPU for a set of 22 encounters (farm-bench, 7 pairs). The copy is held to the engine bit for bit by
+    ``tests/test_encounter.py::test_far_obstacle_no_detection_and_the_tracking_modules_track``.
     """
     K, T, dmax = v.K, v.T, v.delta_max
     ideal = v.rudder_tau == 0.0
