@@ -30,12 +30,11 @@ from typing import Any, ClassVar
 import numpy as np
 
 from methods import Capabilities, Method, Param, PlanResult
-from methods.g2cbs import SmoothingError
 from methods.geometry import Clothoid, GeometryError
 from methods.spline.window import WindowError, choose_windows, point_at_station, project_to_route
 from scenarios import Scenario
 
-from .route import KAPPA_RTOL, Section, assemble, install_hint, sections, smoothed_route, verify
+from .route import KAPPA_RTOL, Section, install_hint, plan_windows, smoothed_route
 
 __all__ = ["ClothoidG2", "CURVATURE_RULES", "fit_g2"]
 
@@ -126,27 +125,8 @@ class ClothoidG2(Method):
         if not wins:
             return smoothed_route(scenario)
         info: dict[str, Any] = {"windows": [(w.entry.tolist(), w.exit.tolist()) for w in wins], "sections": []}
-        parts = []
-        try:
-            for k, w in enumerate(wins):
-                pieces: list = []
-                for sec in sections(scenario, w, k, reach=1.0 / scenario.kappa_max):
-                    if sec.fixed:  # a checked waypoint's G2CBS corner
-                        pieces += sec.fixed
-                        continue
-                    res = self._section(scenario, sec, info)
-                    if isinstance(res, str):
-                        return PlanResult("failed", message=res, info=info)
-                    pieces += res
-                parts.append(pieces)
-            path = assemble(scenario, wins, parts)
-        except SmoothingError as exc:
-            return PlanResult("failed", message=f"the route outside the windows cannot be smoothed: {exc}",
-                              info=info)
-        why = verify(path, scenario)
-        if why:
-            return PlanResult("failed", message=f"the assembled path fails the exact check: {why}", info=info)
-        return PlanResult("ok", path, "G2 clothoid detour through pass points", info)
+        return plan_windows(scenario, wins, lambda sec: self._section(scenario, sec, info), info,
+                            "G2 clothoid detour through pass points", reach=1.0 / scenario.kappa_max)
 
     def _side_combinations(self, sec: Section) -> list[tuple[int, ...]]:
         """Side (+1 left of the route, -1 right) per obstacle: the away side of each first, then the others in

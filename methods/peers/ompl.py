@@ -42,11 +42,10 @@ import numpy as np
 
 from methods import Capabilities, Method, Param, PlanResult
 from methods.dubins import connection_clearance, shortest_path
-from methods.g2cbs import SmoothingError
 from methods.spline.window import WindowError, choose_windows
 from scenarios import Scenario
 
-from .route import Section, assemble, install_hint, job_seed, sections, smoothed_route, verify
+from .route import Section, install_hint, job_seed, plan_windows, smoothed_route
 
 __all__ = ["OMPLPlanner", "OMPLRRTstar", "OMPLBITstar", "PLANNERS", "load_ompl"]
 
@@ -191,27 +190,8 @@ class OMPLPlanner(Method):
         info: dict[str, Any] = {"planner": self.params["planner"], "budget": self.params["budget"],
                                 "windows": [(w.entry.tolist(), w.exit.tolist()) for w in wins], "queries": [],
                                 "ompl_length_mismatch": 0.0}
-        parts = []
-        try:
-            for k, w in enumerate(wins):
-                pieces: list = []
-                for sec in sections(scenario, w, k):
-                    if sec.fixed:  # a checked waypoint's G2CBS corner
-                        pieces += sec.fixed
-                        continue
-                    res = self._query(scenario, sec, len(info["queries"]), info)
-                    if isinstance(res, str):
-                        return PlanResult("failed", message=res, info=info)
-                    pieces += res
-                parts.append(pieces)
-            path = assemble(scenario, wins, parts)
-        except SmoothingError as exc:
-            return PlanResult("failed", message=f"the route outside the windows cannot be smoothed: {exc}",
-                              info=info)
-        why = verify(path, scenario)
-        if why:
-            return PlanResult("failed", message=f"the assembled path fails the exact check: {why}", info=info)
-        return PlanResult("ok", path, f"OMPL {self.params['planner']} in the avoidance window(s)", info)
+        return plan_windows(scenario, wins, lambda sec: self._query(scenario, sec, len(info["queries"]), info), info,
+                            f"OMPL {self.params['planner']} in the avoidance window(s)")
 
     def _query(self, scenario: Scenario, sec: Section, q: int, info: dict) -> list | str:
         """One OMPL query: the Arc/Line pieces from ``sec.start`` to ``sec.goal``, or why there are none."""

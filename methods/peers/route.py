@@ -32,7 +32,7 @@ from methods.geometry import Path
 from methods.spline.window import Window, assemble_windows, between, project_to_route, route_stations
 from scenarios import Obstacle, Scenario
 
-__all__ = ["CHECK_REACH", "Section", "sections", "checked", "smoothed_route", "assemble",
+__all__ = ["CHECK_REACH", "Section", "sections", "checked", "smoothed_route", "assemble", "plan_windows",
            "verify", "job_seed", "install_hint", "KAPPA_RTOL", "CLEARANCE_TOL"]
 
 #: a waypoint within R_j + CHECK_REACH / kappa_max of a safety circle may be replaced by the detour (turning radii)
@@ -149,6 +149,34 @@ def assemble(scenario: Scenario, windows: list[Window], parts: list[list]) -> Pa
     """One ``Path``: the G2CBS-smoothed route outside the windows and each window's pieces (``parts[k]``, the
     pieces of window k in order). Raises ``SmoothingError`` when the route outside cannot be smoothed."""
     return assemble_windows(scenario, windows, [Path(p) for p in parts])
+
+
+def plan_windows(scenario: Scenario, windows: list[Window], plan_section, info: dict, ok_message: str,
+                 reach: float = 0.0) -> PlanResult:
+    """The peers' common plan: every window's sections in order, the planned ones by ``plan_section(sec)``
+    (a list of pieces, or a string saying why there are none: then ``failed``), the fixed ones as their
+    G2CBS corner; joined to the smoothed route by ``assemble`` and verified exactly. ``reach`` as in
+    ``sections``; ``info`` goes into the result."""
+    parts = []
+    try:
+        for k, w in enumerate(windows):
+            pieces: list = []
+            for sec in sections(scenario, w, k, reach=reach):
+                if sec.fixed:  # a checked waypoint's G2CBS corner
+                    pieces += sec.fixed
+                    continue
+                res = plan_section(sec)
+                if isinstance(res, str):
+                    return PlanResult("failed", message=res, info=info)
+                pieces += res
+            parts.append(pieces)
+        path = assemble(scenario, windows, parts)
+    except SmoothingError as exc:
+        return PlanResult("failed", message=f"the route outside the windows cannot be smoothed: {exc}", info=info)
+    why = verify(path, scenario)
+    if why:
+        return PlanResult("failed", message=f"the assembled path fails the exact check: {why}", info=info)
+    return PlanResult("ok", path, ok_message, info)
 
 
 def verify(path: Path, scenario: Scenario) -> str:
