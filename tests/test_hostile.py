@@ -132,6 +132,8 @@ def test_fault_plugins_beside_g2cbs_and_dubins_leave_their_rows_unchanged(tmp_pa
               "fault-systemexit": ("error", "SystemExit: 3"),
               "fault-keyboard": ("error", "KeyboardInterrupt: raised by the method"),
               "fault-generatorexit": ("error", "GeneratorExit"),
+              "fault-nan": ("error", "the method returned an ok path that cannot be graded: piece 0 (_NanPiece) "
+                                     "has a non-finite"),
               "fault-gil": ("timeout", "plan exceeded the 1.0 s limit (the in-process limit could not stop it; "
                                        "worker replaced, killed after")}
     for name, (status, text) in expect.items():

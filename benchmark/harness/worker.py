@@ -289,6 +289,22 @@ def _store(row: dict[str, Any], path) -> None:
         row["exact_path"] = False
 
 
+def non_finite(path) -> str:
+    """'' when every piece of ``path`` has a finite length, finite end points and headings and a curvature
+    bound that is not NaN; else which piece is not (a method's garbage is named, never graded: the metrics
+    would fail deep inside numpy or scipy on it)."""
+    for i, p in enumerate(path.pieces):
+        try:
+            ends = np.concatenate([np.ravel(p.start), np.ravel(p.end), [p.length, p.start_heading, p.end_heading]])
+            kappa = p.max_abs_curvature()
+        except Exception as e:  # noqa: BLE001 - a piece that cannot even say where it is
+            return f"piece {i} ({type(p).__name__}) cannot be evaluated: {_short(e)}"
+        if not np.isfinite(ends).all() or kappa != kappa:
+            return (f"piece {i} ({type(p).__name__}) has a non-finite length, end point, heading or curvature "
+                    "(NaN or inf)")
+    return ""
+
+
 def _grade(row: dict[str, Any], job: Job, settings: WorkerSettings, sc: Scenario, result) -> None:
     """The outcome columns of a planned job: status and message, the metrics and the verdict of an ok path (an
     error row when they fail or run past the limit), its exact pieces for the path store, its stored samples
@@ -301,6 +317,11 @@ def _grade(row: dict[str, Any], job: Job, settings: WorkerSettings, sc: Scenario
     if result.status != "ok":
         row.update(status=result.status, message=_short(result.message), metrics_time=math.nan, **empty_metrics(),
                    **_NO_VERDICT)
+        return
+    bad = non_finite(result.path) if result.path is not None else "an ok result without a path"
+    if bad:
+        row.update(status="error", message=f"the method returned an ok path that cannot be graded: {bad}",
+                   metrics_time=math.nan, **empty_metrics(), **_NO_VERDICT)
         return
     t0 = time.perf_counter()
     guard = _guard(job, settings, "metrics")
