@@ -38,10 +38,10 @@ def _process(chunks: list[list[Job]], settings: WorkerSettings, on_rows: OnRows,
 
 
 def _dask(chunks: list[list[Job]], settings: WorkerSettings, on_rows: OnRows, n_workers: int, scheduler: str,
-          **_) -> None:
-    """A dask cluster at ``scheduler``, or a local one of ``n_workers`` single-threaded processes. Its limits
-    are the in-process ones only (a call held in native code holds its worker; a task lost with its worker
-    makes error rows for its whole chunk)."""
+          worker_memory: float = 4.0, **_) -> None:
+    """A dask cluster at ``scheduler``, or a local one of ``n_workers`` single-threaded processes, each limited
+    to ``worker_memory`` GiB. Its time limits are the in-process ones only (a call held in native code holds
+    its worker; a task lost with its worker makes error rows for its whole chunk)."""
     from distributed import Client, LocalCluster, as_completed
 
     cluster = None
@@ -49,7 +49,8 @@ def _dask(chunks: list[list[Job]], settings: WorkerSettings, on_rows: OnRows, n_
         client = Client(scheduler)
     else:
         cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=40, env=THREAD_ENV)
+                               dashboard_address=None, silence_logs=40, env=THREAD_ENV,
+                               memory_limit=int(worker_memory * 2**30))
         client = Client(cluster)
     try:
         futs = client.map(run_batch, chunks, settings=settings, pure=False)

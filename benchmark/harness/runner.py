@@ -172,7 +172,8 @@ def _dispatch(cfg: dict, todo: list[Job], settings: WorkerSettings, writer: Shar
             try:
                 if todo:
                     DISPATCH[cfg["backend"]](chunked(todo, chunk), settings, on_rows, n_workers=int(cfg["jobs"]),
-                                             chunk_size=chunk, scheduler=cfg["scheduler"])
+                                             chunk_size=chunk, scheduler=cfg["scheduler"],
+                                             worker_memory=cfg["worker_memory"])
             except KeyboardInterrupt:
                 return True
             finally:

@@ -174,6 +174,9 @@ SCHEMA: tuple[Key, ...] = (
         aliases={"loky": "process"}, flag="--backend"),
     Key("scheduler", "str", "", "dask scheduler address (`backend = \"dask\"` only); \"\" = a local cluster of "
         "`jobs` workers", flag="--scheduler"),
+    Key("worker_memory", "number", 4.0, "memory limit of each worker of a local dask cluster (`backend = \"dask\"`, "
+        "no `scheduler`): dask pauses a worker near it and restarts one beyond it (its chunk becomes error rows); a "
+        "cluster given by `scheduler` keeps its own limits", low=0.25, high=4096.0, unit="GiB"),
     Key("time_limit", "number", 30.0, "s per call (setup, each plan call, the metrics of one path); on the process "
         "backend a call still running `timing.grace` s later has its worker killed", low=0.0, low_open=True,
         high=86400.0, none_ok=True, unit="s", flag="--time-limit"),
