@@ -297,6 +297,21 @@ def smooth(waypoints, kappa_max: float, c2: C2Choice | float = "exact",
     return path_from_corners(W, smooth_corners(W, kappa_max, c2, d_policy))
 
 
+def _spiral_pieces_of(corners: list[Corner]) -> list[tuple[CubicBezier, CubicBezier]]:
+    """``corner_pieces`` of every corner, their arrays cut from one read-only block (one numpy call for
+    all corners instead of four per corner; the same floats)."""
+    if not corners:
+        return []
+    n = len(corners)
+    loc = np.array([c.local_floats for c in corners]).reshape(n, 2, 4, 2)
+    org = np.array([c.Wxy for c in corners])
+    rev = loc[:, 1, ::-1].copy()  # E3..E0: the second spiral in travel order, contiguous
+    for a in (loc, org, rev):
+        a.flags.writeable = False
+    return [(unchecked.bezier(loc[i, 0], org[i], c.phi1), unchecked.bezier(rev[i], org[i], c.phi2))
+            for i, c in enumerate(corners)]
+
+
 def path_from_corners(waypoints, corners: list[Corner]) -> Path:
     """The path through a polyline (m) given its smoothed corners (from ``smooth_corners``).
 
@@ -306,17 +321,19 @@ def path_from_corners(waypoints, corners: list[Corner]) -> Path:
     W = np.asarray(waypoints, dtype=float)
     scale = max(float(np.max(np.abs(W))), 1.0)
     eps = 1e-12 * scale
+    Wl = W.tolist()
+    spirals = _spiral_pieces_of(corners)
     pieces: list = []
-    cx, cy = float(W[0][0]), float(W[0][1])
-    for c in corners + [None]:
+    cx, cy = Wl[0]
+    for k, c in enumerate([*corners, None]):
         if c is not None:
             # B0 = W + d (cos phi1, sin phi1): the same floats as the first spiral's P0
             tx, ty = c.Wxy[0] + c.d * math.cos(c.phi1), c.Wxy[1] + c.d * math.sin(c.phi1)
             j = c.index - 1  # the leg into the corner
         else:
-            tx, ty = float(W[-1][0]), float(W[-1][1])
-            j = len(W) - 2
-        dx, dy = float(W[j + 1][0]) - float(W[j][0]), float(W[j + 1][1]) - float(W[j][1])
+            tx, ty = Wl[-1]
+            j = len(Wl) - 2
+        dx, dy = Wl[j + 1][0] - Wl[j][0], Wl[j + 1][1] - Wl[j][1]
         length = math.hypot(dx, dy)
         ux, uy = dx / length, dy / length
         ax, ay = tx - cx, ty - cy
@@ -326,7 +343,7 @@ def path_from_corners(waypoints, corners: list[Corner]) -> Path:
         if run > eps and ax * ux + ay * uy > 0.0:
             pieces.append(unchecked.line(cx, cy, run, ux, uy))
         if c is not None:
-            pieces += corner_pieces(c)
+            pieces += spirals[k]
             # E0 = W + d (cos phi2, sin phi2): where the second spiral ends
             cx, cy = c.Wxy[0] + c.d * math.cos(c.phi2), c.Wxy[1] + c.d * math.sin(c.phi2)
     return Path(pieces)
