@@ -435,10 +435,21 @@ class CasadiBSpline(Method):
         if others:
             rest = Path(others)
             clr += [rest.min_distance(o.center) - o.safety_radius for o in scenario.obstacles]
-        for w, sp in zip(wins, splines, strict=True):
-            clr += [sp.min_distance(o.center) - o.safety_radius for o in scenario.obstacles
-                    if not any(o is q for q in w.obstacles)]
-        c_all = min(clr)
+        best = min(clr)
+        for w, sp, ctrl in zip(wins, splines, info["control_points"], strict=True):
+            mine = {id(q) for q in w.obstacles}
+            # the spline lies in the convex hull of its control points, so in their bounding disc: an obstacle
+            # farther than the least clearance so far cannot lower it and is not measured (the same minimum)
+            ctr = ctrl.mean(axis=0)
+            rad = float(np.max(np.hypot(*(ctrl - ctr).T)))
+            for o in scenario.obstacles:
+                if id(o) in mine:
+                    continue
+                oc = o.center
+                if math.hypot(oc[0] - ctr[0], oc[1] - ctr[1]) - rad - o.safety_radius >= best:
+                    continue
+                best = min(best, sp.min_distance(oc) - o.safety_radius)
+        c_all = best
         info.update(max_curvature=kfull, clearance=c_all, plan_time=time.perf_counter() - t_start)
         if kfull > kappa * (1.0 + prm["kappa_rtol"]) or c_all < -prm["clearance_tol"]:
             return PlanResult("failed", message=f"assembled path fails the dense check: max curvature {kfull:.9g} "
