@@ -168,6 +168,12 @@ class WaypointFollower(Method):
 
     parameters = {"waypoints": WAYPOINTS_PARAM}
     capabilities = Capabilities(multiple_obstacles=True, continuity="G1")
+
+    def setup(self) -> None:
+        """Compiles (or loads from its cache) the shared detour design's kernel, before the first plan."""
+        from ..g2cbs import design_kernel
+
+        design_kernel.warm_up()
     endpoint_tolerance = (1e-6, 1e-6)
 
     def _plan(self, scenario: Scenario) -> PlanResult:

@@ -43,6 +43,7 @@ from scenarios import Scenario
 
 from ..base import Capabilities, Method, Param, PlanResult
 from ..holding import held_excess, held_flags
+from . import design_kernel
 from .chains import chain_table, save_scalar
 from .errors import AvoidanceInfeasible
 from .route import Avoidance, plan_route
@@ -114,7 +115,7 @@ class G2CBSCorrected(Method):
     """The corrected G2CBS avoidance strategy: certified intermediate waypoints, then G2CBS smoothing."""
 
     name = "g2cbs"
-    capabilities = Capabilities(multiple_obstacles=True, continuity="G2")
+    capabilities = Capabilities(multiple_obstacles=True, continuity="G2", needs_setup=True)
     parameters = {
         "side": Param("paper", "detour side: 'paper' = the smaller d_p (away from the centre) first, then the "
                       "other; 'left' / 'right' of the leg only", choices=_SIDES),
@@ -131,6 +132,7 @@ class G2CBSCorrected(Method):
     def setup(self) -> None:
         chain_table(self.params["c2"])
         save_scalar(1.0, self.params["c2"])
+        design_kernel.warm_up()  # compile or load the design's kernel here, not in the first plan
 
     def _plan(self, scenario: Scenario) -> PlanResult:
         try:

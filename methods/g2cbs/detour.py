@@ -23,6 +23,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from . import design_kernel
 from .chains import ChainTable, TableView, save
 from .equations import constants, min_corner_d
 
@@ -159,11 +160,16 @@ def _heights_one(v: TableView, rows: _Rows, c: _Circles) -> _Heights:
         w = math.sqrt(max(r0 * r0 - y0c * y0c, 0.0))
         np.maximum(P, -w, out=P, where=tab.cos * w + tab.sin * y0c <= 0.0)
     hmin[u > P + 1e-12] = np.inf  # the climb line cuts the circle
+    return _Heights(hmin, _one_bounds(v, QT, P), True)
+
+
+def _one_bounds(v: TableView, QT: np.ndarray, P: np.ndarray) -> Callable:
+    """``_Heights.x1_bounds`` of one circle from its chord intercepts QT (ne, N) and climb-line bound P (N,)."""
 
     def x1_bounds(t):  # the climb line's and the chords' (cot beta, intercept) at angle t
         return P[t].item(), v.cbT[:, t].tolist(), QT[:, t].tolist()
 
-    return _Heights(hmin, x1_bounds, True)
+    return x1_bounds
 
 
 def _heights(v: TableView, rows: _Rows, c: _Circles) -> _Heights:
@@ -285,6 +291,11 @@ def design_candidates(tab: ChainTable, kappa: float, c2: str, circles, xlo: floa
     i0 = max(bisect_left(tab.theta_list, math.atan2(c.top, max(L, 1e-9))) - 1, 0)  # = np.searchsorted
     v = tab.at(kappa, i0)
     rows = _rows(v, kappa, c2, xlo, xhi, L, left_merge, right_merge)
+    if len(c.x) == 1 and v.tab.all_pos and design_kernel.enabled():
+        # the compiled form of _heights_one and _ranking (the same arrays, bit for bit: design_kernel)
+        hmin, QT, P, flat = design_kernel.heights_and_ranking(v, rows, c)
+        heights = _Heights(hmin, _one_bounds(v, QT, P), True)
+        return CandidateList(flat, _Placer(v, rows, heights, c, L).place)
     heights = _heights(v, rows, c)
     return CandidateList(_ranking(v, rows, heights.hmin, c.top), _Placer(v, rows, heights, c, L).place)
 

@@ -57,7 +57,7 @@ import numpy as np
 from scenarios import Scenario
 
 from ..base import Capabilities, Method, Param, PlanResult
-from ..g2cbs import SmoothingError
+from ..g2cbs import SmoothingError, design_kernel
 from ..geometry import Path, basis_matrix, bspline_to_path, clamped_knots
 from .common import (
     CLEARANCE_TOL,
@@ -256,10 +256,12 @@ class CasadiBSpline(Method):
         return self._nlps[key]
 
     def setup(self) -> None:
-        """Builds the NLPs for one and two obstacles, normal and dense (others are built on first use)."""
+        """Builds the NLPs for one and two obstacles, normal and dense (others are built on first use), and
+        loads the reference path's compiled detour design (``methods.g2cbs.design_kernel``)."""
         for n in (1, 2):
             self.nlp(n)
             self.nlp(n, dense=True)
+        design_kernel.warm_up()  # the reference path's detour design
 
     # -- initial guesses -------------------------------------------------------------------------------
     @staticmethod

@@ -112,7 +112,7 @@ import numpy as np
 from scenarios import Scenario
 
 from ..base import Capabilities, Method, Param, PlanResult
-from ..g2cbs import SmoothingError
+from ..g2cbs import SmoothingError, design_kernel
 from ..geometry import Path, basis_matrix, clamped_knots, unchecked
 from ..geometry.bspline import bezier_control_points
 from .certificate import certified, refined, span_parameters, verify_path
@@ -336,6 +336,7 @@ class ConvexBSpline(Method):
         shapes = {p["n_ctrl"]} | set(range(4 * math.ceil(p["n_ctrl"] / 4), p["setup_shapes_max"] + 1, 4))
         for n in sorted(shapes):
             self._solver.program(n, 1).compile()
+        design_kernel.warm_up()  # the reference path's detour design
         self.setup_time = time.perf_counter() - t0
 
     def _plan(self, scenario: Scenario) -> PlanResult:
