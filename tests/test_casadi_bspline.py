@@ -169,3 +169,14 @@ def test_obstacle_met_only_by_the_smoothed_corner_is_avoided(method):
     r = method.plan(sc)
     assert r.status == "ok", r.message
     check_path(sc, r.path)
+
+
+def test_assembled_clearance_is_the_exact_clearance_with_many_obstacles(method):
+    """The assembled check measures a window's spline only against the obstacles that could lower the least
+    clearance found (its control points' bounding disc): the reported clearance is still the whole path's
+    exact clearance to every obstacle."""
+    obs = [Obstacle((40.0 * (j + 1), 1.0 if j % 2 else -1.0), 3.0) for j in range(4)]
+    sc = Scenario([(0.0, 0.0), (200.0, 0.0)], obs, kappa_max=0.5)
+    r = method.plan(sc)
+    assert r.status == "ok" and len(r.info["windows"]) == 4
+    assert r.info["clearance"] == pytest.approx(r.path.clearance(sc.obstacles), rel=1e-12, abs=1e-12)
