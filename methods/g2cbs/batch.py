@@ -83,12 +83,11 @@ def _to_world(lx: np.ndarray, y3: np.ndarray, ox: np.ndarray, oy: np.ndarray, ux
     (ox, oy) with x along the unit direction (ux, uy), rotated as ``corners._to_world`` rotates them (by the
     cos and sin of the direction's angle; a local y of 0 adds exactly 0, so it is left out)."""
     phi = np.arctan2(uy, ux)
-    c, s = np.cos(phi), np.sin(phi)
-    out = np.empty((len(lx), 4, 2))
-    np.multiply(c[:, None], lx, out=out[:, :, 0])
-    out[:, :, 0] += ox[:, None]
-    np.multiply(s[:, None], lx, out=out[:, :, 1])
-    out[:, :, 1] += oy[:, None]
-    out[:, 3, 0] -= s * y3
-    out[:, 3, 1] += c * y3
-    return out
+    c, s = np.cos(phi)[:, None], np.sin(phi)[:, None]
+    x = c * lx
+    x += ox[:, None]
+    y = s * lx
+    y += oy[:, None]
+    x[:, 3] -= s[:, 0] * y3
+    y[:, 3] += c[:, 0] * y3
+    return np.stack((x, y), axis=2)
