@@ -8,6 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from methods.g2cbs import SmoothingError, UTurnError, corner_spirals, corner_spirals_batch, peak_curvature
+from methods.g2cbs.batch import BLOCK
 from methods.geometry import CubicBezier
 
 
@@ -80,3 +81,18 @@ def test_batch_errors():
         corner_spirals_batch(W2, W2, W3, 1.0)
     B, E = corner_spirals_batch(np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2)), 1.0)
     assert B.shape == E.shape == (0, 4, 2)
+
+
+def test_batch_blocks_join_seamlessly():
+    """More corners than one block: rows on both sides of the block boundary equal the reference, and an error
+    in the second block names its row in the whole input."""
+    n = BLOCK + 5
+    W1, W2, W3 = random_corners(n, 11)
+    B, E = corner_spirals_batch(W1, W2, W3, 1.3)
+    for i in (0, BLOCK - 1, BLOCK, n - 1):
+        b, e = corner_spirals(W1[i], W2[i], W3[i], 1.3)
+        assert ulps(b, B[i]) <= 4 and ulps(e, E[i]) <= 4
+    bad = W3.copy()
+    bad[BLOCK + 2] = W1[BLOCK + 2]
+    with pytest.raises(UTurnError, match=f"corner {BLOCK + 2} is a U-turn"):
+        corner_spirals_batch(W1, W2, bad, 1.3)

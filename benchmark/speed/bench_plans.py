@@ -1,10 +1,13 @@
 """Plan speed of ``g2cbs``, ``casadi-bspline`` and ``convex-bspline`` (issue 18), and of ``corner_spirals_batch``.
 
     .venv/bin/python -m benchmark.speed.bench_plans [--parts g2cbs casadi corridor convex batch] [--n 100]
-                                                    [--repeats 7] [--seed 0] [--json results/bench_plans.json]
+                                                    [--repeats 7] [--seed 0] [--clock wall|cpu]
+                                                    [--json results/bench_plans.json]
                                                     [--repo DIR]
 
-Single thread (BLAS/OpenMP pinned to one thread), wall clock (``time.perf_counter``), one process:
+Single thread (BLAS/OpenMP pinned to one thread), one process; plan calls timed by the wall clock
+(``time.perf_counter``, the default) or ``--clock cpu`` (``time.process_time``: this process's CPU time, less
+sensitive to other processes taking the cores); setup and the batch by the wall clock:
 
 * ``g2cbs``: ``--n`` scenarios of ``single`` (2-5 waypoints) and ``--n`` of ``single`` with 3-6 waypoints;
   per scenario one untimed warm-up ``plan()`` then ``--repeats`` timed calls, their median; then the median
@@ -14,7 +17,10 @@ Single thread (BLAS/OpenMP pinned to one thread), wall clock (``time.perf_counte
   40 m apart, alternately 1 m left and right of the route), kappa_max 0.5 1/m; one warm-up, 3 timed plans.
 * ``convex``: a *new* scenario each time: one instance, ``setup()`` (timed apart), then each of ``--n // 2``
   ``single`` scenarios planned once (the first plan of that scenario); median over scenarios.
-* ``batch``: ``corner_spirals_batch`` on 1e5 random corners (when the code has it), best of 5, corners/s.
+* ``batch``: ``corner_spirals_batch`` on 1e5 random corners (when the code has it), best and median of 5,
+  corners/s.
+* ``import``: ``import methods.g2cbs.detour`` in a fresh process, with the compiled design (cache warm) and
+  with ``UUVBENCH_NO_KERNEL=1``: what the kernel adds to a worker's start.
 
 ``--repo DIR`` puts DIR first on ``sys.path`` (to time another checkout with the same script: interleave
 before/after runs). The load average before and after is recorded: the machine is shared.
@@ -32,6 +38,9 @@ import time
 
 import numpy as np
 
+CLOCK = {"wall": time.perf_counter, "cpu": time.process_time}
+_clock = time.perf_counter
+
 
 def _med_plans(m, scenarios, repeats: int) -> list[float]:
     out = []
@@ -39,9 +48,9 @@ def _med_plans(m, scenarios, repeats: int) -> list[float]:
         m.plan(s)
         ts = []
         for _ in range(repeats):
-            t0 = time.perf_counter()
+            t0 = _clock()
             m.plan(s)
-            ts.append(time.perf_counter() - t0)
+            ts.append(_clock() - t0)
         out.append(statistics.median(ts))
     return out
 
@@ -102,9 +111,9 @@ def bench_convex(n: int, seed: int) -> dict:
     setup_s = _setup_time(m)
     ts, st = [], []
     for s in generate("single", max(n // 2, 1), seed + 1):
-        t0 = time.perf_counter()
+        t0 = _clock()
         r = m.plan(s)
-        ts.append(time.perf_counter() - t0)
+        ts.append(_clock() - t0)
         st.append(r.status)
     return {"setup_s": setup_s, "first_plan_ms": _summ(ts, 1e3), "ok": st.count("ok")}
 
@@ -122,8 +131,26 @@ def bench_batch() -> dict:
     W1 = W2 - rng.uniform(5, 50, (n, 1)) * np.column_stack([np.cos(a1), np.sin(a1)])
     W3 = W2 + rng.uniform(5, 50, (n, 1)) * np.column_stack([np.cos(a1 + g), np.sin(a1 + g)])
     corner_spirals_batch(W1[:10], W2[:10], W3[:10], 0.5)
-    best = min(_timed(lambda: corner_spirals_batch(W1, W2, W3, 0.5)) for _ in range(5))
-    return {"available": True, "n": n, "best_s": best, "corners_per_s": n / best}
+    ts = [_timed(lambda: corner_spirals_batch(W1, W2, W3, 0.5)) for _ in range(5)]
+    return {"available": True, "n": n, "best_s": min(ts), "corners_per_s": n / min(ts),
+            "median_corners_per_s": n / statistics.median(ts)}
+
+
+def bench_import(repo: str | None) -> dict:
+    """Wall time (s) of ``import methods.g2cbs.detour`` in a fresh process (median of 3), with the design's
+    kernel (its numba cache warm: one untimed import first) and with ``UUVBENCH_NO_KERNEL=1``."""
+    import subprocess
+
+    env = dict(os.environ, PYTHONPATH=os.path.abspath(repo) if repo else os.getcwd())
+    code = "import time; t = time.perf_counter(); import methods.g2cbs.detour; print(time.perf_counter() - t)"
+    out = {}
+    for name, extra in (("kernel_s", {}), ("no_kernel_s", {"UUVBENCH_NO_KERNEL": "1"})):
+        run = [sys.executable, "-c", code]
+        subprocess.run(run, env={**env, **extra}, check=True, capture_output=True)
+        out[name] = statistics.median(float(subprocess.run(run, env={**env, **extra}, check=True,
+                                                            capture_output=True, text=True).stdout)
+                                      for _ in range(3))
+    return out
 
 
 def _timed(f) -> float:
@@ -134,10 +161,12 @@ def _timed(f) -> float:
 
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--parts", nargs="+", default=["g2cbs", "casadi", "corridor", "convex", "batch"])
+    ap.add_argument("--parts", nargs="+", default=["g2cbs", "casadi", "corridor", "convex", "batch", "import"])
     ap.add_argument("--n", type=int, default=100)
     ap.add_argument("--repeats", type=int, default=7)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--clock", choices=sorted(CLOCK), default="wall",
+                    help="plan timings by wall clock or by this process's CPU time (less sensitive to load)")
     ap.add_argument("--json", default=None)
     ap.add_argument("--repo", default=None, help="checkout to time (put first on sys.path)")
     args = ap.parse_args(argv)
@@ -146,7 +175,9 @@ def main(argv=None) -> dict:
     from benchmark.harness.timing import pin_threads
 
     pin_threads()
-    out: dict = {"repo": args.repo or os.getcwd(), "loadavg_before": os.getloadavg(),
+    global _clock
+    _clock = CLOCK[args.clock]
+    out: dict = {"repo": args.repo or os.getcwd(), "clock": args.clock, "loadavg_before": os.getloadavg(),
                  "python": platform.python_version(), "numpy": np.__version__, "cpus": os.cpu_count(),
                  "n": args.n, "repeats": args.repeats, "seed": args.seed}
     if "g2cbs" in args.parts:
@@ -157,6 +188,8 @@ def main(argv=None) -> dict:
         out["convex"] = bench_convex(args.n, args.seed)
     if "batch" in args.parts:
         out["batch"] = bench_batch()
+    if "import" in args.parts:
+        out["import"] = bench_import(args.repo)
     out["loadavg_after"] = os.getloadavg()
     print(json.dumps(out, indent=1))
     if args.json:

@@ -15,7 +15,11 @@ import numpy as np
 from .equations import GAMMA_STRAIGHT, UTURN_MARGIN, C2Choice, check_kappa, constants
 from .errors import SmoothingError, UTurnError
 
-__all__ = ["corner_spirals_batch"]
+__all__ = ["BLOCK", "corner_spirals_batch"]
+
+#: corners per block: the temporaries of a block (64 kB each) stay in the cache and in memory the allocator
+#: reuses (one pass over 1e5 corners page-faults fresh memory for every temporary: about half its time)
+BLOCK = 8192
 
 
 def _points(name: str, a) -> np.ndarray:
@@ -45,14 +49,26 @@ def corner_spirals_batch(W1, W2, W3, kappa_max: float,
     P1, P2, P3 = _points("W1", W1), _points("W2", W2), _points("W3", W3)
     if not (P1.shape == P2.shape == P3.shape):
         raise SmoothingError(f"W1, W2, W3 must have the same shape (n, 2), got {P1.shape}, {P2.shape}, {P3.shape}")
-    c1, _, c3, c4 = constants(c2)
+    n = len(P1)
+    B, E = np.empty((n, 4, 2)), np.empty((n, 4, 2))
+    consts = constants(c2)
+    for lo in range(0, n, BLOCK):
+        hi = min(lo + BLOCK, n)
+        B[lo:hi], E[lo:hi] = _block(P1[lo:hi], P2[lo:hi], P3[lo:hi], kappa, consts, lo)
+    return B, E
+
+
+def _block(P1: np.ndarray, P2: np.ndarray, P3: np.ndarray, kappa: float, consts: tuple, row0: int):
+    """``corner_spirals_batch`` on one block of corners (rows from ``row0``, for the error messages)."""
+    c1, _, c3, c4 = consts
     x2, y2 = P2[:, 0], P2[:, 1]
     ax, ay = P1[:, 0] - x2, P1[:, 1] - y2
     bx, by = P3[:, 0] - x2, P3[:, 1] - y2
     l1, l2 = np.hypot(ax, ay), np.hypot(bx, by)
     zero = (l1 <= 0.0) | (l2 <= 0.0)
     if zero.any():
-        raise SmoothingError(f"corner legs must have length > 0 m (row {int(np.argmax(zero))} has one of 0 m)")
+        raise SmoothingError(f"corner legs must have length > 0 m (row {row0 + int(np.argmax(zero))} has one of "
+                             "0 m)")
     u1x, u1y = ax / l1, ay / l1  # eq. (9)
     u2x, u2y = bx / l2, by / l2  # eq. (10)
     cross = u1x * u2y - u1y * u2x
@@ -60,11 +76,12 @@ def corner_spirals_batch(W1, W2, W3, kappa_max: float,
     bad = gamma < GAMMA_STRAIGHT
     if bad.any():
         i = int(np.argmax(bad))
-        raise SmoothingError(f"corner {i} is straight (gamma = {gamma[i]:.3g} rad): nothing to smooth")
+        raise SmoothingError(f"corner {row0 + i} is straight (gamma = {gamma[i]:.3g} rad): nothing to smooth")
     bad = gamma > np.pi - UTURN_MARGIN
     if bad.any():
         i = int(np.argmax(bad))
-        raise UTurnError(f"corner {i} is a U-turn (gamma = {gamma[i]:.12g} rad): no finite d smooths it", i)
+        raise UTurnError(f"corner {row0 + i} is a U-turn (gamma = {gamma[i]:.12g} rad): no finite d smooths it",
+                         row0 + i)
     half = 0.5 * gamma
     ch, sh = np.cos(half), np.sin(half)
     d = c4 * np.tan(half) / (kappa * ch)  # eq. (19)
