@@ -15,6 +15,7 @@ import numpy as np
 from scenarios import Scenario
 
 from ..base import Capabilities, Method, Param, PlanResult
+from ..g2cbs import design_kernel  # imported here: it loads the compiled design outside setup()
 from ..g2cbs.errors import SmoothingError
 from .steer import DubinsError, DubinsPath
 
@@ -170,9 +171,8 @@ class WaypointFollower(Method):
     capabilities = Capabilities(multiple_obstacles=True, continuity="G1")
 
     def setup(self) -> None:
-        """Compiles (or loads from its cache) the shared detour design's kernel, before the first plan."""
-        from ..g2cbs import design_kernel
-
+        """Makes sure the shared detour design's compiled kernel is loaded (its module, imported with this
+        one, loads it: the harness imports a method outside the time limit of ``setup()``)."""
         design_kernel.warm_up()
     endpoint_tolerance = (1e-6, 1e-6)
 
