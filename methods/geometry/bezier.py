@@ -347,18 +347,24 @@ class Bezier(Piece):
         sharply). Cached per function name."""
         cache = self.__dict__.setdefault("_sample_cache", {})
         if which not in cache:
-            t = np.concatenate([np.linspace(0.0, 1.0, samples + 1), self._speed_minima])
-            # clusters where the speed is small against its mean: interior minima, and an end only when
-            # it is nearly a cusp (elsewhere the uniform grid resolves the curvature)
-            sp = self.speed_t(np.array([0.0, 0.5, 1.0]))
-            near_cusp_ends = [r for r, v in ((0.0, sp[0]), (1.0, sp[2])) if v < 0.1 * max(sp.max(), 1e-300)]
-            # down to 1e-13 of the parameter: a near-cusp peak can sit 1e-11 from an end
-            off = np.geomspace(1e-13, 0.05, 40)
-            t = np.concatenate([t] + [np.clip(r + sgn * off, 0.0, 1.0)
-                                      for r in (*near_cusp_ends, *self._speed_minima) for sgn in (-1.0, 1.0)])
-            t = np.unique(t)
+            t = self._sample_grid(samples)
             cache[which] = (t, np.abs(getattr(self, which)(t)))
         return cache[which]
+
+    def _sample_grid(self, samples: int = 64) -> np.ndarray:
+        """The parameters of ``_samples_abs``: ``samples`` + 1 uniform ones, the interior speed minima, and
+        geometric clusters (1e-13 to 0.05) on both sides of each minimum and of each end slower than a tenth
+        of the largest of the speeds at t = 0, 0.5, 1; sorted, unique."""
+        t = np.concatenate([np.linspace(0.0, 1.0, samples + 1), self._speed_minima])
+        # clusters where the speed is small against its mean: interior minima, and an end only when
+        # it is nearly a cusp (elsewhere the uniform grid resolves the curvature)
+        sp = self.speed_t(np.array([0.0, 0.5, 1.0]))
+        near_cusp_ends = [r for r, v in ((0.0, sp[0]), (1.0, sp[2])) if v < 0.1 * max(sp.max(), 1e-300)]
+        # down to 1e-13 of the parameter: a near-cusp peak can sit 1e-11 from an end
+        off = np.geomspace(1e-13, 0.05, 40)
+        t = np.concatenate([t] + [np.clip(r + sgn * off, 0.0, 1.0)
+                                  for r in (*near_cusp_ends, *self._speed_minima) for sgn in (-1.0, 1.0)])
+        return np.unique(t)
 
     @cached_property
     def _curvature_polys(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

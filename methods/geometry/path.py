@@ -18,8 +18,7 @@ from .piece import GeometryError, Piece, wrap_angle
 __all__ = ["Path", "Joint"]
 
 _PIECE_TYPES = frozenset({Line, Arc, Bezier, CubicBezier, Clothoid})
-#: ``Path.min_distance`` visits the pieces in the order of their lower bounds above this many pieces
-SORTED_ABOVE = 32
+_BEZIER_TYPES = frozenset({Bezier, CubicBezier})
 
 
 @dataclass(frozen=True)
@@ -55,7 +54,11 @@ class Path:
 
     @cached_property
     def _offsets(self) -> np.ndarray:
-        # computed on first use: a planner builds a Path cheaply, the benchmark pays for arc lengths
+        # computed on first use: a planner builds a Path cheaply, the benchmark pays for arc lengths (the
+        # Béziers' quadratures all together: the same values as piece by piece)
+        from .batch import prime_lengths
+
+        prime_lengths([p for p in self.pieces if type(p) in _BEZIER_TYPES])
         lengths = np.array([p.length for p in self.pieces], dtype=float)
         if not np.all(np.isfinite(lengths)):
             raise GeometryError("every piece of a Path must have a finite length")
@@ -149,64 +152,79 @@ class Path:
         return self.heading_at(self.stations(step))
 
     # -- exact extrema ---------------------------------------------------------------------------------
-    def _max_over_pieces(self, exact: str) -> float:
-        # every piece exactly: lines and arcs by formula, Béziers at the stationary points of the quantity
-        # (no piece is skipped on a sampled bound: near a cusp a peak can exceed every sample by far)
-        return max((getattr(p, exact)() for p in self.pieces), default=0.0)
+    @cached_property
+    def _piece_maxima(self) -> tuple[list[float], list[float]]:
+        """Per piece its exact max |curvature| (1/m) and max |d curvature / ds| (1/m^2): lines, arcs and other
+        pieces by their own methods, all Béziers together (``batch.curvature_maxima``, equal to their own
+        methods bit for bit). No piece is skipped on a sampled bound: near a cusp a peak can exceed every
+        sample by far."""
+        from .batch import curvature_maxima
+
+        k = [0.0] * len(self.pieces)
+        r = [0.0] * len(self.pieces)
+        bez = [i for i, p in enumerate(self.pieces) if isinstance(p, Bezier)]
+        if bez:
+            kb, rb = curvature_maxima([self.pieces[i] for i in bez])
+            for j, i in enumerate(bez):
+                k[i], r[i] = float(kb[j]), float(rb[j])
+        for i, p in enumerate(self.pieces):
+            if not isinstance(p, Bezier):
+                k[i], r[i] = p.max_abs_curvature(), p.max_abs_curvature_rate()
+        return k, r
 
     def max_curvature(self) -> float:
-        """Exact maximum |curvature| (1/m) over the continuous path, piece by piece."""
-        return self._max_over_pieces("max_abs_curvature")
+        """Exact maximum |curvature| (1/m) over the continuous path, piece by piece (the first of equal or
+        NaN-incomparable values as Python's ``max`` keeps it)."""
+        return max(self._piece_maxima[0], default=0.0)
 
     def max_curvature_rate(self) -> float:
         """Maximum |d curvature / ds| (1/m^2) inside the pieces (jumps at joints are in ``joints()``)."""
-        return self._max_over_pieces("max_abs_curvature_rate")
+        return max(self._piece_maxima[1], default=0.0)
 
     def project(self, point, s_min: float = 0.0, s_max: float | None = None) -> tuple[float, float]:
         """Closest point of the continuous path to ``point``: (s, distance) in metres.
 
         ``s_min``/``s_max`` restrict the search to a window of arc length (exact over the part of the path
         inside it), which lets a tracker follow a path that comes back near itself.
+
+        The pieces are visited in the order of their distance lower bounds (``_lower_bounds``), nearest
+        first, and the search stops at the first bound that reaches the best distance found (no later
+        piece can be nearer). Tie rule: of pieces at the same least distance, the first in path order
+        gives s (the answer of a scan in path order that keeps the first strict improvement).
         """
         p = np.asarray(point, dtype=float)
         s_max = self.length if s_max is None else s_max
-        best = (math.inf, math.inf)
-        for k, piece in enumerate(self.pieces):
+        best, best_k = (math.inf, math.inf), len(self.pieces)
+        lb = self._lower_bounds(p)
+        for k in np.argsort(lb, kind="stable").tolist():
+            if lb[k] >= best[1]:
+                break
             a, b = self._offsets[k], self._offsets[k + 1]
             if b < s_min or a > s_max:
                 continue
-            if isinstance(piece, Bezier) and piece.distance_lower_bound(p) >= best[1]:
-                continue
+            piece = self.pieces[k]
             if a >= s_min and b <= s_max:
                 s_loc, d = piece.project(p)
-                s = a + s_loc
             else:  # piece partly inside the window: exact over its part in the window
                 lo, hi = max(a, s_min) - a, min(b, s_max) - a
                 s_loc, d = piece.project_window(p, lo, hi)
-                s = a + s_loc
-            if d < best[1]:
-                best = (float(s), float(d))
+            if d < best[1] or (d == best[1] and k < best_k):
+                best, best_k = (float(a + s_loc), float(d)), k
         return best
 
     def min_distance(self, point) -> float:
         """Exact minimum distance (m) from ``point`` to the continuous path.
 
-        The least of the pieces' exact distances; a piece whose cheap lower bound already reaches the best
-        distance found is skipped (it cannot be nearer). Above ``SORTED_ABOVE`` pieces they are visited in
-        the order of their lower bounds (``_lower_bounds``), so a long path costs a few exact distances."""
+        The least of the pieces' exact distances, visiting the pieces in the order of their cheap lower
+        bounds (``_lower_bounds``) and stopping at the first bound that reaches the best distance found (no
+        later piece can be nearer): usually one or two exact distances, whatever the path's length."""
         p = np.asarray(point, dtype=float)
         best = math.inf
-        if len(self.pieces) > SORTED_ABOVE:
-            lb = self._lower_bounds(p)
-            for i in np.argsort(lb, kind="stable"):
-                if lb[i] >= best:
-                    break
-                best = min(best, self.pieces[i].min_distance(p))
-            return best
-        for piece in self.pieces:
-            if isinstance(piece, Bezier) and piece.distance_lower_bound(p) >= best:
-                continue
-            best = min(best, piece.min_distance(p))
+        lb = self._lower_bounds(p)
+        for i in np.argsort(lb, kind="stable").tolist():
+            if lb[i] >= best:
+                break
+            best = min(best, self.pieces[i].min_distance(p))
         return best
 
     @cached_property
