@@ -265,6 +265,34 @@ class PathSamples:
         return cls(P, np.concatenate(ss), float(step), cKDTree(P))
 
 
+#: ``_sample_distances`` queries every this many route samples first
+_COARSE = 16
+
+
+def _sample_distances(tree: cKDTree, q: np.ndarray, s: np.ndarray, w: float, step: float) -> np.ndarray:
+    """For route points q (n, 2) at arc lengths s along one leg (m): a value d_k per point that decides, as
+    the distance from q_k to its nearest path sample would, whether d_k > w and whether d_k - step/2 <= w
+    (the two tests of ``route_departure_length``). The nearest sample's distance itself wherever either test
+    could go either way; elsewhere a bound that settles both: an upper bound <= w (from a point queried
+    every ``_COARSE`` samples, by the triangle inequality along the leg), or inf where no sample lies within
+    w + step/2 (the query's upper bound, widened by a relative 1e-9 against round-off)."""
+    n = len(q)
+    coarse = np.arange(0, n, _COARSE)
+    dc, _ = tree.query(q[coarse])
+    # the bound of each point from its coarse neighbours below and above (same leg: distance = |s_k - s_c|)
+    k = np.arange(n)
+    below = coarse[np.minimum(k // _COARSE, len(coarse) - 1)]
+    above = coarse[np.minimum(k // _COARSE + 1, len(coarse) - 1)]
+    bound = np.minimum(dc[below // _COARSE] + np.abs(s - s[below]), dc[above // _COARSE] + np.abs(s - s[above]))
+    near = bound < w - 1e-9 * (w + 1.0)
+    d = np.where(near, bound, np.nan)
+    rest = np.nonzero(~near)[0]
+    if rest.size:
+        d[rest], _ = tree.query(q[rest], distance_upper_bound=(w + 0.5 * step) * (1.0 + 1e-9) + 1e-12)
+    d[coarse] = dc
+    return d
+
+
 def route_departure_length(path: Path, scenario: Scenario, criterion: RouteCriterion | None = None,
                            step: float = 0.05, samples: PathSamples | None = None) -> float:
     """Length (m) of route outside the avoidance windows that lies farther than the corridor w from the path.
@@ -288,7 +316,7 @@ def route_departure_length(path: Path, scenario: Scenario, criterion: RouteCrite
             n = max(int(math.ceil((hi - lo) / step)), 1)
             s = np.linspace(lo, hi, n + 1)
             q = p0[None, :] + s[:, None] * u[None, :]
-            d, _ = tree.query(q)
+            d = _sample_distances(tree, q, s, w, step)
             doubt = (d > w) & (d - 0.5 * step <= w)
             for k in np.nonzero(doubt)[0]:
                 d[k] = path.min_distance(q[k])

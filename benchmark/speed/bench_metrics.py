@@ -30,7 +30,8 @@ SEED = 20261212
 
 
 def _load() -> str:
-    return "load %.2f %.2f %.2f" % os.getloadavg()
+    a, b, c = os.getloadavg()
+    return f"load {a:.2f} {b:.2f} {c:.2f}"
 
 
 def collect(out: str, limit: int | None, names: tuple[str, ...]) -> None:
@@ -74,8 +75,10 @@ def _time_one(blob: bytes, groups) -> tuple[dict, dict[str, float]]:
     return vals, times
 
 
-def time_all(paths: str, out: str, repeats: int) -> None:
-    """Every stored path's metric columns and time (median of ``repeats`` fresh copies) to ``out``."""
+def time_all(paths: str, out: str, repeats: int, names: tuple[str, ...] | None = None,
+             limit: int | None = None) -> None:
+    """Every stored path's metric columns and time (median of ``repeats`` fresh copies) to ``out``; only the
+    methods ``names`` and the first ``limit`` paths of each, when given."""
     import statistics
 
     import pandas as pd
@@ -84,6 +87,11 @@ def time_all(paths: str, out: str, repeats: int) -> None:
 
     with open(paths, "rb") as f:
         rows = pickle.load(f)
+    if names:
+        rows = [r for r in rows if r[0] in names]
+    if limit is not None:
+        seen: dict[str, int] = {}
+        rows = [r for r in rows if (seen.__setitem__(r[0], seen.get(r[0], 0) + 1) or seen[r[0]]) <= limit]
     gs = groups()
     print(_load(), f"{len(rows)} paths, {repeats} repeats", flush=True)
     out_rows = []
@@ -150,6 +158,8 @@ def main(argv: list[str] | None = None) -> None:
     t.add_argument("paths")
     t.add_argument("out")
     t.add_argument("--repeats", type=int, default=3)
+    t.add_argument("--methods")
+    t.add_argument("--limit", type=int)
     k = sub.add_parser("compare")
     k.add_argument("before")
     k.add_argument("after")
@@ -157,7 +167,7 @@ def main(argv: list[str] | None = None) -> None:
     if a.cmd == "collect":
         collect(a.paths, a.limit, tuple(a.methods.split(",")))
     elif a.cmd == "time":
-        time_all(a.paths, a.out, a.repeats)
+        time_all(a.paths, a.out, a.repeats, tuple(a.methods.split(",")) if a.methods else None, a.limit)
     else:
         compare(a.before, a.after)
 

@@ -9,10 +9,9 @@ in the same order, so the results are the scalar ones bit for bit (tested on ran
 
 A piece's dense samples are its ``Bezier._sample_grid()``: the 65 uniform parameters for a piece with no
 interior speed minimum and no slow end (decided here for all pieces at once, by the scalar tests), the grid
-with its clusters otherwise. A piece of degree < 2 goes to its own scalar methods, and so does one whose
-stationary-point polynomial has an ambiguous trimmed degree (a coefficient within a factor 2 of the 1e-13
-trimming threshold), which cannot happen when the polynomial is the scalar one bit for bit but keeps the
-two equal if it ever were not.
+with its clusters otherwise (the interior speed minima it needs are found for all such pieces in one batch
+too). A piece of degree < 2 goes to its own scalar methods, and so does one with a stationary-point
+polynomial without a finite non-zero coefficient.
 
 Arc lengths likewise (``prime_lengths``): the Gauss-Legendre panels of ``Bezier._panels`` for all pieces at
 once, stored in each piece's cache, for the pieces whose quadrature converges at the first split (the common
@@ -106,21 +105,21 @@ def _polys(C1: np.ndarray, C2: np.ndarray, C3: np.ndarray) -> tuple[np.ndarray, 
     return S, T, D
 
 
-def _roots(polys: np.ndarray, imag_tol: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The real roots in [0, 1] of every row of ``polys`` as ``bezier._roots_in_unit`` finds them (scaled by
-    the largest |coefficient|, leading ones below 1e-13 of it dropped, companion-matrix eigenvalues), in one
-    batched eigenvalue call per trimmed degree: (roots, their rows), and per row whether its trimming is
-    ambiguous (a coefficient within a factor 2 of the threshold, or no finite non-zero coefficient)."""
+def _roots(polys: np.ndarray, imag_tol: float, lo: float = 0.0,
+           hi: float = 1.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The real roots in [lo, hi] of every row of ``polys`` as ``bezier._roots_in_unit`` finds them (scaled
+    by the largest |coefficient|, leading ones below 1e-13 of it dropped, companion-matrix eigenvalues), in
+    one batched eigenvalue call per trimmed degree: (roots, their rows), and per row whether it has no finite
+    non-zero coefficient (left to the scalar method)."""
     A = np.abs(polys)
     scale = np.max(A, axis=1)
-    thr = 1e-13 * scale[:, None]
-    ambiguous = np.any((A > 0.5 * thr) & (A <= 2.0 * thr), axis=1) | ~np.isfinite(scale) | (scale == 0.0)
-    kept = np.where(A > thr, np.arange(polys.shape[1])[None, :], -1).max(axis=1) + 1
+    degenerate = ~np.isfinite(scale) | (scale == 0.0)
+    kept = np.where(A > 1e-13 * scale[:, None], np.arange(polys.shape[1])[None, :], -1).max(axis=1) + 1
     roots, owners = [], []
-    for n in np.unique(kept[~ambiguous]):
+    for n in np.unique(kept[~degenerate]):
         if n < 2:
             continue
-        rows = np.nonzero((kept == n) & ~ambiguous)[0]
+        rows = np.nonzero((kept == n) & ~degenerate)[0]
         c = polys[rows, :n] / scale[rows, None]
         if n == 2:
             r = (-c[:, 0] / c[:, 1])[:, None]
@@ -131,12 +130,26 @@ def _roots(polys: np.ndarray, imag_tol: float) -> tuple[np.ndarray, np.ndarray, 
             mat[:, :, -1] -= c[:, :-1] / c[:, -1:]
             r = np.linalg.eigvals(mat)
         re = r.real
-        ok = (np.abs(r.imag) < imag_tol) & (re >= 0.0) & (re <= 1.0)
+        ok = (np.abs(r.imag) < imag_tol) & (re >= lo) & (re <= hi)
         roots.append(re[ok])
         owners.append(np.broadcast_to(rows[:, None], r.shape)[ok])
     if not roots:
-        return np.zeros(0), np.zeros(0, dtype=int), ambiguous
-    return np.concatenate(roots), np.concatenate(owners), ambiguous
+        return np.zeros(0), np.zeros(0, dtype=int), degenerate
+    return np.concatenate(roots), np.concatenate(owners), degenerate
+
+
+def _prime_speed_minima(pieces: Sequence[Bezier], D: np.ndarray, one_sign: np.ndarray) -> None:
+    """Store ``Bezier._speed_minima`` of the pieces whose scan changes sign (the others have none): the roots
+    of d|B'|^2/dt in (1e-9, 1 - 1e-9), found as the scalar property finds them, all in one batch."""
+    idx = np.nonzero(~one_sign)[0]
+    idx = [i for i in idx.tolist() if "_speed_minima" not in pieces[i].__dict__]
+    if not idx:
+        return
+    der = D[idx, 1:] * np.arange(1, D.shape[1])
+    r, own, degenerate = _roots(der, 1e-9, 1e-9, 1.0 - 1e-9)
+    for k, i in enumerate(idx):
+        if not degenerate[k]:
+            pieces[i].__dict__["_speed_minima"] = np.sort(r[own == k])
 
 
 def _no_speed_minimum(D: np.ndarray) -> np.ndarray:
@@ -174,6 +187,7 @@ def _batch(pieces: Sequence[Bezier]) -> tuple[np.ndarray, np.ndarray]:
     rr, or_, amb_r = _roots(T, 1e-5)
     scalar = amb_k | amb_r
     regular = _regular(C1, D)
+    _prime_speed_minima(pieces, D, _no_speed_minimum(D))
     grids = [_GRID65 if regular[i] else pieces[i]._sample_grid() for i in range(P)]
     sizes = np.array([len(g) for g in grids])
     starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
