@@ -262,7 +262,8 @@ class PathSamples:
                 pts.append(p.point_at(s))
                 ss.append(a + s)
         P = np.concatenate(pts)
-        return cls(P, np.concatenate(ss), float(step), cKDTree(P))
+        # an unbalanced tree builds faster and answers the same (nearest distances, ball sets)
+        return cls(P, np.concatenate(ss), float(step), cKDTree(P, balanced_tree=False))
 
 
 #: ``_sample_distances`` queries every this many route samples first

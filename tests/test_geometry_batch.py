@@ -161,3 +161,22 @@ def test_coarse_route_distances_decide_as_the_full_query(seed, w, step):
     assert np.array_equal(d - 0.5 * step <= w, full - 0.5 * step <= w)
     doubt = (full > w) & (full - 0.5 * step <= w)
     assert np.array_equal(d[doubt], full[doubt])
+
+
+@given(st.tuples(coord, coord), st.floats(0.1, 100), st.floats(-7, 7), st.floats(-6, 6), st.tuples(coord, coord))
+@settings(max_examples=80, deadline=None)
+def test_line_and_arc_end_poses_are_the_generic_ones(c, r, a0, sweep, p1):
+    from methods.geometry import Arc
+    from methods.geometry.piece import Piece
+
+    if abs(sweep) < 1e-6:
+        return
+    pieces = [Arc(c, r, a0, sweep)]
+    if math.hypot(p1[0] - c[0], p1[1] - c[1]) > 1e-6:
+        pieces.append(Line(c, p1))
+    for p in pieces:
+        # (a line's start and end are its own points p0, p1, as before: only its headings are new)
+        names = ("start_heading", "end_heading", "start_curvature", "end_curvature")
+        for name in names if isinstance(p, Line) else ("start", "end", *names):
+            generic = getattr(Piece, name).fget(p)
+            assert np.array_equal(getattr(p, name), generic), name

@@ -84,6 +84,39 @@ class Arc(Piece):
     def curvature_at(self, s) -> np.ndarray:
         return np.full(np.atleast_1d(s).shape, self._sign / self.radius)
 
+    def _ends(self) -> tuple[np.ndarray, np.ndarray]:
+        """Points (2, 2) and headings (2,) at s = 0 and s = length, from ``point_at``/``heading_at`` in one
+        call each (elementwise: the floats of the generic ``Piece`` end properties), kept after first use."""
+        e = self.__dict__.get("_ends_cache")
+        if e is None:
+            s = np.array([0.0, self.length])
+            e = self.__dict__["_ends_cache"] = (self.point_at(s), self.heading_at(s))
+        return e
+
+    @property
+    def start(self) -> np.ndarray:
+        return self._ends()[0][0].copy()
+
+    @property
+    def end(self) -> np.ndarray:
+        return self._ends()[0][1].copy()
+
+    @property
+    def start_heading(self) -> float:
+        return float(self._ends()[1][0])
+
+    @property
+    def end_heading(self) -> float:
+        return float(self._ends()[1][1])
+
+    @property
+    def start_curvature(self) -> float:
+        return float(self.curvature_at(np.array([0.0]))[0])
+
+    @property
+    def end_curvature(self) -> float:
+        return self.start_curvature
+
     def max_abs_curvature(self) -> float:
         return 1.0 / self.radius
 

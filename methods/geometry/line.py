@@ -94,6 +94,23 @@ class Line(Piece):
     def end(self) -> np.ndarray:
         return self.p1.copy()
 
+    # the end poses without the array round trip of the generic ``Piece`` properties (the same floats)
+    @property
+    def start_heading(self) -> float:
+        return self._heading
+
+    @property
+    def end_heading(self) -> float:
+        return self._heading
+
+    @property
+    def start_curvature(self) -> float:
+        return 0.0
+
+    @property
+    def end_curvature(self) -> float:
+        return 0.0
+
     def point_at(self, s) -> np.ndarray:
         s = np.atleast_1d(np.asarray(s, dtype=float))
         return self.p0 + s[:, None] * self._u
