@@ -180,3 +180,23 @@ def test_line_and_arc_end_poses_are_the_generic_ones(c, r, a0, sweep, p1):
         for name in names if isinstance(p, Line) else ("start", "end", *names):
             generic = getattr(Piece, name).fget(p)
             assert np.array_equal(getattr(p, name), generic), name
+
+
+@given(ctrl, st.tuples(coord, coord))
+@settings(max_examples=150, deadline=None)
+def test_hull_bound_is_a_lower_bound_and_tighter_than_the_disc(P, q):
+    from methods.geometry.path import _hull_distance
+
+    P = np.array(P)
+    if len(np.unique(P, axis=0)) < 2:
+        return
+    b = Bezier(P)
+    q = np.array(q)
+    h = float(_hull_distance(b.P[None], q)[0])
+    exact = b.min_distance(q)
+    assert h <= exact + 1e-9 * (exact + 1.0)
+    # the hull lies inside the disc: never looser, up to round-off
+    assert h >= b.distance_lower_bound(q) - 1e-9 * (abs(exact) + 1.0)
+    # a point far outside: the bound is the distance to the nearest control-polygon edge or point, > 0
+    far = b.P.mean(axis=0) + 1e3
+    assert _hull_distance(b.P[None], far)[0] > 0.0

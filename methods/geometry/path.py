@@ -21,6 +21,32 @@ _PIECE_TYPES = frozenset({Line, Arc, Bezier, CubicBezier, Clothoid})
 _BEZIER_TYPES = frozenset({Bezier, CubicBezier})
 
 
+_PAIRS = (np.array([0, 0, 0, 1, 1, 2]), np.array([1, 2, 3, 2, 3, 3]))
+_TRIANGLES = np.array([[0, 1, 2], [0, 1, 3], [0, 2, 3], [1, 2, 3]])
+
+
+def _hull_distance(Q: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Distance (m) from p to the convex hull of each set of 4 points Q (k, 4, 2): 0 inside one of the four
+    triangles of the points (their union is the hull; a triangle of zero area holds no interior and is
+    skipped: its points lie on the segments), else the least distance to the 6 segments between the points
+    (the hull's edges are among them, the others lie inside it)."""
+    A, B = Q[:, _PAIRS[0]], Q[:, _PAIRS[1]]
+    AB = B - A
+    AP = p - A
+    L2 = np.sum(AB * AB, axis=2)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        t = np.clip(np.sum(AP * AB, axis=2) / np.where(L2 > 0, L2, 1.0), 0.0, 1.0)
+    F = AP - t[..., None] * AB
+    d = np.sqrt(np.min(np.sum(F * F, axis=2), axis=1))
+    T = Q[:, _TRIANGLES]                                   # (k, 4 triangles, 3 corners, 2)
+    E = np.roll(T, -1, axis=2) - T
+    V = p - T
+    cr = E[..., 0] * V[..., 1] - E[..., 1] * V[..., 0]     # (k, 4, 3)
+    area = E[..., 0, 0] * E[..., 1, 1] - E[..., 0, 1] * E[..., 1, 0]
+    inside = np.any((np.all(cr >= 0, axis=2) | np.all(cr <= 0, axis=2)) & (area != 0.0), axis=1)
+    return np.where(inside, 0.0, d)
+
+
 @dataclass(frozen=True)
 class Joint:
     """The meeting of piece ``index`` and piece ``index + 1`` at arc length ``s`` (m).
@@ -247,6 +273,14 @@ class Path:
                 discs[i] = (c[0], c[1], r)
         return kind, segs, discs
 
+    @cached_property
+    def _hulls(self) -> tuple[np.ndarray, np.ndarray]:
+        """The cubic Béziers' indices and control points (k, 4, 2) (m): each curve lies in the convex hull of
+        its control points, a tighter bound than the disc holding them."""
+        idx = [i for i, p in enumerate(self.pieces) if isinstance(p, Bezier) and p.degree == 3]
+        pts = np.array([self.pieces[i].P for i in idx]) if idx else np.zeros((0, 4, 2))
+        return np.array(idx, dtype=int), pts
+
     def _lower_bounds(self, p: np.ndarray) -> np.ndarray:
         """A lower bound (m) on the distance from ``p`` to each piece: the distance to a line's segment, to an
         arc's full circle, to the disc holding a Bézier's control points (-inf for other pieces), lowered by
@@ -262,6 +296,9 @@ class Path:
         dc = np.hypot(discs[:, 0] - p[0], discs[:, 1] - p[1])
         d_disc = np.where(discs[:, 2] < 0, np.abs(dc + discs[:, 2]), dc - discs[:, 2])
         lb = np.where(kind == 0, d_seg, np.where(kind == 1, d_disc, lb))
+        idx, Q = self._hulls
+        if len(idx):
+            lb[idx] = np.maximum(lb[idx], _hull_distance(Q, p))
         return lb - 1e-9 * (np.abs(lb) + 1.0)
 
     def obstacle_distances(self, obstacles) -> np.ndarray:
