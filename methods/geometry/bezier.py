@@ -41,6 +41,15 @@ def _roots_in_unit(c: np.ndarray, lo: float = 0.0, hi: float = 1.0, imag_tol: fl
     return np.sort(r[(r >= lo) & (r <= hi)])
 
 
+def _polyval(x, c: np.ndarray):
+    """The power-basis polynomial c at x (a float or an array): the operations of ``numpy.polynomial.
+    polynomial.polyval`` (c[-1] + 0 x, then c[k] + r x), without its argument handling."""
+    c0 = c[-1] + x * 0
+    for i in range(2, len(c) + 1):
+        c0 = c[-i] + c0 * x
+    return c0
+
+
 def _horner1(c: list[float], t: float) -> float:
     """The power-basis polynomial c (a list of floats) at one t, in plain floats."""
     r = c[-1]
@@ -164,9 +173,14 @@ class Bezier(Piece):
     # -- parameter-domain evaluation ------------------------------------------------------------------
     @staticmethod
     def _horner(c: np.ndarray, t) -> np.ndarray:
+        # the leading row times t, plus the next row, times t, ... (the first product written as one: the
+        # same floats as a copy of the leading row multiplied in place)
         t = np.atleast_1d(np.asarray(t, dtype=float))[:, None]
-        out = np.broadcast_to(c[-1], (t.shape[0], 2)).copy()
-        for j in range(c.shape[0] - 2, -1, -1):
+        if c.shape[0] == 1:
+            return np.broadcast_to(c[-1], (t.shape[0], 2)).copy()
+        out = c[-1] * t
+        out += c[-2]
+        for j in range(c.shape[0] - 3, -1, -1):
             out *= t
             out += c[j]
         return out
@@ -257,7 +271,7 @@ class Bezier(Piece):
         der = npoly.polyder(sp2)
         # a speed minimum is a - to + sign change of d|B'|^2/dt: skip the companion-matrix roots when a
         # 33-point scan finds no sign change at all (the common case of a curve far from any cusp)
-        scan = npoly.polyval(_SCAN, der)
+        scan = _polyval(_SCAN, der)
         if np.all(scan > 0) or np.all(scan < 0):
             return np.zeros(0)
         return _roots_in_unit(der, 1e-9, 1.0 - 1e-9, imag_tol=1e-9)
@@ -468,7 +482,7 @@ class Bezier(Piece):
         tc = np.concatenate([[t_lo, t_hi], np.clip(roots, t_lo, t_hi)])
         # Distances from the evaluated points, not from the expanded polynomial (which cancels badly when
         # the point is close to the curve).
-        vals = npoly.polyval(tc, ax) ** 2 + npoly.polyval(tc, ay) ** 2
+        vals = _polyval(tc, ax) ** 2 + _polyval(tc, ay) ** 2
         i = int(np.argmin(vals))
         t_best, v_best = float(tc[i]), float(vals[i])
         if t_best in (t_lo, t_hi) and t_lo < t_hi:
@@ -499,7 +513,7 @@ class Bezier(Piece):
                     if t_new == t:
                         break
                     t = t_new
-                v = float(npoly.polyval(t, ax) ** 2 + npoly.polyval(t, ay) ** 2)
+                v = float(_polyval(t, ax) ** 2 + _polyval(t, ay) ** 2)
                 if v < v_best:
                     t_best, v_best = t, v
         return t_best, math.sqrt(max(v_best, 0.0))
@@ -508,7 +522,7 @@ class Bezier(Piece):
         """f = (B(t) - p) . B'(t), half the derivative of the squared distance (ax, ay: power coefficients of
         B - p, local frame); t a float or an array."""
         c1 = self._c1
-        return npoly.polyval(t, ax) * npoly.polyval(t, c1[:, 0]) + npoly.polyval(t, ay) * npoly.polyval(t, c1[:, 1])
+        return _polyval(t, ax) * _polyval(t, c1[:, 0]) + _polyval(t, ay) * _polyval(t, c1[:, 1])
 
     def _scan_min(self, ax, ay, t_lo: float, t_hi: float, t_best: float, v_best: float) -> tuple[float, float]:
         """The least squared distance at the - to + sign changes of f = (B - p) . B' over a 65-point scan
@@ -524,7 +538,7 @@ class Bezier(Piece):
             neg = self._dist_rate(ax, ay, mid) < 0.0
             lo, hi = np.where(neg, mid, lo), np.where(neg, hi, mid)
         for t in np.concatenate([lo, hi]):
-            v = float(npoly.polyval(t, ax) ** 2 + npoly.polyval(t, ay) ** 2)
+            v = float(_polyval(t, ax) ** 2 + _polyval(t, ay) ** 2)
             if v < v_best:
                 t_best, v_best = float(t), v
         return t_best, v_best
