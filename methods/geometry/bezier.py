@@ -532,12 +532,31 @@ class Bezier(Piece):
         k = np.nonzero((fs[:-1] < 0.0) & (fs[1:] >= 0.0))[0]
         if k.size == 0:
             return t_best, v_best
-        lo, hi = ts[k], ts[k + 1]
-        for _ in range(60):
-            mid = 0.5 * (lo + hi)
-            neg = self._dist_rate(ax, ay, mid) < 0.0
-            lo, hi = np.where(neg, mid, lo), np.where(neg, hi, mid)
-        for t in np.concatenate([lo, hi]):
+        # each bracket bisected in Python floats: the operations of ``_dist_rate`` on one element (polyval's
+        # order), so the same floats as the array form; stopped once an iteration leaves the bracket
+        # unchanged (a fixed point: every later one would too)
+        cs = [c.tolist() for c in (ax, self._c1[:, 0], ay, self._c1[:, 1])]
+
+        def f(x: float) -> float:
+            v = []
+            for c in cs:
+                r = c[-1] + x * 0.0
+                for i in range(2, len(c) + 1):
+                    r = c[-i] + r * x
+                v.append(r)
+            return v[0] * v[1] + v[2] * v[3]
+
+        lo, hi = ts[k].tolist(), ts[k + 1].tolist()
+        for j in range(len(lo)):
+            a, b = lo[j], hi[j]
+            for _ in range(60):
+                mid = 0.5 * (a + b)
+                na, nb = (mid, b) if f(mid) < 0.0 else (a, mid)
+                if na == a and nb == b:
+                    break
+                a, b = na, nb
+            lo[j], hi[j] = a, b
+        for t in np.array(lo + hi):
             v = float(_polyval(t, ax) ** 2 + _polyval(t, ay) ** 2)
             if v < v_best:
                 t_best, v_best = float(t), v
