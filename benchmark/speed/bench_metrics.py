@@ -76,9 +76,9 @@ def _time_one(blob: bytes, groups) -> tuple[dict, dict[str, float]]:
 
 
 def time_all(paths: str, out: str, repeats: int, names: tuple[str, ...] | None = None,
-             limit: int | None = None) -> None:
+             limit: int | None = None, every: int = 1) -> None:
     """Every stored path's metric columns and time (median of ``repeats`` fresh copies) to ``out``; only the
-    methods ``names`` and the first ``limit`` paths of each, when given."""
+    methods ``names``, every ``every``-th path of each and the first ``limit`` of those, when given."""
     import statistics
 
     import pandas as pd
@@ -89,6 +89,9 @@ def time_all(paths: str, out: str, repeats: int, names: tuple[str, ...] | None =
         rows = pickle.load(f)
     if names:
         rows = [r for r in rows if r[0] in names]
+    if every > 1:
+        rank: dict[str, int] = {}
+        rows = [r for r in rows if (rank.__setitem__(r[0], rank.get(r[0], -1) + 1) or rank[r[0]]) % every == 0]
     if limit is not None:
         seen: dict[str, int] = {}
         rows = [r for r in rows if (seen.__setitem__(r[0], seen.get(r[0], 0) + 1) or seen[r[0]]) <= limit]
@@ -160,6 +163,7 @@ def main(argv: list[str] | None = None) -> None:
     t.add_argument("--repeats", type=int, default=3)
     t.add_argument("--methods")
     t.add_argument("--limit", type=int)
+    t.add_argument("--every", type=int, default=1)
     k = sub.add_parser("compare")
     k.add_argument("before")
     k.add_argument("after")
@@ -167,7 +171,7 @@ def main(argv: list[str] | None = None) -> None:
     if a.cmd == "collect":
         collect(a.paths, a.limit, tuple(a.methods.split(",")))
     elif a.cmd == "time":
-        time_all(a.paths, a.out, a.repeats, tuple(a.methods.split(",")) if a.methods else None, a.limit)
+        time_all(a.paths, a.out, a.repeats, tuple(a.methods.split(",")) if a.methods else None, a.limit, a.every)
     else:
         compare(a.before, a.after)
 
