@@ -200,3 +200,17 @@ def test_hull_bound_is_a_lower_bound_and_tighter_than_the_disc(P, q):
     # a point far outside: the bound is the distance to the nearest control-polygon edge or point, > 0
     far = b.P.mean(axis=0) + 1e3
     assert _hull_distance(b.P[None], far)[0] > 0.0
+
+
+@given(st.lists(ctrl, min_size=1, max_size=8), st.integers(0, 3), st.floats(1e-9, 1e-2))
+@settings(max_examples=60, deadline=None)
+def test_batched_end_curvatures_are_the_pieces_own(polys, n_cusp, eps):
+    from methods.geometry.batch import end_curvatures
+
+    pieces = [Bezier(_near_cusp(np.array(P), eps) if k < n_cusp else np.array(P)) for k, P in enumerate(polys)
+              if len(np.unique(np.array(P), axis=0)) >= 2]
+    if not pieces:
+        return
+    k = end_curvatures(pieces)
+    assert _same(k[:, 0], [p.start_curvature for p in pieces])
+    assert _same(k[:, 1], [p.end_curvature for p in pieces])

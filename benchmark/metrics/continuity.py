@@ -81,10 +81,34 @@ def _bezier_singular(b: Bezier) -> int:
     return int(np.sum(speeds <= SPEED_RTOL * scale))
 
 
+def _clearly_regular(bez: list[Bezier]) -> np.ndarray:
+    """Per Bézier (all of one degree): whether the fast exit of ``_bezier_singular`` (the hodograph's
+    component along the sum of its control points is positive) holds with a margin of 1e-9 x the speed scale
+    beyond its threshold, computed for all pieces at once; a piece near the threshold (or with non-finite
+    values) is left to ``_bezier_singular`` itself, so that the answer is always the scalar one."""
+    P = np.stack([np.asarray(b.P, dtype=float) for b in bez])
+    Q = bez[0].degree * np.diff(P - P[:, :1], axis=1)
+    scale = np.max(np.hypot(Q[..., 0], Q[..., 1]), axis=1)
+    d = Q.sum(axis=1)
+    nd = np.hypot(d[:, 0], d[:, 1])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        lead = np.min(Q[..., 0] * d[:, None, 0] + Q[..., 1] * d[:, None, 1], axis=1) / nd
+    return np.isfinite(scale) & (scale > 0) & (nd > 0) & (lead > (SPEED_RTOL + 1e-9) * scale)
+
+
 def singular_points(path: Path) -> int:
     """Points of the path where a piece's tangent is undefined (zero speed of a Bézier; lines, arcs and other
-    pieces parametrised by arc length have none)."""
-    return sum(_bezier_singular(p) for p in path.pieces if isinstance(p, Bezier))
+    pieces parametrised by arc length have none). The common case, a hodograph pointing ahead everywhere,
+    is settled for all Béziers of a degree at once (``_clearly_regular``)."""
+    groups: dict[int, list[Bezier]] = {}
+    for p in path.pieces:
+        if isinstance(p, Bezier):
+            groups.setdefault(p.degree, []).append(p)
+    total = 0
+    for bez in groups.values():
+        clear = _clearly_regular(bez)
+        total += sum(_bezier_singular(b) for b, c in zip(bez, clear, strict=True) if not c)
+    return total
 
 
 def continuity_class(gap: float, heading_jump: float, kappa_jump: float, singular: int, kappa_max: float) -> str:

@@ -27,13 +27,19 @@ def total_turning(path: Path, samples: int = 256, joints: list | None = None) ->
 
     Lines 0, arcs |sweep|; on a Bézier the total variation of its tangent angle from ``samples`` + 1 points
     (exact wherever the heading is monotone between samples)."""
-    total = 0.0
+    t = np.linspace(0.0, 1.0, samples + 1)
+    # the Béziers' tangent angles all at once (row by row the floats of one piece's own arrays)
+    bez = [p for p in path.pieces if isinstance(p, Bezier)]
+    if bez:
+        d = np.stack([p.d1_t(t) for p in bez])
+        var = np.sum(np.abs(np.diff(np.unwrap(np.arctan2(d[..., 1], d[..., 0]), axis=1), axis=1)), axis=1).tolist()
+    total, nb = 0.0, 0
     for p in path.pieces:
         if isinstance(p, Arc):
             total += abs(p.sweep)
         elif isinstance(p, Bezier):
-            d = p.d1_t(np.linspace(0.0, 1.0, samples + 1))
-            total += float(np.sum(np.abs(np.diff(np.unwrap(np.arctan2(d[:, 1], d[:, 0]))))))
+            total += var[nb]
+            nb += 1
         elif not isinstance(p, Line):
             h = p.heading_at(np.linspace(0.0, p.length, samples + 1))
             total += float(np.sum(np.abs(np.diff(np.unwrap(h)))))

@@ -29,7 +29,7 @@ import numpy as np
 
 from .bezier import _GL_W, _GL_X, _N_PANELS, _SCAN, Bezier
 
-__all__ = ["curvature_maxima", "max_abs_curvatures", "max_abs_curvature_rates", "prime_lengths"]
+__all__ = ["curvature_maxima", "max_abs_curvatures", "max_abs_curvature_rates", "prime_lengths", "end_curvatures"]
 
 _GRID65 = np.linspace(0.0, 1.0, 65)
 _GRID9 = np.linspace(0.0, 1.0, 9)
@@ -315,3 +315,22 @@ def prime_lengths(pieces: Sequence[Bezier]) -> None:
         cum = np.concatenate([np.zeros((len(group), 1)), np.cumsum(vals, axis=1)], axis=1)
         for k in np.nonzero(ok)[0]:
             group[k].__dict__["_panels"] = (_EDGES2, cum[k])
+
+
+def end_curvatures(pieces: Sequence[Bezier]) -> np.ndarray:
+    """Signed curvature (1/m) at t = 0 and t = 1 of each Bézier (k, 2): its ``start_curvature`` and
+    ``end_curvature``, by the operations of ``Bezier.curvature_t``, all pieces of one degree together."""
+    out = np.empty((len(pieces), 2))
+    by_degree: dict[int, list[int]] = {}
+    for i, b in enumerate(pieces):
+        by_degree.setdefault(b.degree, []).append(i)
+    ends = np.array([[0.0, 1.0]])
+    for idx in by_degree.values():
+        C1 = np.stack([pieces[i]._c1 for i in idx])
+        C2 = np.stack([pieces[i]._c2 for i in idx])
+        d1, d2 = _horner(C1, np.repeat(ends, len(idx), axis=0)), _horner(C2, np.repeat(ends, len(idx), axis=0))
+        num = d1[..., 0] * d2[..., 1] - d1[..., 1] * d2[..., 0]
+        den = (d1[..., 0] ** 2 + d1[..., 1] ** 2) ** 1.5
+        with np.errstate(divide="ignore", invalid="ignore"):
+            out[idx] = np.where(den > 0, num / np.where(den > 0, den, 1.0), np.inf * np.sign(num + 0.0))
+    return out

@@ -317,12 +317,25 @@ class Path:
 
     def joints(self) -> list[Joint]:
         """Position gap (m), heading jump (rad) and curvature jump (1/m) at every joint between pieces."""
+        from .batch import end_curvatures
+
+        # the Béziers' end curvatures all together (the floats of their start_/end_curvature)
+        bez = [i for i, p in enumerate(self.pieces) if type(p) in _BEZIER_TYPES]
+        kb = end_curvatures([self.pieces[i] for i in bez]) if bez else np.zeros((0, 2))
+        k_end = dict(zip(bez, kb.tolist(), strict=True))
+
+        def start_k(i: int) -> float:
+            return k_end[i][0] if i in k_end else self.pieces[i].start_curvature
+
+        def end_k(i: int) -> float:
+            return k_end[i][1] if i in k_end else self.pieces[i].end_curvature
+
         out = []
         for k in range(len(self.pieces) - 1):
             a, b = self.pieces[k], self.pieces[k + 1]
             gap = float(np.hypot(*(b.start - a.end)))
             dh = float(wrap_angle(b.start_heading - a.end_heading))
-            dk = float(b.start_curvature - a.end_curvature)
+            dk = float(start_k(k + 1) - end_k(k))
             out.append(Joint(k, float(self._offsets[k + 1]), gap, dh, dk))
         return out
 
