@@ -23,6 +23,12 @@ _GL_X = 0.5 * (_GL_X + 1.0)
 _GL_W = 0.5 * _GL_W
 _N_PANELS = 8
 _SCAN = np.linspace(0.0, 1.0, 33)
+# the constant grids of ``Bezier._sample_grid`` (made once: the same floats as made per call)
+_UNIFORM65 = np.linspace(0.0, 1.0, 65)
+_ENDS3 = np.array([0.0, 0.5, 1.0])
+_CLUSTER = np.geomspace(1e-13, 0.05, 40)
+for _a in (_SCAN, _UNIFORM65, _ENDS3, _CLUSTER):
+    _a.flags.writeable = False
 
 
 def _roots_in_unit(c: np.ndarray, lo: float = 0.0, hi: float = 1.0, imag_tol: float = 1e-7) -> np.ndarray:
@@ -369,13 +375,14 @@ class Bezier(Piece):
         """The parameters of ``_samples_abs``: ``samples`` + 1 uniform ones, the interior speed minima, and
         geometric clusters (1e-13 to 0.05) on both sides of each minimum and of each end slower than a tenth
         of the largest of the speeds at t = 0, 0.5, 1; sorted, unique."""
-        t = np.concatenate([np.linspace(0.0, 1.0, samples + 1), self._speed_minima])
+        uniform = _UNIFORM65 if samples == 64 else np.linspace(0.0, 1.0, samples + 1)
+        t = np.concatenate([uniform, self._speed_minima])
         # clusters where the speed is small against its mean: interior minima, and an end only when
         # it is nearly a cusp (elsewhere the uniform grid resolves the curvature)
-        sp = self.speed_t(np.array([0.0, 0.5, 1.0]))
+        sp = self.speed_t(_ENDS3)
         near_cusp_ends = [r for r, v in ((0.0, sp[0]), (1.0, sp[2])) if v < 0.1 * max(sp.max(), 1e-300)]
         # down to 1e-13 of the parameter: a near-cusp peak can sit 1e-11 from an end
-        off = np.geomspace(1e-13, 0.05, 40)
+        off = _CLUSTER
         t = np.concatenate([t] + [np.clip(r + sgn * off, 0.0, 1.0)
                                   for r in (*near_cusp_ends, *self._speed_minima) for sgn in (-1.0, 1.0)])
         return np.unique(t)
