@@ -296,7 +296,9 @@ def prime_lengths(pieces: Sequence[Bezier]) -> None:
     for group in todo.values():
         C1 = np.stack([b._c1 for b in group])
         x1, y1 = C1[..., 0], C1[..., 1]
-        regular = _no_speed_minimum(_conv(x1, x1) + _conv(y1, y1))
+        D = _conv(x1, x1) + _conv(y1, y1)
+        regular = _no_speed_minimum(D)
+        _prime_speed_minima(group, D, regular)  # what the others' own quadrature starts from
         with np.errstate(invalid="ignore", over="ignore"):
             whole = _gl(C1, _NODES1, _B - _A)
             both = _gl(C1, _NODES2, _B2 - _A2)
