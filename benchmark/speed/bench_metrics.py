@@ -7,6 +7,8 @@ default run, per path, in one process; and the check that two versions of the co
     #    to measure another version of the code on the same paths, copy this script into its checkout and
     #    run it there (``python -m`` puts the current directory first on sys.path)
     .venv/bin/python -m benchmark.speed.bench_metrics time PATHS.pkl OUT.parquet [--repeats 3]
+    # the physical reference (per scenario, cached by the harness: reported apart), every N-th scenario
+    .venv/bin/python -m benchmark.speed.bench_metrics reference OUT.parquet [--every 5] [--repeats 3]
     # 3. compare two outputs: largest difference per column, and timings per method (medians)
     .venv/bin/python -m benchmark.speed.bench_metrics compare BEFORE.parquet AFTER.parquet
 
@@ -111,6 +113,33 @@ def time_all(paths: str, out: str, repeats: int, names: tuple[str, ...] | None =
     pd.DataFrame(out_rows).to_parquet(out)
 
 
+def time_reference(out: str, every: int, repeats: int) -> None:
+    """``benchmark.reference.reference`` of every ``every``-th scenario of the default families: its
+    columns and its time (median of ``repeats`` calls) to ``out`` (method "reference")."""
+    import statistics
+
+    import pandas as pd
+
+    from benchmark.reference import reference
+    from scenarios import make_scenario
+
+    print(_load(), flush=True)
+    rows = []
+    for fam, n in FAMILIES:
+        for i in range(0, n, every):
+            sc = make_scenario(fam, SEED, i)
+            ts, ref = [], None
+            for _ in range(repeats):
+                t = time.perf_counter()
+                ref = reference(sc)
+                ts.append(time.perf_counter() - t)
+            rows.append({"method": "reference", "family": fam, "index": i, "length_ref": ref.length_ref,
+                         "kind": ref.kind, "length_taut": ref.length_taut, "feasible": ref.feasible,
+                         "t_total": statistics.median(ts)})
+    print(_load(), flush=True)
+    pd.DataFrame(rows).to_parquet(out)
+
+
 def _diff(a, b) -> float:
     """|a - b| for numbers (0 when both NaN or equal infinities, inf when only one is NaN); 0/inf for others."""
     if isinstance(a, (bool, str)) or isinstance(b, (bool, str)) or a is None or b is None:
@@ -164,6 +193,10 @@ def main(argv: list[str] | None = None) -> None:
     t.add_argument("--methods")
     t.add_argument("--limit", type=int)
     t.add_argument("--every", type=int, default=1)
+    r = sub.add_parser("reference")
+    r.add_argument("out")
+    r.add_argument("--every", type=int, default=5)
+    r.add_argument("--repeats", type=int, default=3)
     k = sub.add_parser("compare")
     k.add_argument("before")
     k.add_argument("after")
@@ -172,6 +205,8 @@ def main(argv: list[str] | None = None) -> None:
         collect(a.paths, a.limit, tuple(a.methods.split(",")))
     elif a.cmd == "time":
         time_all(a.paths, a.out, a.repeats, tuple(a.methods.split(",")) if a.methods else None, a.limit, a.every)
+    elif a.cmd == "reference":
+        time_reference(a.out, a.every, a.repeats)
     else:
         compare(a.before, a.after)
 
