@@ -23,27 +23,36 @@ _BEZIER_TYPES = frozenset({Bezier, CubicBezier})
 
 _PAIRS = (np.array([0, 0, 0, 1, 1, 2]), np.array([1, 2, 3, 2, 3, 3]))
 _TRIANGLES = np.array([[0, 1, 2], [0, 1, 3], [0, 2, 3], [1, 2, 3]])
+_NEXT = _TRIANGLES[:, [1, 2, 0]]
 
 
-def _hull_distance(Q: np.ndarray, p: np.ndarray) -> np.ndarray:
-    """Distance (m) from p to the convex hull of each set of 4 points Q (k, 4, 2): 0 inside one of the four
-    triangles of the points (their union is the hull; a triangle of zero area holds no interior and is
-    skipped: its points lie on the segments), else the least distance to the 6 segments between the points
-    (the hull's edges are among them, the others lie inside it)."""
-    A, B = Q[:, _PAIRS[0]], Q[:, _PAIRS[1]]
-    AB = B - A
-    AP = p - A
-    L2 = np.sum(AB * AB, axis=2)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        t = np.clip(np.sum(AP * AB, axis=2) / np.where(L2 > 0, L2, 1.0), 0.0, 1.0)
-    F = AP - t[..., None] * AB
-    d = np.sqrt(np.min(np.sum(F * F, axis=2), axis=1))
-    T = Q[:, _TRIANGLES]                                   # (k, 4 triangles, 3 corners, 2)
-    E = np.roll(T, -1, axis=2) - T
-    V = p - T
-    cr = E[..., 0] * V[..., 1] - E[..., 1] * V[..., 0]     # (k, 4, 3)
+def _hull_data(Q: np.ndarray) -> tuple[np.ndarray, ...]:
+    """What ``_hull_distance`` needs of each set of 4 points Q (k, 4, 2), computed once per path: the 6
+    segments between the points (starts, directions, squared lengths), the 4 triangles' corners and edges, and
+    which triangles have a non-zero area."""
+    A = Q[:, _PAIRS[0]]
+    AB = Q[:, _PAIRS[1]] - A
+    L2 = AB[..., 0] ** 2 + AB[..., 1] ** 2
+    T = Q[:, _TRIANGLES]
+    E = Q[:, _NEXT] - T
     area = E[..., 0, 0] * E[..., 1, 1] - E[..., 0, 1] * E[..., 1, 0]
-    inside = np.any((np.all(cr >= 0, axis=2) | np.all(cr <= 0, axis=2)) & (area != 0.0), axis=1)
+    return A, AB, np.where(L2 > 0, L2, 1.0), T, E, area != 0.0
+
+
+def _hull_distance(Q: np.ndarray, p: np.ndarray, data: tuple[np.ndarray, ...] | None = None) -> np.ndarray:
+    """Distance (m) from p to the convex hull of each set of 4 points Q (k, 4, 2) (``data``: their
+    ``_hull_data``, computed when not given): 0 inside one of the four triangles of the points (their union
+    is the hull; a triangle of zero area holds no interior and is skipped: its points lie on the segments),
+    else the least distance to the 6 segments between the points (the hull's edges are among them, the
+    others lie inside it)."""
+    A, AB, L2, T, E, solid = _hull_data(Q) if data is None else data
+    px, py = float(p[0]), float(p[1])
+    APx, APy = px - A[..., 0], py - A[..., 1]
+    t = np.clip((APx * AB[..., 0] + APy * AB[..., 1]) / L2, 0.0, 1.0)
+    Fx, Fy = APx - t * AB[..., 0], APy - t * AB[..., 1]
+    d = np.sqrt(np.min(Fx * Fx + Fy * Fy, axis=1))
+    cr = E[..., 0] * (py - T[..., 1]) - E[..., 1] * (px - T[..., 0])    # (k, 4 triangles, 3 edges)
+    inside = np.any((np.all(cr >= 0, axis=2) | np.all(cr <= 0, axis=2)) & solid, axis=1)
     return np.where(inside, 0.0, d)
 
 
@@ -274,12 +283,12 @@ class Path:
         return kind, segs, discs
 
     @cached_property
-    def _hulls(self) -> tuple[np.ndarray, np.ndarray]:
-        """The cubic Béziers' indices and control points (k, 4, 2) (m): each curve lies in the convex hull of
-        its control points, a tighter bound than the disc holding them."""
+    def _hulls(self) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, ...]]:
+        """The cubic Béziers' indices, control points (k, 4, 2) (m) and their ``_hull_data``: each curve lies in
+        the convex hull of its control points, a tighter bound than the disc holding them."""
         idx = [i for i, p in enumerate(self.pieces) if isinstance(p, Bezier) and p.degree == 3]
         pts = np.array([self.pieces[i].P for i in idx]) if idx else np.zeros((0, 4, 2))
-        return np.array(idx, dtype=int), pts
+        return np.array(idx, dtype=int), pts, _hull_data(pts)
 
     def _lower_bounds(self, p: np.ndarray) -> np.ndarray:
         """A lower bound (m) on the distance from ``p`` to each piece: the distance to a line's segment, to an
@@ -296,9 +305,9 @@ class Path:
         dc = np.hypot(discs[:, 0] - p[0], discs[:, 1] - p[1])
         d_disc = np.where(discs[:, 2] < 0, np.abs(dc + discs[:, 2]), dc - discs[:, 2])
         lb = np.where(kind == 0, d_seg, np.where(kind == 1, d_disc, lb))
-        idx, Q = self._hulls
+        idx, Q, data = self._hulls
         if len(idx):
-            lb[idx] = np.maximum(lb[idx], _hull_distance(Q, p))
+            lb[idx] = np.maximum(lb[idx], _hull_distance(Q, p, data))
         return lb - 1e-9 * (np.abs(lb) + 1.0)
 
     def obstacle_distances(self, obstacles) -> np.ndarray:
