@@ -9,11 +9,12 @@ continuous curve.
 from __future__ import annotations
 
 import math
-from functools import cached_property, lru_cache
+from functools import cached_property
 
 import numpy as np
 from numpy.polynomial import polynomial as npoly
 
+from ._poly import _horner1, _poly_sub, _polyval, _power_matrix, _roots_in_unit
 from .piece import GeometryError, Piece, as_point
 
 __all__ = ["Bezier", "CubicBezier"]
@@ -23,50 +24,12 @@ _GL_X = 0.5 * (_GL_X + 1.0)
 _GL_W = 0.5 * _GL_W
 _N_PANELS = 8
 _SCAN = np.linspace(0.0, 1.0, 33)
-
-
-def _roots_in_unit(c: np.ndarray, lo: float = 0.0, hi: float = 1.0, imag_tol: float = 1e-7) -> np.ndarray:
-    """Real roots in [lo, hi] of the power-basis polynomial c; leading coefficients negligible against the
-    largest (|c_k| < 1e-13 max|c|) are dropped first, so the companion matrix stays finite."""
-    c = np.asarray(c, dtype=float)
-    scale = np.max(np.abs(c)) if c.size else 0.0
-    if scale == 0.0 or not np.isfinite(scale):
-        return np.zeros(0)
-    keep = np.nonzero(np.abs(c) > 1e-13 * scale)[0]
-    c = c[: keep[-1] + 1]
-    if len(c) < 2:
-        return np.zeros(0)
-    r = npoly.polyroots(c / scale)
-    r = r.real[np.abs(r.imag) < imag_tol]
-    return np.sort(r[(r >= lo) & (r <= hi)])
-
-
-def _horner1(c: list[float], t: float) -> float:
-    """The power-basis polynomial c (a list of floats) at one t, in plain floats."""
-    r = c[-1]
-    for k in range(len(c) - 2, -1, -1):
-        r = r * t + c[k]
-    return r
-
-
-def _poly_sub(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a - b for power-basis coefficient arrays of any lengths."""
-    n = max(len(a), len(b))
-    out = np.zeros(n)
-    out[: len(a)] += a
-    out[: len(b)] -= b
-    return out
-
-
-@lru_cache(maxsize=16)
-def _power_matrix(n: int) -> np.ndarray:
-    """M (n+1, n+1) with power-basis coefficients a = M @ P: a_j = C(n, j) sum_i C(j, i) (-1)^(j-i) P_i."""
-    M = np.zeros((n + 1, n + 1))
-    for j in range(n + 1):
-        for i in range(j + 1):
-            M[j, i] = math.comb(n, j) * math.comb(j, i) * (-1) ** (j - i)
-    M.flags.writeable = False
-    return M
+# the constant grids of ``Bezier._sample_grid`` (made once: the same floats as made per call)
+_UNIFORM65 = np.linspace(0.0, 1.0, 65)
+_ENDS3 = np.array([0.0, 0.5, 1.0])
+_CLUSTER = np.geomspace(1e-13, 0.05, 40)
+for _a in (_SCAN, _UNIFORM65, _ENDS3, _CLUSTER):
+    _a.flags.writeable = False
 
 
 class Bezier(Piece):
@@ -164,9 +127,14 @@ class Bezier(Piece):
     # -- parameter-domain evaluation ------------------------------------------------------------------
     @staticmethod
     def _horner(c: np.ndarray, t) -> np.ndarray:
+        # the leading row times t, plus the next row, times t, ... (the first product written as one: the
+        # same floats as a copy of the leading row multiplied in place)
         t = np.atleast_1d(np.asarray(t, dtype=float))[:, None]
-        out = np.broadcast_to(c[-1], (t.shape[0], 2)).copy()
-        for j in range(c.shape[0] - 2, -1, -1):
+        if c.shape[0] == 1:
+            return np.broadcast_to(c[-1], (t.shape[0], 2)).copy()
+        out = c[-1] * t
+        out += c[-2]
+        for j in range(c.shape[0] - 3, -1, -1):
             out *= t
             out += c[j]
         return out
@@ -257,7 +225,7 @@ class Bezier(Piece):
         der = npoly.polyder(sp2)
         # a speed minimum is a - to + sign change of d|B'|^2/dt: skip the companion-matrix roots when a
         # 33-point scan finds no sign change at all (the common case of a curve far from any cusp)
-        scan = npoly.polyval(_SCAN, der)
+        scan = _polyval(_SCAN, der)
         if np.all(scan > 0) or np.all(scan < 0):
             return np.zeros(0)
         return _roots_in_unit(der, 1e-9, 1.0 - 1e-9, imag_tol=1e-9)
@@ -347,18 +315,25 @@ class Bezier(Piece):
         sharply). Cached per function name."""
         cache = self.__dict__.setdefault("_sample_cache", {})
         if which not in cache:
-            t = np.concatenate([np.linspace(0.0, 1.0, samples + 1), self._speed_minima])
-            # clusters where the speed is small against its mean: interior minima, and an end only when
-            # it is nearly a cusp (elsewhere the uniform grid resolves the curvature)
-            sp = self.speed_t(np.array([0.0, 0.5, 1.0]))
-            near_cusp_ends = [r for r, v in ((0.0, sp[0]), (1.0, sp[2])) if v < 0.1 * max(sp.max(), 1e-300)]
-            # down to 1e-13 of the parameter: a near-cusp peak can sit 1e-11 from an end
-            off = np.geomspace(1e-13, 0.05, 40)
-            t = np.concatenate([t] + [np.clip(r + sgn * off, 0.0, 1.0)
-                                      for r in (*near_cusp_ends, *self._speed_minima) for sgn in (-1.0, 1.0)])
-            t = np.unique(t)
+            t = self._sample_grid(samples)
             cache[which] = (t, np.abs(getattr(self, which)(t)))
         return cache[which]
+
+    def _sample_grid(self, samples: int = 64) -> np.ndarray:
+        """The parameters of ``_samples_abs``: ``samples`` + 1 uniform ones, the interior speed minima, and
+        geometric clusters (1e-13 to 0.05) on both sides of each minimum and of each end slower than a tenth
+        of the largest of the speeds at t = 0, 0.5, 1; sorted, unique."""
+        uniform = _UNIFORM65 if samples == 64 else np.linspace(0.0, 1.0, samples + 1)
+        t = np.concatenate([uniform, self._speed_minima])
+        # clusters where the speed is small against its mean: interior minima, and an end only when
+        # it is nearly a cusp (elsewhere the uniform grid resolves the curvature)
+        sp = self.speed_t(_ENDS3)
+        near_cusp_ends = [r for r, v in ((0.0, sp[0]), (1.0, sp[2])) if v < 0.1 * max(sp.max(), 1e-300)]
+        # down to 1e-13 of the parameter: a near-cusp peak can sit 1e-11 from an end
+        off = _CLUSTER
+        t = np.concatenate([t] + [np.clip(r + sgn * off, 0.0, 1.0)
+                                  for r in (*near_cusp_ends, *self._speed_minima) for sgn in (-1.0, 1.0)])
+        return np.unique(t)
 
     @cached_property
     def _curvature_polys(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -462,7 +437,7 @@ class Bezier(Piece):
         tc = np.concatenate([[t_lo, t_hi], np.clip(roots, t_lo, t_hi)])
         # Distances from the evaluated points, not from the expanded polynomial (which cancels badly when
         # the point is close to the curve).
-        vals = npoly.polyval(tc, ax) ** 2 + npoly.polyval(tc, ay) ** 2
+        vals = _polyval(tc, ax) ** 2 + _polyval(tc, ay) ** 2
         i = int(np.argmin(vals))
         t_best, v_best = float(tc[i]), float(vals[i])
         if t_best in (t_lo, t_hi) and t_lo < t_hi:
@@ -493,7 +468,7 @@ class Bezier(Piece):
                     if t_new == t:
                         break
                     t = t_new
-                v = float(npoly.polyval(t, ax) ** 2 + npoly.polyval(t, ay) ** 2)
+                v = float(_polyval(t, ax) ** 2 + _polyval(t, ay) ** 2)
                 if v < v_best:
                     t_best, v_best = t, v
         return t_best, math.sqrt(max(v_best, 0.0))
@@ -502,7 +477,7 @@ class Bezier(Piece):
         """f = (B(t) - p) . B'(t), half the derivative of the squared distance (ax, ay: power coefficients of
         B - p, local frame); t a float or an array."""
         c1 = self._c1
-        return npoly.polyval(t, ax) * npoly.polyval(t, c1[:, 0]) + npoly.polyval(t, ay) * npoly.polyval(t, c1[:, 1])
+        return _polyval(t, ax) * _polyval(t, c1[:, 0]) + _polyval(t, ay) * _polyval(t, c1[:, 1])
 
     def _scan_min(self, ax, ay, t_lo: float, t_hi: float, t_best: float, v_best: float) -> tuple[float, float]:
         """The least squared distance at the - to + sign changes of f = (B - p) . B' over a 65-point scan
@@ -512,13 +487,32 @@ class Bezier(Piece):
         k = np.nonzero((fs[:-1] < 0.0) & (fs[1:] >= 0.0))[0]
         if k.size == 0:
             return t_best, v_best
-        lo, hi = ts[k], ts[k + 1]
-        for _ in range(60):
-            mid = 0.5 * (lo + hi)
-            neg = self._dist_rate(ax, ay, mid) < 0.0
-            lo, hi = np.where(neg, mid, lo), np.where(neg, hi, mid)
-        for t in np.concatenate([lo, hi]):
-            v = float(npoly.polyval(t, ax) ** 2 + npoly.polyval(t, ay) ** 2)
+        # each bracket bisected in Python floats: the operations of ``_dist_rate`` on one element (polyval's
+        # order), so the same floats as the array form; stopped once an iteration leaves the bracket
+        # unchanged (a fixed point: every later one would too)
+        cs = [c.tolist() for c in (ax, self._c1[:, 0], ay, self._c1[:, 1])]
+
+        def f(x: float) -> float:
+            v = []
+            for c in cs:
+                r = c[-1] + x * 0.0
+                for i in range(2, len(c) + 1):
+                    r = c[-i] + r * x
+                v.append(r)
+            return v[0] * v[1] + v[2] * v[3]
+
+        lo, hi = ts[k].tolist(), ts[k + 1].tolist()
+        for j in range(len(lo)):
+            a, b = lo[j], hi[j]
+            for _ in range(60):
+                mid = 0.5 * (a + b)
+                na, nb = (mid, b) if f(mid) < 0.0 else (a, mid)
+                if na == a and nb == b:
+                    break
+                a, b = na, nb
+            lo[j], hi[j] = a, b
+        for t in np.array(lo + hi):
+            v = float(_polyval(t, ax) ** 2 + _polyval(t, ay) ** 2)
             if v < v_best:
                 t_best, v_best = float(t), v
         return t_best, v_best
