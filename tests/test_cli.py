@@ -52,12 +52,21 @@ def test_flags_override_the_config_file(tmp_path):
 
 
 def test_shipped_configs_parse():
+    import tomllib
+
     root = FsPath(__file__).resolve().parents[1] / "benchmark" / "configs"
     for f in ("default.toml", "smoke.toml"):
         cfg = config_from_args(build_parser().parse_args(["run", "--config", str(root / f)]))
         assert "paper" in cfg["families"] and cfg["methods"] == ["*"]
-    default = config_from_args(build_parser().parse_args(["run", "--config", str(root / "default.toml")]))
-    assert default["families"]["single"]["n"] == 500 and default["families"]["lawnmower"]["n"] == 100
+    for f in ("default.toml", "smoke.toml", "large.toml", "peers.toml"):
+        raw = tomllib.loads((root / f).read_text(encoding="utf-8"))
+        cfg = config_from_args(build_parser().parse_args(["run", "--config", str(root / f)]))
+        # every family and n of the file reaches the run as written
+        assert set(cfg["families"]) == set(raw["families"]), f
+        for name, spec in raw["families"].items():
+            if "n" in spec:
+                assert cfg["families"][name]["n"] == spec["n"], (f, name)
+        assert cfg["backend"] == raw.get("backend", "process") and len(cfg["subsets"]) == len(raw.get("subsets", []))
 
 
 def test_exit_codes(tmp_path, capsys):
