@@ -360,6 +360,21 @@ def _held_clamp(cum: np.ndarray, d: np.ndarray, held_idx: np.ndarray, s_lo: floa
     return max(s_e, lo), min(s_x, hi)
 
 
+def _merge_spans(spans: list[list]) -> list[list]:
+    """Spans [s_e, s_x, items] (stations in m) sorted by entry, those that overlap or meet merged into one
+    (the union of their stations, their items joined in order)."""
+    spans = sorted(spans, key=lambda sp: sp[0])
+    merged = [spans[0]]
+    for sp in spans[1:]:
+        cur = merged[-1]
+        if sp[0] <= cur[1]:
+            cur[1] = max(cur[1], sp[1])
+            cur[2] = cur[2] + sp[2]
+        else:
+            merged.append(sp)
+    return merged
+
+
 def _held_spans(scenario: Scenario, reference: Path | None, lead_factor: float, c2) -> list[list]:
     """The merged spans [s_e, s_x, passes] of ``choose_windows(..., hold=True)``, in route order."""
     W = np.asarray(scenario.waypoints, dtype=float)
@@ -379,16 +394,7 @@ def _held_spans(scenario: Scenario, reference: Path | None, lead_factor: float, 
         s_e, s_x = _held_clamp(cum, d, held_idx, s_lo, s_hi, *span, what)
         s_e, s_x = _adjust(W, cum, d, s_e, s_x, held)
         spans.append([s_e, s_x, [t]])
-    spans.sort(key=lambda sp: sp[0])
-    merged = [spans[0]]
-    for sp in spans[1:]:
-        cur = merged[-1]
-        if sp[0] <= cur[1]:
-            cur[1] = max(cur[1], sp[1])
-            cur[2] = cur[2] + sp[2]
-        else:
-            merged.append(sp)
-    return merged
+    return _merge_spans(spans)
 
 
 def _validate_lead(lead_factor) -> None:
@@ -437,16 +443,7 @@ def choose_windows(scenario: Scenario, reference: Path | None = None,
     for t in touching:
         s_e, s_x = _adjust(W, cum, d, *_raw_span(scenario, [t], reference, lead_factor))
         spans.append([s_e, s_x, [t]])
-    spans.sort(key=lambda sp: sp[0])
-    merged = [spans[0]]
-    for sp in spans[1:]:
-        cur = merged[-1]
-        if sp[0] <= cur[1]:
-            cur[1] = max(cur[1], sp[1])
-            cur[2] = cur[2] + sp[2]
-        else:
-            merged.append(sp)
-    return [_make_window(scenario, grp, s_e, s_x, lead_factor) for s_e, s_x, grp in merged]
+    return [_make_window(scenario, grp, s_e, s_x, lead_factor) for s_e, s_x, grp in _merge_spans(spans)]
 
 
 # -- end conditions --------------------------------------------------------------------------------------
