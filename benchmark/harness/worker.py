@@ -291,8 +291,9 @@ def _store(row: dict[str, Any], path) -> None:
 
 def non_finite(path) -> str:
     """'' when every piece of ``path`` has a finite length, finite end points and headings and a curvature
-    bound that is not NaN; else which piece is not (a method's garbage is named, never graded: the metrics
-    would fail deep inside numpy or scipy on it)."""
+    bound that is not NaN; else which piece is not. Called only when the metrics fail on an ok path (its cost,
+    an exact curvature maximum per piece, stays off the hot path), so that a method's garbage is named as
+    such instead of blamed on the harness."""
     for i, p in enumerate(path.pieces):
         try:
             ends = np.concatenate([np.ravel(p.start), np.ravel(p.end), [p.length, p.start_heading, p.end_heading]])
@@ -318,11 +319,6 @@ def _grade(row: dict[str, Any], job: Job, settings: WorkerSettings, sc: Scenario
         row.update(status=result.status, message=_short(result.message), metrics_time=math.nan, **empty_metrics(),
                    **_NO_VERDICT)
         return
-    bad = non_finite(result.path) if result.path is not None else "an ok result without a path"
-    if bad:
-        row.update(status="error", message=f"the method returned an ok path that cannot be graded: {bad}",
-                   metrics_time=math.nan, **empty_metrics(), **_NO_VERDICT)
-        return
     t0 = time.perf_counter()
     guard = _guard(job, settings, "metrics")
     try:
@@ -334,8 +330,10 @@ def _grade(row: dict[str, Any], job: Job, settings: WorkerSettings, sc: Scenario
         row.update(status="error", message=f"harness: metrics exceeded the {limit} s limit", **empty_metrics(),
                    **_NO_VERDICT)
     except Exception as e:  # noqa: BLE001 - e.g. a path with NaN pieces
-        row.update(status="error", message="harness: metrics failed on the path: " + _short(e), **empty_metrics(),
-                   **_NO_VERDICT)
+        bad = non_finite(result.path)  # the method's garbage is named as such; only on this failure path
+        why = (f"the method returned an ok path that cannot be graded: {bad}" if bad
+               else "harness: metrics failed on the path: " + _short(e))
+        row.update(status="error", message=why, **empty_metrics(), **_NO_VERDICT)
     finally:
         _disarm(job)
     row["metrics_time"] = time.perf_counter() - t0
